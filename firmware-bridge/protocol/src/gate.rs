@@ -94,7 +94,10 @@ impl Watchdog {
         if self.tripped {
             return WatchdogState::Tripped;
         }
-        if now_ms.wrapping_sub(last) >= self.timeout_ms {
+        // Signed difference: a feed stamped slightly after this tick (the receive path and the
+        // control loop read the clock separately) counts as "just fed", not as 49 days ago.
+        let elapsed = now_ms.wrapping_sub(last) as i32;
+        if elapsed >= 0 && elapsed as u32 >= self.timeout_ms {
             self.tripped = true;
             WatchdogState::JustTripped
         } else {
@@ -151,6 +154,13 @@ mod tests {
         assert_eq!(w.check(1310), WatchdogState::Tripped);
         w.feed(1400);
         assert_eq!(w.check(1500), WatchdogState::Ok);
+    }
+
+    #[test]
+    fn feed_stamped_after_the_tick_does_not_trip() {
+        let mut w = Watchdog::new(300);
+        w.feed(1005);
+        assert_eq!(w.check(1000), WatchdogState::Ok);
     }
 
     #[test]

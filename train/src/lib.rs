@@ -1,0 +1,26 @@
+//! Training with tch (libtorch). This is the only crate in the workspace that links libtorch;
+//! `export` and `runtime` stay free of it (see `/work/shared/STYLE.md`, rule 1).
+//!
+//! libtorch comes from `scripts/setup.sh`, which installs the CPU half of the PyPI build into
+//! `.deps/libtorch`; `.cargo/config.toml` points `LIBTORCH` there.
+
+pub use tch;
+
+use tch::Device;
+
+/// The device to train on: the first CUDA device when libtorch sees one, else the CPU.
+///
+/// With the CPU-only libtorch from `scripts/setup.sh` this is always the CPU.
+pub fn device() -> Device {
+    Device::cuda_if_available()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn device_is_cuda_exactly_when_cuda_is_available() {
+        assert_eq!(device().is_cuda(), tch::Cuda::is_available());
+    }
+}

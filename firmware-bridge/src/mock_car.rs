@@ -490,6 +490,7 @@ pub struct MockCarServer {
     stop: Arc<AtomicBool>,
     mute: Arc<AtomicBool>,
     boot: Instant,
+    trip_wall: Arc<Mutex<Vec<Instant>>>,
     thread: Option<JoinHandle<()>>,
     // Kept open so the PTY master never sees EIO while no host is connected.
     _pty_slave: Option<serialport::TTYPort>,
@@ -504,8 +505,9 @@ impl MockCarServer {
         let stop = Arc::new(AtomicBool::new(false));
         let mute = Arc::new(AtomicBool::new(false));
         let boot = Instant::now();
+        let trip_wall = Arc::new(Mutex::new(Vec::new()));
         let thread = {
-            let (car, stop, mute) = (car.clone(), stop.clone(), mute.clone());
+            let (car, stop, mute, trip_wall) = (car.clone(), stop.clone(), mute.clone(), trip_wall.clone());
             std::thread::Builder::new().name("mock-car".into()).spawn(move || {
                 let period = car.lock().unwrap().config().control_period();
                 let ms = |t: Instant| t.duration_since(boot).as_millis() as u32;
@@ -518,7 +520,11 @@ impl MockCarServer {
                         let mut c = car.lock().unwrap();
                         // Catch up if the thread was descheduled: simulated time follows wall time.
                         while next_tick <= now {
+                            let trips = c.events().watchdog_trips.len();
                             c.tick(ms(next_tick));
+                            if c.events().watchdog_trips.len() > trips {
+                                trip_wall.lock().unwrap().push(Instant::now());
+                            }
                             next_tick += period;
                         }
                         std::mem::swap(c.outbox(), &mut out);
@@ -538,7 +544,7 @@ impl MockCarServer {
                 }
             })?
         };
-        Ok(Self { car, stop, mute, boot, thread: Some(thread), _pty_slave: None, tty_path: None })
+        Ok(Self { car, stop, mute, boot, trip_wall, thread: Some(thread), _pty_slave: None, tty_path: None })
     }
 
     /// Serve on a fresh PTY pair; a host opens [`MockCarServer::tty_path`] with `serialport`.
@@ -567,6 +573,12 @@ impl MockCarServer {
     /// Wall-clock instant of car time 0.
     pub fn boot(&self) -> Instant {
         self.boot
+    }
+
+    /// Wall-clock instants at which the watchdog actually braked the wheels (the control tick
+    /// ran), one per trip.
+    pub fn watchdog_trip_instants(&self) -> Vec<Instant> {
+        self.trip_wall.lock().unwrap().clone()
     }
 
     /// Car time (ms) of a wall-clock instant.

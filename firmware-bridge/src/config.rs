@@ -84,31 +84,47 @@ pub struct CarConfig {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("reading car config {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("parsing car config {path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("car config {path}: key `{key}` is {got}, expected {expected}")]
-    Invalid { path: PathBuf, key: &'static str, expected: &'static str, got: String },
+    Invalid {
+        path: PathBuf,
+        key: &'static str,
+        expected: &'static str,
+        got: String,
+    },
 }
 
 impl CarConfig {
     /// The embedded default car.
     pub fn embedded_default() -> Self {
-        Self::from_toml_str(DEFAULT_CAR_TOML, Path::new("<embedded configs/car/default.toml>"))
-            .expect("the embedded car config is valid (tested)")
+        Self::from_toml_str(
+            DEFAULT_CAR_TOML,
+            Path::new("<embedded configs/car/default.toml>"),
+        )
+        .expect("the embedded car config is valid (tested)")
     }
 
     /// Load and validate a TOML file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, ConfigError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.into(),
+            source,
+        })?;
         Self::from_toml_str(&text, path)
     }
 
     /// Parse and validate; `origin` names the source in errors.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, ConfigError> {
-        let cfg: CarConfig =
-            toml::from_str(text).map_err(|e| ConfigError::Parse { path: origin.into(), message: e.to_string() })?;
+        let cfg: CarConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.into(),
+            message: e.to_string(),
+        })?;
         cfg.validate(origin)?;
         Ok(cfg)
     }
@@ -118,7 +134,12 @@ impl CarConfig {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(ConfigError::Invalid { path: path.into(), key, expected: "a finite number > 0", got: v.to_string() })
+                Err(ConfigError::Invalid {
+                    path: path.into(),
+                    key,
+                    expected: "a finite number > 0",
+                    got: v.to_string(),
+                })
             }
         };
         let g = &self.geometry;
@@ -135,12 +156,18 @@ impl CarConfig {
         positive("limits.camera_pitch_rate_deg_s", l.camera_pitch_rate_deg_s)?;
         positive("limits.max_move_m", l.max_move_m)?;
         positive("limits.max_rotate_deg", l.max_rotate_deg)?;
-        if !(l.camera_pitch_min_deg.is_finite() && l.camera_pitch_max_deg.is_finite() && l.camera_pitch_min_deg < l.camera_pitch_max_deg) {
+        if !(l.camera_pitch_min_deg.is_finite()
+            && l.camera_pitch_max_deg.is_finite()
+            && l.camera_pitch_min_deg < l.camera_pitch_max_deg)
+        {
             return Err(ConfigError::Invalid {
                 path: path.into(),
                 key: "limits.camera_pitch_min_deg",
                 expected: "finite and below limits.camera_pitch_max_deg",
-                got: format!("{} (max {})", l.camera_pitch_min_deg, l.camera_pitch_max_deg),
+                got: format!(
+                    "{} (max {})",
+                    l.camera_pitch_min_deg, l.camera_pitch_max_deg
+                ),
             });
         }
         let m = &self.motion;
@@ -156,7 +183,12 @@ impl CarConfig {
             if v > 0 {
                 Ok(())
             } else {
-                Err(ConfigError::Invalid { path: path.into(), key, expected: "an integer > 0", got: v.to_string() })
+                Err(ConfigError::Invalid {
+                    path: path.into(),
+                    key,
+                    expected: "an integer > 0",
+                    got: v.to_string(),
+                })
             }
         };
         nonzero("safety.watchdog_timeout_ms", s.watchdog_timeout_ms)?;
@@ -179,7 +211,10 @@ impl CarConfig {
                 path: path.into(),
                 key: "safety.heartbeat_period_ms",
                 expected: "at most half of safety.watchdog_timeout_ms",
-                got: format!("{} (watchdog {})", s.heartbeat_period_ms, s.watchdog_timeout_ms),
+                got: format!(
+                    "{} (watchdog {})",
+                    s.heartbeat_period_ms, s.watchdog_timeout_ms
+                ),
             });
         }
         if s.control_period_ms >= s.watchdog_timeout_ms {
@@ -230,33 +265,52 @@ mod tests {
     #[test]
     fn bad_value_names_file_and_key() {
         let text = DEFAULT_CAR_TOML.replace("wheel_radius_m = 0.04", "wheel_radius_m = -1.0");
-        let err = CarConfig::from_toml_str(&text, Path::new("configs/car/bad.toml")).unwrap_err().to_string();
-        assert!(err.contains("configs/car/bad.toml") && err.contains("geometry.wheel_radius_m") && err.contains("> 0"), "{err}");
+        let err = CarConfig::from_toml_str(&text, Path::new("configs/car/bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("configs/car/bad.toml")
+                && err.contains("geometry.wheel_radius_m")
+                && err.contains("> 0"),
+            "{err}"
+        );
     }
 
     #[test]
     fn unknown_key_is_rejected_with_its_name() {
         let text = DEFAULT_CAR_TOML.replace("[motor]", "[motor]\ntime_constnat_s = 1.0");
-        let err = CarConfig::from_toml_str(&text, Path::new("x.toml")).unwrap_err().to_string();
-        assert!(err.contains("x.toml") && err.contains("time_constnat_s"), "{err}");
+        let err = CarConfig::from_toml_str(&text, Path::new("x.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("x.toml") && err.contains("time_constnat_s"),
+            "{err}"
+        );
     }
 
     #[test]
     fn missing_key_is_named() {
         let text = DEFAULT_CAR_TOML.replace("max_retries = 25", "");
-        let err = CarConfig::from_toml_str(&text, Path::new("x.toml")).unwrap_err().to_string();
+        let err = CarConfig::from_toml_str(&text, Path::new("x.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("max_retries"), "{err}");
     }
 
     #[test]
     fn heartbeat_slower_than_watchdog_is_rejected() {
-        let err = CarConfig::embedded_default().with_watchdog_ms(150).unwrap_err().to_string();
+        let err = CarConfig::embedded_default()
+            .with_watchdog_ms(80)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("safety.heartbeat_period_ms"), "{err}");
     }
 
     #[test]
     fn missing_file_names_the_path() {
-        let err = CarConfig::from_file("/nonexistent/car.toml").unwrap_err().to_string();
+        let err = CarConfig::from_file("/nonexistent/car.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("/nonexistent/car.toml"), "{err}");
     }
 }

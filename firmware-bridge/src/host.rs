@@ -14,7 +14,10 @@ use crate::config::CarConfig;
 use crate::kinematics::{clamp_twist, Twist as BodyTwist};
 use crate::transport::{ByteTx, Transport};
 use car_protocol::msg::{MoveStatus, NackReason};
-use car_protocol::{encode_frame, seq_newer, Frame, FrameDecoder, Msg, Telemetry, Twist, MAX_ENCODED_LEN, PROTOCOL_VERSION};
+use car_protocol::{
+    encode_frame, seq_newer, Frame, FrameDecoder, Msg, Telemetry, Twist, MAX_ENCODED_LEN,
+    PROTOCOL_VERSION,
+};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
@@ -27,9 +30,17 @@ pub enum LinkError {
     #[error("transport error: {0}")]
     Transport(String),
     #[error("no acknowledgement for {what} (seq {seq}) after {attempts} attempts")]
-    NoAck { what: &'static str, seq: u16, attempts: u32 },
+    NoAck {
+        what: &'static str,
+        seq: u16,
+        attempts: u32,
+    },
     #[error("the car refused {what} (seq {seq}): {reason:?}")]
-    Nack { what: &'static str, seq: u16, reason: NackReason },
+    Nack {
+        what: &'static str,
+        seq: u16,
+        reason: NackReason,
+    },
     #[error("protocol version mismatch: host {host}, car {car}")]
     Version { host: u16, car: u16 },
     #[error("link lost: no valid frame from the car for {silent_ms} ms")]
@@ -116,7 +127,8 @@ impl Inner {
             }
         };
         let n = encode_frame(seq, msg, &mut buf);
-        tx.0.send(&buf[..n]).map_err(|e| LinkError::Transport(e.to_string()))?;
+        tx.0.send(&buf[..n])
+            .map_err(|e| LinkError::Transport(e.to_string()))?;
         Ok(seq)
     }
 
@@ -132,7 +144,9 @@ impl Inner {
         }
         if sh.status == Some(LinkStatus::Lost) {
             let silent = Instant::now().duration_since(sh.last_rx.unwrap_or(self.connected_at));
-            return Err(LinkError::LinkLost { silent_ms: silent.as_millis() as u64 });
+            return Err(LinkError::LinkLost {
+                silent_ms: silent.as_millis() as u64,
+            });
         }
         if self.cancel.load(Ordering::Relaxed) {
             return Err(LinkError::Cancelled);
@@ -167,7 +181,11 @@ impl Inner {
             loop {
                 if let Some(reply) = sh.replies.remove(&s) {
                     return match reply {
-                        Msg::Nack { reason, .. } => Err(LinkError::Nack { what, seq: s, reason }),
+                        Msg::Nack { reason, .. } => Err(LinkError::Nack {
+                            what,
+                            seq: s,
+                            reason,
+                        }),
                         other => Ok((s, other)),
                     };
                 }
@@ -182,7 +200,11 @@ impl Inner {
             }
             tracing::debug!(what, seq = s, attempt, "no ack yet, retransmitting");
         }
-        Err(LinkError::NoAck { what, seq: seq.unwrap_or(0), attempts })
+        Err(LinkError::NoAck {
+            what,
+            seq: seq.unwrap_or(0),
+            attempts,
+        })
     }
 }
 
@@ -199,7 +221,9 @@ impl CarLink {
         cancel: Arc<AtomicBool>,
     ) -> Result<Self, LinkError> {
         let name = transport.describe();
-        let (tx, mut rx) = transport.split().map_err(|e| LinkError::Transport(format!("{name}: {e}")))?;
+        let (tx, mut rx) = transport
+            .split()
+            .map_err(|e| LinkError::Transport(format!("{name}: {e}")))?;
         let inner = Arc::new(Inner {
             tx: Mutex::new((tx, 0)),
             cmd: Mutex::new(()),
@@ -224,7 +248,8 @@ impl CarLink {
                             let n = match rx.recv(&mut buf, Duration::from_millis(20)) {
                                 Ok(n) => n,
                                 Err(e) => {
-                                    inner.shared.lock().unwrap().transport_error = Some(e.to_string());
+                                    inner.shared.lock().unwrap().transport_error =
+                                        Some(e.to_string());
                                     inner.cv.notify_all();
                                     return;
                                 }
@@ -252,7 +277,10 @@ impl CarLink {
                                             sh.stats.telemetry += 1;
                                             sh.telemetry = Some((t, now));
                                         }
-                                        Msg::MoveDone { seq: move_seq, status } => {
+                                        Msg::MoveDone {
+                                            seq: move_seq,
+                                            status,
+                                        } => {
                                             sh.move_done.insert(move_seq, status);
                                         }
                                         _ => {}
@@ -281,8 +309,10 @@ impl CarLink {
                 std::thread::Builder::new()
                     .name("car-heartbeat".into())
                     .spawn(move || {
-                        let period = Duration::from_millis(inner.cfg.safety.heartbeat_period_ms as u64);
-                        let loss = Duration::from_millis(inner.cfg.safety.link_loss_timeout_ms as u64);
+                        let period =
+                            Duration::from_millis(inner.cfg.safety.heartbeat_period_ms as u64);
+                        let loss =
+                            Duration::from_millis(inner.cfg.safety.link_loss_timeout_ms as u64);
                         let mut next = Instant::now();
                         while !inner.shutdown.load(Ordering::Relaxed) {
                             let now = Instant::now();
@@ -294,14 +324,23 @@ impl CarLink {
                             }
                             let silent = inner.silent_for(now);
                             let mut sh = inner.shared.lock().unwrap();
-                            let status = if silent >= loss { LinkStatus::Lost } else { LinkStatus::Up };
+                            let status = if silent >= loss {
+                                LinkStatus::Lost
+                            } else {
+                                LinkStatus::Up
+                            };
                             if sh.status != Some(status) {
                                 match status {
                                     LinkStatus::Lost => {
                                         sh.stats.link_losses += 1;
-                                        tracing::warn!(silent_ms = silent.as_millis() as u64, "link to the car lost");
+                                        tracing::warn!(
+                                            silent_ms = silent.as_millis() as u64,
+                                            "link to the car lost"
+                                        );
                                     }
-                                    LinkStatus::Up if sh.status.is_some() => tracing::info!("link to the car restored"),
+                                    LinkStatus::Up if sh.status.is_some() => {
+                                        tracing::info!("link to the car restored")
+                                    }
                                     LinkStatus::Up => {}
                                 }
                                 sh.status = Some(status);
@@ -318,7 +357,12 @@ impl CarLink {
         }
         let mut link = CarLink {
             inner,
-            info: CarInfo { protocol: 0, firmware: [0; 3], watchdog_ms: 0, max_frame: 0 },
+            info: CarInfo {
+                protocol: 0,
+                firmware: [0; 3],
+                watchdog_ms: 0,
+                max_frame: 0,
+            },
             threads,
             stopped: false,
         };
@@ -327,17 +371,44 @@ impl CarLink {
     }
 
     fn hello(&self) -> Result<CarInfo, LinkError> {
-        match self.inner.command("hello", Msg::Hello { version: PROTOCOL_VERSION }) {
-            Ok((_, Msg::HelloAck { version, firmware, watchdog_ms, max_frame })) => {
+        match self.inner.command(
+            "hello",
+            Msg::Hello {
+                version: PROTOCOL_VERSION,
+            },
+        ) {
+            Ok((
+                _,
+                Msg::HelloAck {
+                    version,
+                    firmware,
+                    watchdog_ms,
+                    max_frame,
+                },
+            )) => {
                 if version != PROTOCOL_VERSION {
-                    return Err(LinkError::Version { host: PROTOCOL_VERSION, car: version });
+                    return Err(LinkError::Version {
+                        host: PROTOCOL_VERSION,
+                        car: version,
+                    });
                 }
-                Ok(CarInfo { protocol: version, firmware, watchdog_ms, max_frame })
+                Ok(CarInfo {
+                    protocol: version,
+                    firmware,
+                    watchdog_ms,
+                    max_frame,
+                })
             }
-            Ok((seq, other)) => Err(LinkError::Transport(format!("unexpected reply {other:?} to hello (seq {seq})"))),
-            Err(LinkError::Nack { reason: NackReason::VersionMismatch, .. }) => {
-                Err(LinkError::Version { host: PROTOCOL_VERSION, car: 0 })
-            }
+            Ok((seq, other)) => Err(LinkError::Transport(format!(
+                "unexpected reply {other:?} to hello (seq {seq})"
+            ))),
+            Err(LinkError::Nack {
+                reason: NackReason::VersionMismatch,
+                ..
+            }) => Err(LinkError::Version {
+                host: PROTOCOL_VERSION,
+                car: 0,
+            }),
             Err(e) => Err(e),
         }
     }
@@ -358,7 +429,13 @@ impl CarLink {
 
     /// The recorded commands.
     pub fn sent_log(&self) -> Vec<(u16, Msg)> {
-        self.inner.shared.lock().unwrap().sent_log.clone().unwrap_or_default()
+        self.inner
+            .shared
+            .lock()
+            .unwrap()
+            .sent_log
+            .clone()
+            .unwrap_or_default()
     }
 
     pub fn stats(&self) -> LinkStats {
@@ -367,7 +444,12 @@ impl CarLink {
 
     /// Current link health (`Up` until the first monitor pass).
     pub fn status(&self) -> LinkStatus {
-        self.inner.shared.lock().unwrap().status.unwrap_or(LinkStatus::Up)
+        self.inner
+            .shared
+            .lock()
+            .unwrap()
+            .status
+            .unwrap_or(LinkStatus::Up)
     }
 
     /// Latest telemetry and its age.
@@ -391,7 +473,9 @@ impl CarLink {
             sh = self.inner.shared.lock().unwrap();
             let left = timeout.saturating_sub(start.elapsed());
             if left.is_zero() {
-                return Err(LinkError::LinkLost { silent_ms: timeout.as_millis() as u64 });
+                return Err(LinkError::LinkLost {
+                    silent_ms: timeout.as_millis() as u64,
+                });
             }
             sh = self.inner.cv.wait_timeout(sh, left).unwrap().0;
         }
@@ -405,7 +489,12 @@ impl CarLink {
             tracing::debug!(vx, vy, wz, "twist clamped to limits");
         }
         let duration_ms = duration.as_millis().min(u16::MAX as u128) as u16;
-        let msg = Msg::Twist(Twist { vx: t[0] as f32, vy: t[1] as f32, wz: t[2] as f32, duration_ms });
+        let msg = Msg::Twist(Twist {
+            vx: t[0] as f32,
+            vy: t[1] as f32,
+            wz: t[2] as f32,
+            duration_ms,
+        });
         self.inner.command("twist", msg).map(|_| ())
     }
 
@@ -414,8 +503,15 @@ impl CarLink {
     pub fn translate(&self, dx: f64, dy: f64) -> Result<(), LinkError> {
         self.inner.check_link()?;
         let m = &self.inner.cfg.motion;
-        let eta = dx.hypot(dy) / m.translate_speed_m_s + m.translate_speed_m_s / m.translate_accel_m_s2;
-        let (seq, _) = self.inner.command("translate", Msg::Translate { dx_m: dx as f32, dy_m: dy as f32 })?;
+        let eta =
+            dx.hypot(dy) / m.translate_speed_m_s + m.translate_speed_m_s / m.translate_accel_m_s2;
+        let (seq, _) = self.inner.command(
+            "translate",
+            Msg::Translate {
+                dx_m: dx as f32,
+                dy_m: dy as f32,
+            },
+        )?;
         self.wait_move(seq, Duration::from_secs_f64(eta * 3.0 + 2.0))
     }
 
@@ -424,7 +520,12 @@ impl CarLink {
         self.inner.check_link()?;
         let m = &self.inner.cfg.motion;
         let eta = deg.abs() / m.rotate_speed_deg_s + m.rotate_speed_deg_s / m.rotate_accel_deg_s2;
-        let (seq, _) = self.inner.command("rotate", Msg::Rotate { yaw_deg: deg as f32 })?;
+        let (seq, _) = self.inner.command(
+            "rotate",
+            Msg::Rotate {
+                yaw_deg: deg as f32,
+            },
+        )?;
         self.wait_move(seq, Duration::from_secs_f64(eta * 3.0 + 2.0))
     }
 
@@ -441,7 +542,8 @@ impl CarLink {
                 };
             }
             if let Some((t, _)) = sh.telemetry {
-                let done = t.last_done_move_seq == seq || (t.last_done_move_seq != 0 && seq_newer(t.last_done_move_seq, seq));
+                let done = t.last_done_move_seq == seq
+                    || (t.last_done_move_seq != 0 && seq_newer(t.last_done_move_seq, seq));
                 if done && t.active_move_seq != seq {
                     return Ok(());
                 }
@@ -449,10 +551,18 @@ impl CarLink {
             drop(sh);
             self.inner.check_link()?;
             if start.elapsed() >= timeout {
-                return Err(LinkError::MoveTimeout { seq, timeout_ms: timeout.as_millis() as u64 });
+                return Err(LinkError::MoveTimeout {
+                    seq,
+                    timeout_ms: timeout.as_millis() as u64,
+                });
             }
             sh = self.inner.shared.lock().unwrap();
-            sh = self.inner.cv.wait_timeout(sh, Duration::from_millis(50)).unwrap().0;
+            sh = self
+                .inner
+                .cv
+                .wait_timeout(sh, Duration::from_millis(50))
+                .unwrap()
+                .0;
         }
     }
 
@@ -460,14 +570,33 @@ impl CarLink {
     pub fn camera_pitch(&self, deg: f64) -> Result<(), LinkError> {
         self.inner.check_link()?;
         let l = &self.inner.cfg.limits;
-        let deg = if deg.is_finite() { deg.clamp(l.camera_pitch_min_deg, l.camera_pitch_max_deg) } else { 0.0 };
-        self.inner.command("camera pitch", Msg::CameraPitch { pitch_deg: deg as f32 }).map(|_| ())
+        let deg = if deg.is_finite() {
+            deg.clamp(l.camera_pitch_min_deg, l.camera_pitch_max_deg)
+        } else {
+            0.0
+        };
+        self.inner
+            .command(
+                "camera pitch",
+                Msg::CameraPitch {
+                    pitch_deg: deg as f32,
+                },
+            )
+            .map(|_| ())
     }
 
     pub fn beep(&self, freq_hz: u16, duration: Duration) -> Result<(), LinkError> {
         self.inner.check_link()?;
         let duration_ms = duration.as_millis().min(u16::MAX as u128) as u16;
-        self.inner.command("beep", Msg::Beep { freq_hz, duration_ms }).map(|_| ())
+        self.inner
+            .command(
+                "beep",
+                Msg::Beep {
+                    freq_hz,
+                    duration_ms,
+                },
+            )
+            .map(|_| ())
     }
 
     /// Brake now and abort any move. Tried even when the link looks lost.

@@ -48,12 +48,21 @@ impl Mecanum {
             -r / 4.0,        r / 4.0,       r / 4.0,       -r / 4.0,
             -r / (4.0 * k),  r / (4.0 * k), -r / (4.0 * k), r / (4.0 * k),
         );
-        Self { inverse, forward, max_wheel }
+        Self {
+            inverse,
+            forward,
+            max_wheel,
+        }
     }
 
     pub fn from_config(cfg: &CarConfig) -> Self {
         let g = &cfg.geometry;
-        Self::new(g.wheel_radius_m, g.wheel_separation_x_m, g.wheel_separation_y_m, cfg.limits.max_wheel_rad_s)
+        Self::new(
+            g.wheel_radius_m,
+            g.wheel_separation_x_m,
+            g.wheel_separation_y_m,
+            cfg.limits.max_wheel_rad_s,
+        )
     }
 
     /// Body twist → wheel speeds (no limits applied).
@@ -150,21 +159,30 @@ mod tests {
     #[test]
     fn pure_forward_spins_all_wheels_equally() {
         let w = kin().inverse(&Twist::new(0.5, 0.0, 0.0));
-        assert!((w - WheelSpeeds::new(10.0, 10.0, 10.0, 10.0)).amax() < 1e-12, "{w}");
+        assert!(
+            (w - WheelSpeeds::new(10.0, 10.0, 10.0, 10.0)).amax() < 1e-12,
+            "{w}"
+        );
     }
 
     #[test]
     fn pure_strafe_left_uses_the_x_pattern() {
         // Strafing left: front-left and rear-right backwards, the other two forwards.
         let w = kin().inverse(&Twist::new(0.0, 0.5, 0.0));
-        assert!((w - WheelSpeeds::new(-10.0, 10.0, 10.0, -10.0)).amax() < 1e-12, "{w}");
+        assert!(
+            (w - WheelSpeeds::new(-10.0, 10.0, 10.0, -10.0)).amax() < 1e-12,
+            "{w}"
+        );
     }
 
     #[test]
     fn pure_ccw_rotation_spins_left_back_right_forward() {
         // wz = 1 rad/s, k = 0.25, r = 0.05 -> 5 rad/s per wheel.
         let w = kin().inverse(&Twist::new(0.0, 0.0, 1.0));
-        assert!((w - WheelSpeeds::new(-5.0, 5.0, -5.0, 5.0)).amax() < 1e-12, "{w}");
+        assert!(
+            (w - WheelSpeeds::new(-5.0, 5.0, -5.0, 5.0)).amax() < 1e-12,
+            "{w}"
+        );
     }
 
     #[test]
@@ -219,12 +237,19 @@ mod tests {
         for _ in 0..1000 {
             p.integrate(&Twist::new(0.5, 0.0, 1.0), dt);
         }
-        assert!(p.x.abs() < 1e-9 && p.y.abs() < 1e-9 && p.yaw.abs() < 1e-9, "{p:?}");
+        assert!(
+            p.x.abs() < 1e-9 && p.y.abs() < 1e-9 && p.yaw.abs() < 1e-9,
+            "{p:?}"
+        );
     }
 
     #[test]
     fn integrate_straight_in_heading() {
-        let mut p = Pose2 { x: 0.0, y: 0.0, yaw: std::f64::consts::FRAC_PI_2 };
+        let mut p = Pose2 {
+            x: 0.0,
+            y: 0.0,
+            yaw: std::f64::consts::FRAC_PI_2,
+        };
         p.integrate(&Twist::new(1.0, 0.0, 0.0), 2.0);
         assert!((p.x).abs() < 1e-12 && (p.y - 2.0).abs() < 1e-12);
         p.integrate(&Twist::new(0.0, 1.0, 0.0), 1.0); // left of +y heading is -x

@@ -34,9 +34,14 @@ pub fn open_endpoint(
 ) -> std::io::Result<(Box<dyn Transport>, Option<MockCarServer>)> {
     Ok(match endpoint {
         Endpoint::Serial { path, baud } => (Box::new(SerialTransport::open(path, *baud)?), None),
-        Endpoint::Can { iface, node } => {
-            (Box::new(CanTransport::new(Box::new(SocketCanBus::open(iface)?), *node, Role::Host)), None)
-        }
+        Endpoint::Can { iface, node } => (
+            Box::new(CanTransport::new(
+                Box::new(SocketCanBus::open(iface)?),
+                *node,
+                Role::Host,
+            )),
+            None,
+        ),
         Endpoint::Mock => {
             let (host, car) = transport::mem::pair();
             let server = MockCarServer::spawn(Box::new(car), cfg.clone())?;

@@ -16,10 +16,13 @@ use crate::config::CarConfig;
 use crate::kinematics::{clamp_twist, wrap_angle, Mecanum, Pose2, Twist, WheelSpeeds};
 use crate::transport::serial::SerialTransport;
 use crate::transport::Transport;
-use serialport::SerialPort;
 use car_protocol::gate::{Admit, SeqGate, Watchdog, WatchdogState};
 use car_protocol::msg::{MoveStatus, NackReason};
-use car_protocol::{encode_frame, FaultFlags, Frame, FrameDecoder, Msg, Telemetry, MAX_ENCODED_LEN, PROTOCOL_VERSION};
+use car_protocol::{
+    encode_frame, FaultFlags, Frame, FrameDecoder, Msg, Telemetry, MAX_ENCODED_LEN,
+    PROTOCOL_VERSION,
+};
+use serialport::SerialPort;
 use std::io;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -32,9 +35,22 @@ pub const MOCK_FIRMWARE_VERSION: [u8; 3] = [0, 1, 0];
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Mode {
     Idle,
-    Twist { body: Twist, until_ms: u32 },
-    Translate { seq: u16, target_x: f64, target_y: f64, heading: f64 },
-    Rotate { seq: u16, total: f64, rotated: f64, heading_start: f64 },
+    Twist {
+        body: Twist,
+        until_ms: u32,
+    },
+    Translate {
+        seq: u16,
+        target_x: f64,
+        target_y: f64,
+        heading: f64,
+    },
+    Rotate {
+        seq: u16,
+        total: f64,
+        rotated: f64,
+        heading_start: f64,
+    },
 }
 
 /// A command the car executed (not a heartbeat, not a duplicate).
@@ -208,7 +224,13 @@ impl MockCar {
     fn handle(&mut self, Frame { seq, msg }: Frame) {
         if !msg.is_host_to_car() {
             // Not a valid command: does not feed the watchdog.
-            self.reply(seq, Msg::Nack { seq, reason: NackReason::WrongDirection });
+            self.reply(
+                seq,
+                Msg::Nack {
+                    seq,
+                    reason: NackReason::WrongDirection,
+                },
+            );
             return;
         }
         self.watchdog.feed(self.now_ms);
@@ -230,10 +252,22 @@ impl MockCar {
                     self.reply(seq, ack);
                 } else {
                     self.handshake_done = false;
-                    self.reply(seq, Msg::Nack { seq, reason: NackReason::VersionMismatch });
+                    self.reply(
+                        seq,
+                        Msg::Nack {
+                            seq,
+                            reason: NackReason::VersionMismatch,
+                        },
+                    );
                 }
             }
-            _ if !self.handshake_done => self.reply(seq, Msg::Nack { seq, reason: NackReason::VersionMismatch }),
+            _ if !self.handshake_done => self.reply(
+                seq,
+                Msg::Nack {
+                    seq,
+                    reason: NackReason::VersionMismatch,
+                },
+            ),
             cmd => match self.gate.admit(seq) {
                 Admit::Duplicate => {
                     self.events.duplicates += 1;
@@ -246,7 +280,11 @@ impl MockCar {
                 Admit::Execute => {
                     let reply = match self.execute(seq, cmd) {
                         Ok(()) => {
-                            self.log.push(Executed { seq, msg: cmd, at_ms: self.now_ms });
+                            self.log.push(Executed {
+                                seq,
+                                msg: cmd,
+                                at_ms: self.now_ms,
+                            });
                             Msg::Ack { seq }
                         }
                         Err(reason) => Msg::Nack { seq, reason },
@@ -279,7 +317,13 @@ impl MockCar {
     }
 
     fn execute(&mut self, seq: u16, cmd: Msg) -> Result<(), NackReason> {
-        let finite = |v: f32| if v.is_finite() { Ok(v as f64) } else { Err(NackReason::InvalidArgument) };
+        let finite = |v: f32| {
+            if v.is_finite() {
+                Ok(v as f64)
+            } else {
+                Err(NackReason::InvalidArgument)
+            }
+        };
         match cmd {
             Msg::Stop => {
                 self.end_move(MoveStatus::Aborted);
@@ -291,7 +335,10 @@ impl MockCar {
                 self.end_move(MoveStatus::Preempted);
                 let (body, clamped) = clamp_twist(&body, &self.cfg);
                 self.saturated = clamped;
-                self.mode = Mode::Twist { body, until_ms: self.now_ms.wrapping_add(t.duration_ms as u32) };
+                self.mode = Mode::Twist {
+                    body,
+                    until_ms: self.now_ms.wrapping_add(t.duration_ms as u32),
+                };
             }
             Msg::Translate { dx_m, dy_m } => {
                 let (dx, dy) = (finite(dx_m)?, finite(dy_m)?);
@@ -313,7 +360,12 @@ impl MockCar {
                     return Err(NackReason::InvalidArgument);
                 }
                 self.end_move(MoveStatus::Preempted);
-                self.mode = Mode::Rotate { seq, total: deg.to_radians(), rotated: 0.0, heading_start: self.pose.yaw };
+                self.mode = Mode::Rotate {
+                    seq,
+                    total: deg.to_radians(),
+                    rotated: 0.0,
+                    heading_start: self.pose.yaw,
+                };
             }
             Msg::CameraPitch { pitch_deg } => {
                 let p = finite(pitch_deg)?;
@@ -346,7 +398,12 @@ impl MockCar {
                     body
                 }
             }
-            Mode::Translate { target_x, target_y, heading, .. } => {
+            Mode::Translate {
+                target_x,
+                target_y,
+                heading,
+                ..
+            } => {
                 let (ex, ey) = (target_x - self.pose.x, target_y - self.pose.y);
                 let d = ex.hypot(ey);
                 if d < m.translate_tolerance_m {
@@ -354,7 +411,10 @@ impl MockCar {
                     return Twist::zeros();
                 }
                 // Trapezoid-like profile: cruise, then v = sqrt(2 a d), then a P-term at the end.
-                let v = m.translate_speed_m_s.min((2.0 * m.translate_accel_m_s2 * d).sqrt()).min(TRANSLATE_KP * d);
+                let v = m
+                    .translate_speed_m_s
+                    .min((2.0 * m.translate_accel_m_s2 * d).sqrt())
+                    .min(TRANSLATE_KP * d);
                 let (s, c) = self.pose.yaw.sin_cos();
                 let (bx, by) = (c * ex + s * ey, -s * ex + c * ey); // world error in the body frame
                 let wz = HEADING_KP * wrap_angle(heading - self.pose.yaw);
@@ -368,7 +428,9 @@ impl MockCar {
                 }
                 let wmax = m.rotate_speed_deg_s.to_radians();
                 let a = m.rotate_accel_deg_s2.to_radians();
-                let w = wmax.min((2.0 * a * rem.abs()).sqrt()).min(ROTATE_KP * rem.abs());
+                let w = wmax
+                    .min((2.0 * a * rem.abs()).sqrt())
+                    .min(ROTATE_KP * rem.abs());
                 Twist::new(0.0, 0.0, w * rem.signum())
             }
         }
@@ -385,9 +447,10 @@ impl MockCar {
                 self.end_move(MoveStatus::Aborted);
                 self.mode = Mode::Idle;
                 self.brake();
-                self.events
-                    .watchdog_trips
-                    .push(WatchdogTrip { last_feed_ms: self.watchdog.last_feed_ms().unwrap_or(0), trip_ms: now_ms });
+                self.events.watchdog_trips.push(WatchdogTrip {
+                    last_feed_ms: self.watchdog.last_feed_ms().unwrap_or(0),
+                    trip_ms: now_ms,
+                });
             }
             WatchdogState::Tripped => {
                 self.mode = Mode::Idle;
@@ -418,7 +481,10 @@ impl MockCar {
         }
         let twist = self.kin.forward(&self.wheels);
         self.pose.integrate(&twist, dt);
-        if let Mode::Rotate { ref mut rotated, .. } = self.mode {
+        if let Mode::Rotate {
+            ref mut rotated, ..
+        } = self.mode
+        {
             *rotated += twist[2] * dt;
         }
         // Camera pitch servo, rate-limited.
@@ -464,7 +530,12 @@ impl MockCar {
         };
         Telemetry {
             time_ms: self.now_ms,
-            wheel_rad_s: [self.wheels[0] as f32, self.wheels[1] as f32, self.wheels[2] as f32, self.wheels[3] as f32],
+            wheel_rad_s: [
+                self.wheels[0] as f32,
+                self.wheels[1] as f32,
+                self.wheels[2] as f32,
+                self.wheels[3] as f32,
+            ],
             x_m: self.pose.x as f32,
             y_m: self.pose.y as f32,
             yaw_rad: self.pose.yaw as f32,
@@ -507,44 +578,56 @@ impl MockCarServer {
         let boot = Instant::now();
         let trip_wall = Arc::new(Mutex::new(Vec::new()));
         let thread = {
-            let (car, stop, mute, trip_wall) = (car.clone(), stop.clone(), mute.clone(), trip_wall.clone());
-            std::thread::Builder::new().name("mock-car".into()).spawn(move || {
-                let period = car.lock().unwrap().config().control_period();
-                let ms = |t: Instant| t.duration_since(boot).as_millis() as u32;
-                let mut next_tick = boot + period;
-                let mut buf = [0u8; 512];
-                let mut out = Vec::with_capacity(4096);
-                while !stop.load(Ordering::Relaxed) {
-                    let now = Instant::now();
-                    {
-                        let mut c = car.lock().unwrap();
-                        // Catch up if the thread was descheduled: simulated time follows wall time.
-                        while next_tick <= now {
-                            let trips = c.events().watchdog_trips.len();
-                            c.tick(ms(next_tick));
-                            if c.events().watchdog_trips.len() > trips {
-                                trip_wall.lock().unwrap().push(Instant::now());
+            let (car, stop, mute, trip_wall) =
+                (car.clone(), stop.clone(), mute.clone(), trip_wall.clone());
+            std::thread::Builder::new()
+                .name("mock-car".into())
+                .spawn(move || {
+                    let period = car.lock().unwrap().config().control_period();
+                    let ms = |t: Instant| t.duration_since(boot).as_millis() as u32;
+                    let mut next_tick = boot + period;
+                    let mut buf = [0u8; 512];
+                    let mut out = Vec::with_capacity(4096);
+                    while !stop.load(Ordering::Relaxed) {
+                        let now = Instant::now();
+                        {
+                            let mut c = car.lock().unwrap();
+                            // Catch up if the thread was descheduled: simulated time follows wall time.
+                            while next_tick <= now {
+                                let trips = c.events().watchdog_trips.len();
+                                c.tick(ms(next_tick));
+                                if c.events().watchdog_trips.len() > trips {
+                                    trip_wall.lock().unwrap().push(Instant::now());
+                                }
+                                next_tick += period;
                             }
-                            next_tick += period;
+                            std::mem::swap(c.outbox(), &mut out);
                         }
-                        std::mem::swap(c.outbox(), &mut out);
+                        if !out.is_empty() && !mute.load(Ordering::Relaxed) {
+                            // A host that went away is not the car's problem: keep simulating.
+                            let _ = tx.send(&out);
+                        }
+                        out.clear();
+                        let wait = next_tick.saturating_duration_since(Instant::now());
+                        match rx.recv(&mut buf, wait) {
+                            Ok(0) => {}
+                            Ok(_) if mute.load(Ordering::Relaxed) => {}
+                            Ok(n) => car.lock().unwrap().on_bytes(&buf[..n], ms(Instant::now())),
+                            Err(_) => std::thread::sleep(wait),
+                        }
                     }
-                    if !out.is_empty() && !mute.load(Ordering::Relaxed) {
-                        // A host that went away is not the car's problem: keep simulating.
-                        let _ = tx.send(&out);
-                    }
-                    out.clear();
-                    let wait = next_tick.saturating_duration_since(Instant::now());
-                    match rx.recv(&mut buf, wait) {
-                        Ok(0) => {}
-                        Ok(_) if mute.load(Ordering::Relaxed) => {}
-                        Ok(n) => car.lock().unwrap().on_bytes(&buf[..n], ms(Instant::now())),
-                        Err(_) => std::thread::sleep(wait),
-                    }
-                }
-            })?
+                })?
         };
-        Ok(Self { car, stop, mute, boot, trip_wall, thread: Some(thread), _pty_slave: None, tty_path: None })
+        Ok(Self {
+            car,
+            stop,
+            mute,
+            boot,
+            trip_wall,
+            thread: Some(thread),
+            _pty_slave: None,
+            tty_path: None,
+        })
     }
 
     /// Serve on a fresh PTY pair; a host opens [`MockCarServer::tty_path`] with `serialport`.
@@ -613,8 +696,14 @@ mod tests {
 
     impl Sim {
         fn new() -> Self {
-            let mut s = Sim { car: MockCar::new(CarConfig::embedded_default()), t: 0, seq: 0 };
-            s.send(Msg::Hello { version: PROTOCOL_VERSION });
+            let mut s = Sim {
+                car: MockCar::new(CarConfig::embedded_default()),
+                t: 0,
+                seq: 0,
+            };
+            s.send(Msg::Hello {
+                version: PROTOCOL_VERSION,
+            });
             s
         }
         fn send_seq(&mut self, seq: u16, msg: Msg) -> Vec<Frame> {
@@ -639,7 +728,7 @@ mod tests {
             let mut out = Vec::new();
             for _ in 0..ms / 10 {
                 self.t += 10;
-                if heartbeats && self.t % 100 == 0 {
+                if heartbeats && self.t.is_multiple_of(100) {
                     out.extend(self.send_seq(0, Msg::Heartbeat));
                 }
                 self.car.tick(self.t);
@@ -652,12 +741,22 @@ mod tests {
     #[test]
     fn translate_reaches_target_and_reports_done() {
         let mut s = Sim::new();
-        let r = s.send(Msg::Translate { dx_m: 0.1, dy_m: 0.0 });
+        let r = s.send(Msg::Translate {
+            dx_m: 0.1,
+            dy_m: 0.0,
+        });
         assert_eq!(r[0].msg, Msg::Ack { seq: 2 });
         let out = s.run(3000, true);
-        assert!(out.iter().any(|f| f.msg == Msg::MoveDone { seq: 2, status: MoveStatus::Completed }));
+        assert!(out.iter().any(|f| f.msg
+            == Msg::MoveDone {
+                seq: 2,
+                status: MoveStatus::Completed
+            }));
         let p = s.car.pose();
-        assert!((p.x - 0.1).abs() < 0.002 && p.y.abs() < 0.001 && p.yaw.abs() < 0.005, "{p:?}");
+        assert!(
+            (p.x - 0.1).abs() < 0.002 && p.y.abs() < 0.001 && p.yaw.abs() < 0.005,
+            "{p:?}"
+        );
     }
 
     #[test]
@@ -665,15 +764,37 @@ mod tests {
         let mut s = Sim::new();
         s.send(Msg::Rotate { yaw_deg: -90.0 });
         let out = s.run(4000, true);
-        assert!(out.iter().any(|f| matches!(f.msg, Msg::MoveDone { status: MoveStatus::Completed, .. })));
-        assert!((s.car.pose().yaw.to_degrees() + 90.0).abs() < 0.5, "{:?}", s.car.pose());
+        assert!(out.iter().any(|f| matches!(
+            f.msg,
+            Msg::MoveDone {
+                status: MoveStatus::Completed,
+                ..
+            }
+        )));
+        assert!(
+            (s.car.pose().yaw.to_degrees() + 90.0).abs() < 0.5,
+            "{:?}",
+            s.car.pose()
+        );
     }
 
     #[test]
     fn duplicate_is_acked_not_executed() {
         let mut s = Sim::new();
-        s.send_seq(10, Msg::Beep { freq_hz: 440, duration_ms: 100 });
-        let r = s.send_seq(10, Msg::Beep { freq_hz: 440, duration_ms: 100 });
+        s.send_seq(
+            10,
+            Msg::Beep {
+                freq_hz: 440,
+                duration_ms: 100,
+            },
+        );
+        let r = s.send_seq(
+            10,
+            Msg::Beep {
+                freq_hz: 440,
+                duration_ms: 100,
+            },
+        );
         assert_eq!(r[0].msg, Msg::Ack { seq: 10 });
         assert_eq!(s.car.events().beeps, 1);
         assert_eq!(s.car.events().duplicates, 1);
@@ -682,9 +803,24 @@ mod tests {
     #[test]
     fn retransmitted_invalid_command_is_nacked_again() {
         let mut s = Sim::new();
-        let bad = Msg::Translate { dx_m: f32::NAN, dy_m: 0.0 };
-        assert_eq!(s.send_seq(5, bad)[0].msg, Msg::Nack { seq: 5, reason: NackReason::InvalidArgument });
-        assert_eq!(s.send_seq(5, bad)[0].msg, Msg::Nack { seq: 5, reason: NackReason::InvalidArgument });
+        let bad = Msg::Translate {
+            dx_m: f32::NAN,
+            dy_m: 0.0,
+        };
+        assert_eq!(
+            s.send_seq(5, bad)[0].msg,
+            Msg::Nack {
+                seq: 5,
+                reason: NackReason::InvalidArgument
+            }
+        );
+        assert_eq!(
+            s.send_seq(5, bad)[0].msg,
+            Msg::Nack {
+                seq: 5,
+                reason: NackReason::InvalidArgument
+            }
+        );
         assert!(s.car.executed().is_empty());
     }
 
@@ -697,13 +833,24 @@ mod tests {
         let mut d = FrameDecoder::new();
         let mut got = Vec::new();
         d.feed(car.outbox(), |r| got.push(r.unwrap().msg));
-        assert_eq!(got, vec![Msg::Nack { seq: 1, reason: NackReason::VersionMismatch }]);
+        assert_eq!(
+            got,
+            vec![Msg::Nack {
+                seq: 1,
+                reason: NackReason::VersionMismatch
+            }]
+        );
     }
 
     #[test]
     fn watchdog_brakes_within_timeout_plus_one_period() {
         let mut s = Sim::new();
-        s.send(Msg::Twist(car_protocol::Twist { vx: 0.3, vy: 0.0, wz: 0.0, duration_ms: 10_000 }));
+        s.send(Msg::Twist(car_protocol::Twist {
+            vx: 0.3,
+            vy: 0.0,
+            wz: 0.0,
+            duration_ms: 10_000,
+        }));
         let last_feed = s.t;
         s.run(200, false);
         assert!(s.car.wheels().amax() > 1.0, "moving");
@@ -719,7 +866,12 @@ mod tests {
     #[test]
     fn twist_is_clamped_on_the_car() {
         let mut s = Sim::new();
-        s.send(Msg::Twist(car_protocol::Twist { vx: 5.0, vy: 0.0, wz: 0.0, duration_ms: 2000 }));
+        s.send(Msg::Twist(car_protocol::Twist {
+            vx: 5.0,
+            vy: 0.0,
+            wz: 0.0,
+            duration_ms: 2000,
+        }));
         s.run(1000, true);
         let v = s.car.kin.forward(&s.car.wheels());
         assert!(v[0] <= 0.5 + 1e-6 && v[0] > 0.45, "{v}");
@@ -729,12 +881,21 @@ mod tests {
     #[test]
     fn heartbeats_keep_a_long_twist_alive_then_it_ends() {
         let mut s = Sim::new();
-        s.send(Msg::Twist(car_protocol::Twist { vx: 0.2, vy: 0.0, wz: 0.0, duration_ms: 1000 }));
+        s.send(Msg::Twist(car_protocol::Twist {
+            vx: 0.2,
+            vy: 0.0,
+            wz: 0.0,
+            duration_ms: 1000,
+        }));
         s.run(900, true);
         assert!(s.car.events().watchdog_trips.is_empty());
         assert!(s.car.wheels().amax() > 1.0);
         s.run(600, true);
-        assert_eq!(s.car.wheels().amax(), 0.0, "twist expired and the motors settled");
+        assert_eq!(
+            s.car.wheels().amax(),
+            0.0,
+            "twist expired and the motors settled"
+        );
         assert!((s.car.pose().x - 0.2).abs() < 0.02, "{:?}", s.car.pose());
     }
 
@@ -743,7 +904,11 @@ mod tests {
         let mut s = Sim::new();
         s.send(Msg::CameraPitch { pitch_deg: 80.0 });
         s.run(100, true);
-        assert!((s.car.camera_pitch_deg() - 9.0).abs() < 1e-9, "{}", s.car.camera_pitch_deg());
+        assert!(
+            (s.car.camera_pitch_deg() - 9.0).abs() < 1e-9,
+            "{}",
+            s.car.camera_pitch_deg()
+        );
         s.run(1000, true);
         assert!((s.car.camera_pitch_deg() - 30.0).abs() < 1e-9);
         assert!(s.car.telemetry().faults & FaultFlags::PITCH_LIMIT != 0);

@@ -35,42 +35,79 @@ fn killing_the_host_mid_motion_stops_the_wheels_within_timeout_plus_one_period()
     let cfg = CarConfig::embedded_default();
     let bound_ms = cfg.safety.watchdog_timeout_ms + cfg.safety.control_period_ms;
     let server = MockCarServer::spawn_pty(cfg).unwrap();
-    let mut host = spawn_host(server.tty_path().unwrap(), &["twist", "--vx", "0.3", "--duration-ms", "20000"]);
+    let mut host = spawn_host(
+        server.tty_path().unwrap(),
+        &["twist", "--vx", "0.3", "--duration-ms", "20000"],
+    );
     // Moving, with the host's heartbeats keeping the watchdog fed for a while.
-    wait_for("car moving", Duration::from_secs(5), || (server.car().wheels().amax() > 5.0).then_some(()));
+    wait_for("car moving", Duration::from_secs(5), || {
+        (server.car().wheels().amax() > 5.0).then_some(())
+    });
     std::thread::sleep(Duration::from_millis(350));
-    assert!(server.car().events().watchdog_trips.is_empty(), "heartbeats keep the watchdog fed");
+    assert!(
+        server.car().events().watchdog_trips.is_empty(),
+        "heartbeats keep the watchdog fed"
+    );
     assert!(server.car().events().heartbeats >= 3);
 
     let killed_at = Instant::now();
     host.kill().expect("SIGKILL the host"); // no chance to send Stop
     host.wait().unwrap();
 
-    let trip_wall = wait_for("watchdog trip", Duration::from_secs(2), || server.watchdog_trip_instants().first().copied());
+    let trip_wall = wait_for("watchdog trip", Duration::from_secs(2), || {
+        server.watchdog_trip_instants().first().copied()
+    });
     let car = server.car();
     let trip = car.events().watchdog_trips[0];
     let wall_ms = trip_wall.duration_since(killed_at).as_secs_f64() * 1e3;
     let car_ms = trip.trip_ms as f64 - server.car_ms(killed_at) as f64;
     eprintln!("kill -> wheels stopped: {wall_ms:.1} ms wall clock, {car_ms} ms car clock (bound {bound_ms} ms)");
-    assert!(wall_ms <= bound_ms as f64, "wheels stopped {wall_ms:.1} ms after the kill (> {bound_ms} ms)");
+    assert!(
+        wall_ms <= bound_ms as f64,
+        "wheels stopped {wall_ms:.1} ms after the kill (> {bound_ms} ms)"
+    );
     assert!(trip.trip_ms - trip.last_feed_ms <= bound_ms, "{trip:?}");
-    assert_eq!(car.wheels_zero_since_ms(), Some(trip.trip_ms), "braked at the tripping tick");
+    assert_eq!(
+        car.wheels_zero_since_ms(),
+        Some(trip.trip_ms),
+        "braked at the tripping tick"
+    );
     assert_eq!(car.wheels().amax(), 0.0);
-    assert!(!car.executed().iter().any(|e| e.msg == Msg::Stop), "the host never got to send Stop");
+    assert!(
+        !car.executed().iter().any(|e| e.msg == Msg::Stop),
+        "the host never got to send Stop"
+    );
 }
 
 #[test]
 fn ctrl_c_on_the_host_sends_stop_before_the_watchdog_would() {
     let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
-    let mut host = spawn_host(server.tty_path().unwrap(), &["twist", "--vx", "0.3", "--duration-ms", "20000"]);
-    wait_for("car moving", Duration::from_secs(5), || (server.car().wheels().amax() > 5.0).then_some(()));
-    let status = Command::new("kill").args(["-INT", &host.id().to_string()]).status().unwrap();
+    let mut host = spawn_host(
+        server.tty_path().unwrap(),
+        &["twist", "--vx", "0.3", "--duration-ms", "20000"],
+    );
+    wait_for("car moving", Duration::from_secs(5), || {
+        (server.car().wheels().amax() > 5.0).then_some(())
+    });
+    let status = Command::new("kill")
+        .args(["-INT", &host.id().to_string()])
+        .status()
+        .unwrap();
     assert!(status.success());
-    let exit = wait_for("host exit", Duration::from_secs(5), || host.try_wait().unwrap());
+    let exit = wait_for("host exit", Duration::from_secs(5), || {
+        host.try_wait().unwrap()
+    });
     assert!(!exit.success(), "interrupted run exits non-zero");
     let car = server.car();
-    assert_eq!(car.executed().last().map(|e| e.msg), Some(Msg::Stop), "Stop sent on Ctrl+C");
-    assert!(car.events().watchdog_trips.is_empty(), "stopped by the host, not by the watchdog");
+    assert_eq!(
+        car.executed().last().map(|e| e.msg),
+        Some(Msg::Stop),
+        "Stop sent on Ctrl+C"
+    );
+    assert!(
+        car.events().watchdog_trips.is_empty(),
+        "stopped by the host, not by the watchdog"
+    );
     assert_eq!(car.wheels().amax(), 0.0);
 }
 
@@ -82,11 +119,16 @@ fn mock_car_binary_serves_a_tty_that_a_host_opens_by_path() {
         .spawn()
         .unwrap();
     let mut line = String::new();
-    BufReader::new(mock.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(mock.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     let path = line.trim();
     assert!(path.starts_with("/dev/pts/"), "mock-car printed {line:?}");
-    let link = CarLink::connect(Box::new(SerialTransport::open(path, 115_200).unwrap()), CarConfig::embedded_default())
-        .expect("handshake with the mock-car process");
+    let link = CarLink::connect(
+        Box::new(SerialTransport::open(path, 115_200).unwrap()),
+        CarConfig::embedded_default(),
+    )
+    .expect("handshake with the mock-car process");
     link.translate(0.05, 0.0).unwrap();
     let t = link.wait_telemetry(Duration::from_secs(1)).unwrap();
     assert!((t.x_m - 0.05).abs() < 0.005, "{t:?}");
@@ -97,7 +139,10 @@ fn mock_car_binary_serves_a_tty_that_a_host_opens_by_path() {
 
 #[test]
 fn bad_cli_input_gets_a_clear_error() {
-    let out = Command::new(env!("CARGO_BIN_EXE_car")).args(["--link", "tcp:1.2.3.4", "info"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_car"))
+        .args(["--link", "tcp:1.2.3.4", "info"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("expected serial:PATH"), "{err}");
@@ -110,7 +155,10 @@ fn bad_cli_input_gets_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/nonexistent/car.toml"), "{err}");
 
-    let out = Command::new(env!("CARGO_BIN_EXE_car")).args(["--link", "serial:/dev/does-not-exist", "info"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_car"))
+        .args(["--link", "serial:/dev/does-not-exist", "info"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/dev/does-not-exist"), "{err}");

@@ -19,24 +19,42 @@ fn bits(m: &Msg) -> Vec<u8> {
 }
 
 fn drive_and_audit(host_end: Box<dyn Transport>, server: &MockCarServer) -> CarLink {
-    let link = CarLink::connect(host_end, CarConfig::embedded_default()).expect("handshake through faults");
+    let link = CarLink::connect(host_end, CarConfig::embedded_default())
+        .expect("handshake through faults");
     link.record_sent();
+    let trips = || server.car().events().watchdog_trips.clone();
     for _ in 0..10 {
-        link.translate(0.1, 0.0).expect("translate step");
+        link.translate(0.1, 0.0)
+            .unwrap_or_else(|e| panic!("translate step: {e}; watchdog trips {:?}", trips()));
     }
-    link.rotate(90.0).expect("rotate");
+    link.rotate(90.0)
+        .unwrap_or_else(|e| panic!("rotate: {e}; watchdog trips {:?}", trips()));
     link.camera_pitch(-10.0).unwrap();
     link.beep(440, Duration::from_millis(50)).unwrap();
     for i in 0..10 {
-        link.twist(0.0, 0.0, if i % 2 == 0 { 0.5 } else { -0.5 }, Duration::from_millis(20)).unwrap();
+        link.twist(
+            0.0,
+            0.0,
+            if i % 2 == 0 { 0.5 } else { -0.5 },
+            Duration::from_millis(20),
+        )
+        .unwrap();
     }
-    wait_for("wheels at rest", Duration::from_secs(3), || server.car().wheels_zero_since_ms());
+    wait_for("wheels at rest", Duration::from_secs(3), || {
+        server.car().wheels_zero_since_ms()
+    });
 
     let sent: HashMap<u16, Vec<u8>> = link.sent_log().iter().map(|(s, m)| (*s, bits(m))).collect();
     let car = server.car();
     let executed = car.executed();
-    let wrong: Vec<_> = executed.iter().filter(|e| sent.get(&e.seq) != Some(&bits(&e.msg))).collect();
-    assert!(wrong.is_empty(), "executed but not what the host sent: {wrong:?}");
+    let wrong: Vec<_> = executed
+        .iter()
+        .filter(|e| sent.get(&e.seq) != Some(&bits(&e.msg)))
+        .collect();
+    assert!(
+        wrong.is_empty(),
+        "executed but not what the host sent: {wrong:?}"
+    );
     // Exactly once each: all 23 commands after the handshake, none twice.
     let mut seqs: Vec<u16> = executed.iter().map(|e| e.seq).collect();
     assert_eq!(seqs.len(), 23, "executed {seqs:?}");
@@ -57,9 +75,15 @@ fn one_percent_byte_errors_never_execute_a_corrupted_command() {
     let link = drive_and_audit(Box::new(faulty), &server);
     let rejected_by_car = server.car().events().frames_rejected;
     let stats = link.stats();
-    assert!(faults.flipped() > 0 && faults.dropped() > 0, "the injector did inject");
+    assert!(
+        faults.flipped() > 0 && faults.dropped() > 0,
+        "the injector did inject"
+    );
     assert!(rejected_by_car > 0, "the car rejected corrupted frames");
-    assert!(stats.frames_rejected > 0, "the host rejected corrupted frames");
+    assert!(
+        stats.frames_rejected > 0,
+        "the host rejected corrupted frames"
+    );
     assert!(stats.retransmits > 0, "motion completed through retries");
     eprintln!(
         "bytes {} flipped {} dropped {}; car rejected {rejected_by_car}; host rejected {}, retransmits {}",

@@ -23,9 +23,15 @@ fn one_metre_in_tenth_steps_then_quarter_turn_over_pty() {
     }
     link.rotate(90.0).expect("rotate");
     // Let the wheels settle, then check the mock's odometry against the target.
-    wait_for("wheels at rest", Duration::from_secs(2), || server.car().wheels_zero_since_ms());
+    wait_for("wheels at rest", Duration::from_secs(2), || {
+        server.car().wheels_zero_since_ms()
+    });
     let (dpos, dyaw) = pose_error(&server.car(), 1.0, 0.0, 90.0);
-    assert!(dpos <= 0.02, "position error {dpos:.4} m > 2 cm, pose {:?}", server.car().pose());
+    assert!(
+        dpos <= 0.02,
+        "position error {dpos:.4} m > 2 cm, pose {:?}",
+        server.car().pose()
+    );
     assert!(dyaw <= 2.0, "yaw error {dyaw:.3} deg > 2 deg");
     // The host's view (telemetry) agrees with the car.
     let t = link.wait_telemetry(Duration::from_secs(1)).unwrap();
@@ -35,7 +41,11 @@ fn one_metre_in_tenth_steps_then_quarter_turn_over_pty() {
     let executed: Vec<_> = server.car().executed().iter().map(|e| e.msg).collect();
     assert_eq!(executed.len(), 11);
     link.shutdown().unwrap();
-    assert_eq!(server.car().executed().last().unwrap().msg, car_protocol::Msg::Stop, "stop on shutdown");
+    assert_eq!(
+        server.car().executed().last().unwrap().msg,
+        car_protocol::Msg::Stop,
+        "stop on shutdown"
+    );
 }
 
 #[test]
@@ -43,20 +53,26 @@ fn host_reports_link_loss_and_the_car_stops() {
     let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
     let link = connect(&server);
     link.twist(0.2, 0.0, 0.0, Duration::from_secs(10)).unwrap();
-    wait_for("car moving", Duration::from_secs(1), || (server.car().wheels().amax() > 1.0).then_some(()));
+    wait_for("car moving", Duration::from_secs(1), || {
+        (server.car().wheels().amax() > 1.0).then_some(())
+    });
     server.set_muted(true); // the cable is cut: nothing gets through either way
-    let lost = wait_for("host to report link loss", Duration::from_secs(2), || {
+    wait_for("host to report link loss", Duration::from_secs(2), || {
         (link.status() == LinkStatus::Lost).then_some(())
     });
-    let _ = lost;
     assert!(link.stats().link_losses >= 1);
     // Commands now fail fast with the reason instead of hanging.
-    assert!(matches!(link.translate(0.1, 0.0), Err(LinkError::LinkLost { .. })));
+    assert!(matches!(
+        link.translate(0.1, 0.0),
+        Err(LinkError::LinkLost { .. })
+    ));
     // The car, hearing nothing, braked by itself.
     assert_eq!(server.car().events().watchdog_trips.len(), 1);
     assert_eq!(server.car().wheels().amax(), 0.0);
     // The link comes back when the cable does.
     server.set_muted(false);
-    wait_for("link restored", Duration::from_secs(2), || (link.status() == LinkStatus::Up).then_some(()));
+    wait_for("link restored", Duration::from_secs(2), || {
+        (link.status() == LinkStatus::Up).then_some(())
+    });
     link.translate(0.05, 0.0).expect("commands work again");
 }

@@ -119,7 +119,16 @@ impl Default for FrameDecoder {
 
 impl FrameDecoder {
     pub const fn new() -> Self {
-        Self { buf: [0; MAX_ENCODED_LEN], len: 0, overflowed: false, stats: DecoderStats { frames: 0, rejected: 0, bytes: 0 } }
+        Self {
+            buf: [0; MAX_ENCODED_LEN],
+            len: 0,
+            overflowed: false,
+            stats: DecoderStats {
+                frames: 0,
+                rejected: 0,
+                bytes: 0,
+            },
+        }
     }
 
     /// Counters since creation.

@@ -75,7 +75,11 @@ pub struct Watchdog {
 
 impl Watchdog {
     pub const fn new(timeout_ms: u32) -> Self {
-        Self { timeout_ms, last_feed_ms: None, tripped: false }
+        Self {
+            timeout_ms,
+            last_feed_ms: None,
+            tripped: false,
+        }
     }
 
     pub fn timeout_ms(&self) -> u32 {
@@ -90,7 +94,9 @@ impl Watchdog {
 
     /// Evaluate at a control tick.
     pub fn check(&mut self, now_ms: u32) -> WatchdogState {
-        let Some(last) = self.last_feed_ms else { return WatchdogState::Ok };
+        let Some(last) = self.last_feed_ms else {
+            return WatchdogState::Ok;
+        };
         if self.tripped {
             return WatchdogState::Tripped;
         }

@@ -22,8 +22,10 @@ pub mod frame;
 pub mod gate;
 pub mod msg;
 
-pub use frame::{decode_frame, encode_frame, DecodeError, Frame, FrameDecoder, MAX_ENCODED_LEN, MAX_RAW_LEN};
-pub use msg::{MoveStatus, NackReason, Msg, Telemetry, Twist, FaultFlags};
+pub use frame::{
+    decode_frame, encode_frame, DecodeError, Frame, FrameDecoder, MAX_ENCODED_LEN, MAX_RAW_LEN,
+};
+pub use msg::{FaultFlags, MoveStatus, Msg, NackReason, Telemetry, Twist};
 
 /// Protocol version sent in the handshake. Bump on any incompatible layout change.
 pub const PROTOCOL_VERSION: u16 = 1;

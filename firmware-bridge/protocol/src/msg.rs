@@ -130,7 +130,12 @@ pub enum Msg {
     Beep { freq_hz: u16, duration_ms: u16 },
     // ---- car → host ----
     /// Handshake answer: protocol version, firmware version, watchdog timeout, max frame size.
-    HelloAck { version: u16, firmware: [u8; 3], watchdog_ms: u16, max_frame: u16 },
+    HelloAck {
+        version: u16,
+        firmware: [u8; 3],
+        watchdog_ms: u16,
+        max_frame: u16,
+    },
     /// The command with this sequence number was accepted (or was a duplicate of one that was).
     Ack { seq: u16 },
     /// The command with this sequence number was refused.
@@ -263,9 +268,16 @@ impl Reader<'_> {
 pub enum PayloadError {
     UnknownId(u8),
     /// Payload length differs from the id's fixed length.
-    Length { id: u8, expected: usize, got: usize },
+    Length {
+        id: u8,
+        expected: usize,
+        got: usize,
+    },
     /// An enum field holds a value with no meaning.
-    BadEnum { id: u8, value: u8 },
+    BadEnum {
+        id: u8,
+        value: u8,
+    },
 }
 
 impl Msg {
@@ -296,7 +308,14 @@ impl Msg {
     /// `true` for commands that start or change motion (these feed the motion state machine;
     /// heartbeats and handshakes only feed the watchdog).
     pub const fn is_motion(&self) -> bool {
-        matches!(self, Msg::Stop | Msg::Twist(_) | Msg::Translate { .. } | Msg::Rotate { .. } | Msg::CameraPitch { .. })
+        matches!(
+            self,
+            Msg::Stop
+                | Msg::Twist(_)
+                | Msg::Translate { .. }
+                | Msg::Rotate { .. }
+                | Msg::CameraPitch { .. }
+        )
     }
 
     /// Write the payload into `out` (at least [`MAX_PAYLOAD_LEN`] bytes); returns its length.
@@ -317,11 +336,19 @@ impl Msg {
             }
             Msg::Rotate { yaw_deg } => w.f32(yaw_deg),
             Msg::CameraPitch { pitch_deg } => w.f32(pitch_deg),
-            Msg::Beep { freq_hz, duration_ms } => {
+            Msg::Beep {
+                freq_hz,
+                duration_ms,
+            } => {
                 w.u16(freq_hz);
                 w.u16(duration_ms);
             }
-            Msg::HelloAck { version, firmware, watchdog_ms, max_frame } => {
+            Msg::HelloAck {
+                version,
+                firmware,
+                watchdog_ms,
+                max_frame,
+            } => {
                 w.u16(version);
                 w.bytes(&firmware);
                 w.u16(watchdog_ms);
@@ -360,24 +387,50 @@ impl Msg {
     pub fn read_payload(msg_id: u8, payload: &[u8]) -> Result<Msg, PayloadError> {
         let expected = payload_len(msg_id).ok_or(PayloadError::UnknownId(msg_id))?;
         if payload.len() != expected {
-            return Err(PayloadError::Length { id: msg_id, expected, got: payload.len() });
+            return Err(PayloadError::Length {
+                id: msg_id,
+                expected,
+                got: payload.len(),
+            });
         }
-        let mut r = Reader { buf: payload, pos: 0 };
+        let mut r = Reader {
+            buf: payload,
+            pos: 0,
+        };
         let msg = match msg_id {
             id::HELLO => Msg::Hello { version: r.u16() },
             id::HEARTBEAT => Msg::Heartbeat,
             id::STOP => Msg::Stop,
-            id::TWIST => Msg::Twist(Twist { vx: r.f32(), vy: r.f32(), wz: r.f32(), duration_ms: r.u16() }),
-            id::TRANSLATE => Msg::Translate { dx_m: r.f32(), dy_m: r.f32() },
+            id::TWIST => Msg::Twist(Twist {
+                vx: r.f32(),
+                vy: r.f32(),
+                wz: r.f32(),
+                duration_ms: r.u16(),
+            }),
+            id::TRANSLATE => Msg::Translate {
+                dx_m: r.f32(),
+                dy_m: r.f32(),
+            },
             id::ROTATE => Msg::Rotate { yaw_deg: r.f32() },
             id::CAMERA_PITCH => Msg::CameraPitch { pitch_deg: r.f32() },
-            id::BEEP => Msg::Beep { freq_hz: r.u16(), duration_ms: r.u16() },
-            id::HELLO_ACK => Msg::HelloAck { version: r.u16(), firmware: r.take(), watchdog_ms: r.u16(), max_frame: r.u16() },
+            id::BEEP => Msg::Beep {
+                freq_hz: r.u16(),
+                duration_ms: r.u16(),
+            },
+            id::HELLO_ACK => Msg::HelloAck {
+                version: r.u16(),
+                firmware: r.take(),
+                watchdog_ms: r.u16(),
+                max_frame: r.u16(),
+            },
             id::ACK => Msg::Ack { seq: r.u16() },
             id::NACK => {
                 let seq = r.u16();
                 let v = r.u8();
-                let reason = NackReason::from_u8(v).ok_or(PayloadError::BadEnum { id: msg_id, value: v })?;
+                let reason = NackReason::from_u8(v).ok_or(PayloadError::BadEnum {
+                    id: msg_id,
+                    value: v,
+                })?;
                 Msg::Nack { seq, reason }
             }
             id::TELEMETRY => Msg::Telemetry(Telemetry {
@@ -396,7 +449,10 @@ impl Msg {
             id::MOVE_DONE => {
                 let seq = r.u16();
                 let v = r.u8();
-                let status = MoveStatus::from_u8(v).ok_or(PayloadError::BadEnum { id: msg_id, value: v })?;
+                let status = MoveStatus::from_u8(v).ok_or(PayloadError::BadEnum {
+                    id: msg_id,
+                    value: v,
+                })?;
                 Msg::MoveDone { seq, status }
             }
             _ => return Err(PayloadError::UnknownId(msg_id)),

@@ -7,7 +7,9 @@ use std::path::Path;
 fn replay_decode_stream_corpus() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/decode_stream");
     let mut n = 0;
-    for entry in std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("reading {}: {e}", dir.display())) {
+    for entry in
+        std::fs::read_dir(&dir).unwrap_or_else(|e| panic!("reading {}: {e}", dir.display()))
+    {
         let path = entry.unwrap().path();
         let data = std::fs::read(&path).unwrap();
         car_protocol::frame::fuzz_decode_stream(&data);

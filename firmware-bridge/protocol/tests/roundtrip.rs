@@ -8,7 +8,13 @@ use proptest::prelude::*;
 
 fn any_f32() -> impl Strategy<Value = f32> {
     // Finite values keep `PartialEq` meaningful; NaN payloads are covered bitwise below.
-    prop_oneof![-1.0e6f32..1.0e6f32, Just(0.0f32), Just(-0.0f32), Just(f32::MAX), Just(f32::MIN_POSITIVE)]
+    prop_oneof![
+        -1.0e6f32..1.0e6f32,
+        Just(0.0f32),
+        Just(-0.0f32),
+        Just(f32::MAX),
+        Just(f32::MIN_POSITIVE)
+    ]
 }
 
 fn any_msg() -> impl Strategy<Value = Msg> {
@@ -16,37 +22,74 @@ fn any_msg() -> impl Strategy<Value = Msg> {
         any::<u16>().prop_map(|version| Msg::Hello { version }),
         Just(Msg::Heartbeat),
         Just(Msg::Stop),
-        (any_f32(), any_f32(), any_f32(), any::<u16>())
-            .prop_map(|(vx, vy, wz, duration_ms)| Msg::Twist(Twist { vx, vy, wz, duration_ms })),
+        (any_f32(), any_f32(), any_f32(), any::<u16>()).prop_map(|(vx, vy, wz, duration_ms)| {
+            Msg::Twist(Twist {
+                vx,
+                vy,
+                wz,
+                duration_ms,
+            })
+        }),
         (any_f32(), any_f32()).prop_map(|(dx_m, dy_m)| Msg::Translate { dx_m, dy_m }),
         any_f32().prop_map(|yaw_deg| Msg::Rotate { yaw_deg }),
         any_f32().prop_map(|pitch_deg| Msg::CameraPitch { pitch_deg }),
-        (any::<u16>(), any::<u16>()).prop_map(|(freq_hz, duration_ms)| Msg::Beep { freq_hz, duration_ms }),
-        (any::<u16>(), any::<[u8; 3]>(), any::<u16>(), any::<u16>())
-            .prop_map(|(version, firmware, watchdog_ms, max_frame)| Msg::HelloAck { version, firmware, watchdog_ms, max_frame }),
+        (any::<u16>(), any::<u16>()).prop_map(|(freq_hz, duration_ms)| Msg::Beep {
+            freq_hz,
+            duration_ms
+        }),
+        (any::<u16>(), any::<[u8; 3]>(), any::<u16>(), any::<u16>()).prop_map(
+            |(version, firmware, watchdog_ms, max_frame)| Msg::HelloAck {
+                version,
+                firmware,
+                watchdog_ms,
+                max_frame
+            }
+        ),
         any::<u16>().prop_map(|seq| Msg::Ack { seq }),
-        (any::<u16>(), prop_oneof![
-            Just(NackReason::InvalidArgument),
-            Just(NackReason::VersionMismatch),
-            Just(NackReason::WrongDirection),
-            Just(NackReason::Busy)
-        ])
+        (
+            any::<u16>(),
+            prop_oneof![
+                Just(NackReason::InvalidArgument),
+                Just(NackReason::VersionMismatch),
+                Just(NackReason::WrongDirection),
+                Just(NackReason::Busy)
+            ]
+        )
             .prop_map(|(seq, reason)| Msg::Nack { seq, reason }),
-        (any::<u32>(), [any_f32(), any_f32(), any_f32(), any_f32()], any_f32(), any_f32(), any_f32(), any_f32(), any::<[u16; 5]>())
-            .prop_map(|(time_ms, wheel_rad_s, x_m, y_m, yaw_rad, camera_pitch_deg, w)| Msg::Telemetry(Telemetry {
-                time_ms,
-                wheel_rad_s,
-                x_m,
-                y_m,
-                yaw_rad,
-                camera_pitch_deg,
-                battery_mv: w[0],
-                faults: w[1],
-                active_move_seq: w[2],
-                last_done_move_seq: w[3],
-                rx_errors: w[4],
-            })),
-        (any::<u16>(), prop_oneof![Just(MoveStatus::Completed), Just(MoveStatus::Preempted), Just(MoveStatus::Aborted)])
+        (
+            any::<u32>(),
+            [any_f32(), any_f32(), any_f32(), any_f32()],
+            any_f32(),
+            any_f32(),
+            any_f32(),
+            any_f32(),
+            any::<[u16; 5]>()
+        )
+            .prop_map(
+                |(time_ms, wheel_rad_s, x_m, y_m, yaw_rad, camera_pitch_deg, w)| Msg::Telemetry(
+                    Telemetry {
+                        time_ms,
+                        wheel_rad_s,
+                        x_m,
+                        y_m,
+                        yaw_rad,
+                        camera_pitch_deg,
+                        battery_mv: w[0],
+                        faults: w[1],
+                        active_move_seq: w[2],
+                        last_done_move_seq: w[3],
+                        rx_errors: w[4],
+                    }
+                )
+            ),
+        (
+            any::<u16>(),
+            prop_oneof![
+                Just(MoveStatus::Completed),
+                Just(MoveStatus::Preempted),
+                Just(MoveStatus::Aborted)
+            ]
+        )
             .prop_map(|(seq, status)| Msg::MoveDone { seq, status }),
     ]
 }
@@ -148,7 +191,16 @@ fn overlong_block_is_dropped_and_the_next_frame_decodes() {
     let mut d = FrameDecoder::new();
     let mut results = Vec::new();
     d.feed(&stream, |r| results.push(r));
-    assert_eq!(results, vec![Err(DecodeError::Overlong), Ok(Frame { seq: 9, msg: Msg::Stop })]);
+    assert_eq!(
+        results,
+        vec![
+            Err(DecodeError::Overlong),
+            Ok(Frame {
+                seq: 9,
+                msg: Msg::Stop
+            })
+        ]
+    );
     assert_eq!(d.stats().rejected, 1);
     assert_eq!(d.stats().frames, 1);
 }
@@ -162,5 +214,15 @@ fn wrong_length_for_id_is_rejected_even_with_valid_crc() {
     let mut block = vec![0u8; car_protocol::cobs::max_encoded_len(raw.len())];
     let n = car_protocol::cobs::encode(&raw, &mut block).unwrap();
     let err = decode_frame(&mut block[..n]).unwrap_err();
-    assert!(matches!(err, DecodeError::Payload(car_protocol::msg::PayloadError::Length { expected: 0, got: 4, .. })), "{err:?}");
+    assert!(
+        matches!(
+            err,
+            DecodeError::Payload(car_protocol::msg::PayloadError::Length {
+                expected: 0,
+                got: 4,
+                ..
+            })
+        ),
+        "{err:?}"
+    );
 }

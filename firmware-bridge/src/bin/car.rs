@@ -78,7 +78,9 @@ enum Cmd {
 
 fn main() {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
         .with_writer(std::io::stderr)
         .init();
     if let Err(e) = run() {
@@ -88,7 +90,9 @@ fn main() {
 }
 
 fn print_odom(label: &str, link: &CarLink) -> Result<()> {
-    let t = link.wait_telemetry(Duration::from_secs(1)).context("waiting for telemetry")?;
+    let t = link
+        .wait_telemetry(Duration::from_secs(1))
+        .context("waiting for telemetry")?;
     println!(
         "{label:<12} x={:+.3} m  y={:+.3} m  yaw={:+7.2} deg  pitch={:+.1} deg  battery={} mV  faults={:#06x}",
         t.x_m,
@@ -110,10 +114,13 @@ fn run() -> Result<()> {
     let cancel = Arc::new(AtomicBool::new(false));
     {
         let cancel = cancel.clone();
-        ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed)).context("installing the Ctrl+C handler")?;
+        ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl+C handler")?;
     }
-    let (transport, _mock) = open_endpoint(&cli.link, &cfg).with_context(|| format!("opening {:?}", cli.link))?;
-    let link = CarLink::connect_with_cancel(transport, cfg, cancel.clone()).context("connecting to the car")?;
+    let (transport, _mock) =
+        open_endpoint(&cli.link, &cfg).with_context(|| format!("opening {:?}", cli.link))?;
+    let link = CarLink::connect_with_cancel(transport, cfg, cancel.clone())
+        .context("connecting to the car")?;
     let info = link.info();
     eprintln!(
         "connected: protocol v{}, firmware {}.{}.{}, watchdog {} ms",
@@ -123,7 +130,12 @@ fn run() -> Result<()> {
     let result = (|| -> Result<()> {
         match cli.cmd {
             Cmd::Info => print_odom("telemetry", &link)?,
-            Cmd::Twist { vx, vy, wz, duration_ms } => {
+            Cmd::Twist {
+                vx,
+                vy,
+                wz,
+                duration_ms,
+            } => {
                 let d = Duration::from_millis(duration_ms);
                 link.twist(vx, vy, wz, d)?;
                 let end = Instant::now() + d;
@@ -147,7 +159,10 @@ fn run() -> Result<()> {
                 print_odom("after rotate", &link)?;
             }
             Cmd::Pitch { deg } => link.camera_pitch(deg)?,
-            Cmd::Beep { freq_hz, duration_ms } => link.beep(freq_hz, Duration::from_millis(duration_ms))?,
+            Cmd::Beep {
+                freq_hz,
+                duration_ms,
+            } => link.beep(freq_hz, Duration::from_millis(duration_ms))?,
             Cmd::Stop => link.stop()?,
             Cmd::Telemetry { seconds } => {
                 let end = Instant::now() + Duration::from_secs_f64(seconds);

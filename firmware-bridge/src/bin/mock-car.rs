@@ -29,7 +29,9 @@ struct Cli {
 }
 
 fn main() {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).init();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .init();
     if let Err(e) = run() {
         eprintln!("error: {e:#}");
         std::process::exit(1);
@@ -55,7 +57,10 @@ fn run() -> Result<()> {
             None => (rest, 0u8),
         };
         let bus = SocketCanBus::open(iface)?;
-        let s = MockCarServer::spawn(Box::new(CanTransport::new(Box::new(bus), node, Role::Car)), cfg)?;
+        let s = MockCarServer::spawn(
+            Box::new(CanTransport::new(Box::new(bus), node, Role::Car)),
+            cfg,
+        )?;
         println!("can:{iface}#{node}");
         s
     } else {
@@ -75,7 +80,13 @@ fn run() -> Result<()> {
             since = 0.0;
             let car = server.car();
             let p = car.pose();
-            eprintln!("pose x={:+.3} y={:+.3} yaw={:+.1}deg wheels={:?}", p.x, p.y, p.yaw.to_degrees(), car.wheels().as_slice());
+            eprintln!(
+                "pose x={:+.3} y={:+.3} yaw={:+.1}deg wheels={:?}",
+                p.x,
+                p.y,
+                p.yaw.to_degrees(),
+                car.wheels().as_slice()
+            );
         }
     }
     Ok(())

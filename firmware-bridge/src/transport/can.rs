@@ -54,7 +54,11 @@ impl CanFrame8 {
         assert!(bytes.len() <= 8 && id <= 0x7FF);
         let mut data = [0u8; 8];
         data[..bytes.len()].copy_from_slice(bytes);
-        Self { id, len: bytes.len() as u8, data }
+        Self {
+            id,
+            len: bytes.len() as u8,
+            data,
+        }
     }
     pub fn payload(&self) -> &[u8] {
         &self.data[..self.len as usize]
@@ -136,12 +140,24 @@ impl ByteRx for StreamRx {
 
 impl Transport for CanTransport {
     fn describe(&self) -> String {
-        format!("{} (tx id {:#05x}, rx id {:#05x})", self.bus.describe(), self.tx_id, self.rx_id)
+        format!(
+            "{} (tx id {:#05x}, rx id {:#05x})",
+            self.bus.describe(),
+            self.tx_id,
+            self.rx_id
+        )
     }
 
     fn split(self: Box<Self>) -> io::Result<(Box<dyn ByteTx>, Box<dyn ByteRx>)> {
         let (tx, rx) = self.bus.split()?;
-        Ok((Box::new(StreamTx { tx, id: self.tx_id }), Box::new(StreamRx { rx, id: self.rx_id, pending: VecDeque::new() })))
+        Ok((
+            Box::new(StreamTx { tx, id: self.tx_id }),
+            Box::new(StreamRx {
+                rx,
+                id: self.rx_id,
+                pending: VecDeque::new(),
+            }),
+        ))
     }
 }
 
@@ -149,9 +165,12 @@ impl Transport for CanTransport {
 // In-memory bus: every frame a node sends is delivered to every other node, in order.
 
 /// A shared in-memory CAN bus; make nodes with [`MemCanBus::node`].
+/// Attached nodes: (node index, its inbox).
+type Nodes = Arc<Mutex<Vec<(usize, Sender<CanFrame8>)>>>;
+
 #[derive(Clone, Default)]
 pub struct MemCanBus {
-    nodes: Arc<Mutex<Vec<(usize, Sender<CanFrame8>)>>>,
+    nodes: Nodes,
     frames_sent: Arc<Mutex<u64>>,
 }
 
@@ -173,7 +192,11 @@ impl MemCanBus {
         let mut nodes = self.nodes.lock().unwrap();
         let me = nodes.len();
         nodes.push((me, tx));
-        MemCanNode { bus: self.clone(), me, rx }
+        MemCanNode {
+            bus: self.clone(),
+            me,
+            rx,
+        }
     }
 
     /// Frames put on the bus so far.
@@ -207,7 +230,9 @@ impl CanRx for MemCanRx {
         match self.0.recv_timeout(timeout) {
             Ok(f) => Ok(Some(f)),
             Err(RecvTimeoutError::Timeout) => Ok(None),
-            Err(RecvTimeoutError::Disconnected) => Err(io::Error::new(io::ErrorKind::BrokenPipe, "CAN bus gone")),
+            Err(RecvTimeoutError::Disconnected) => {
+                Err(io::Error::new(io::ErrorKind::BrokenPipe, "CAN bus gone"))
+            }
         }
     }
 }
@@ -217,7 +242,13 @@ impl CanBus for MemCanNode {
         format!("memcan:node{}", self.me)
     }
     fn split(self: Box<Self>) -> io::Result<(Box<dyn CanTx>, Box<dyn CanRx>)> {
-        Ok((Box::new(MemCanTx { bus: self.bus, me: self.me }), Box::new(MemCanRx(self.rx))))
+        Ok((
+            Box::new(MemCanTx {
+                bus: self.bus,
+                me: self.me,
+            }),
+            Box::new(MemCanRx(self.rx)),
+        ))
     }
 }
 
@@ -233,9 +264,15 @@ impl SocketCanBus {
     /// Checks that the interface can be opened now, so a typo fails at connect time.
     pub fn open(iface: &str) -> io::Result<Self> {
         use socketcan::Socket;
-        socketcan::CanSocket::open(iface)
-            .map_err(|e| io::Error::new(e.kind(), format!("opening SocketCAN interface {iface}: {e}")))?;
-        Ok(Self { iface: iface.to_string() })
+        socketcan::CanSocket::open(iface).map_err(|e| {
+            io::Error::new(
+                e.kind(),
+                format!("opening SocketCAN interface {iface}: {e}"),
+            )
+        })?;
+        Ok(Self {
+            iface: iface.to_string(),
+        })
     }
 }
 
@@ -246,7 +283,8 @@ impl CanTx for SocketCanTx {
     fn send_frame(&mut self, frame: &CanFrame8) -> io::Result<()> {
         use socketcan::{EmbeddedFrame, Socket, StandardId};
         let id = StandardId::new(frame.id).ok_or_else(|| io::Error::other("CAN id above 0x7FF"))?;
-        let f = socketcan::CanFrame::new(id, frame.payload()).ok_or_else(|| io::Error::other("CAN payload above 8 bytes"))?;
+        let f = socketcan::CanFrame::new(id, frame.payload())
+            .ok_or_else(|| io::Error::other("CAN payload above 8 bytes"))?;
         self.0.write_frame(&f)
     }
 }
@@ -254,14 +292,21 @@ impl CanTx for SocketCanTx {
 impl CanRx for SocketCanRx {
     fn recv_frame(&mut self, timeout: Duration) -> io::Result<Option<CanFrame8>> {
         use socketcan::{EmbeddedFrame, Id, Socket};
-        match self.0.read_frame_timeout(timeout.max(Duration::from_millis(1))) {
+        match self
+            .0
+            .read_frame_timeout(timeout.max(Duration::from_millis(1)))
+        {
             Ok(f) => match f.id() {
                 Id::Standard(id) if f.data().len() <= 8 && !f.is_remote_frame() => {
                     Ok(Some(CanFrame8::new(id.as_raw(), f.data())))
                 }
                 _ => Ok(None),
             },
-            Err(e) if e.kind() == io::ErrorKind::TimedOut || e.kind() == io::ErrorKind::WouldBlock => Ok(None),
+            Err(e)
+                if e.kind() == io::ErrorKind::TimedOut || e.kind() == io::ErrorKind::WouldBlock =>
+            {
+                Ok(None)
+            }
             Err(e) => Err(e),
         }
     }

@@ -39,7 +39,12 @@ pub struct FaultyTransport {
 impl FaultyTransport {
     pub fn new(inner: Box<dyn Transport>, rate: f64, seed: u64) -> Self {
         assert!((0.0..=1.0).contains(&rate), "fault rate must be in [0, 1]");
-        Self { inner, rate, seed, stats: Arc::default() }
+        Self {
+            inner,
+            rate,
+            seed,
+            stats: Arc::default(),
+        }
     }
 
     pub fn stats(&self) -> Arc<FaultStats> {
@@ -85,7 +90,9 @@ impl Corrupter {
             bytes[out] = b;
             out += 1;
         }
-        self.stats.bytes.fetch_add(bytes.len() as u64, Ordering::Relaxed);
+        self.stats
+            .bytes
+            .fetch_add(bytes.len() as u64, Ordering::Relaxed);
         out
     }
 }
@@ -126,10 +133,21 @@ impl Transport for FaultyTransport {
 
     fn split(self: Box<Self>) -> io::Result<(Box<dyn ByteTx>, Box<dyn ByteRx>)> {
         let (tx, rx) = self.inner.split()?;
-        let mk = |salt: u64| Corrupter { rng: Rng(self.seed ^ salt), rate: self.rate, stats: self.stats.clone() };
+        let mk = |salt: u64| Corrupter {
+            rng: Rng(self.seed ^ salt),
+            rate: self.rate,
+            stats: self.stats.clone(),
+        };
         Ok((
-            Box::new(FaultTx { inner: tx, c: mk(0x5EED_0001), scratch: Vec::new() }),
-            Box::new(FaultRx { inner: rx, c: mk(0x5EED_0002) }),
+            Box::new(FaultTx {
+                inner: tx,
+                c: mk(0x5EED_0001),
+                scratch: Vec::new(),
+            }),
+            Box::new(FaultRx {
+                inner: rx,
+                c: mk(0x5EED_0002),
+            }),
         ))
     }
 }

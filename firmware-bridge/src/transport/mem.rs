@@ -16,7 +16,18 @@ pub struct MemTransport {
 pub fn pair() -> (MemTransport, MemTransport) {
     let (a_tx, b_rx) = channel();
     let (b_tx, a_rx) = channel();
-    (MemTransport { tx: a_tx, rx: a_rx, name: "mem:a" }, MemTransport { tx: b_tx, rx: b_rx, name: "mem:b" })
+    (
+        MemTransport {
+            tx: a_tx,
+            rx: a_rx,
+            name: "mem:a",
+        },
+        MemTransport {
+            tx: b_tx,
+            rx: b_rx,
+            name: "mem:b",
+        },
+    )
 }
 
 struct MemTx(Sender<Vec<u8>>);
@@ -27,7 +38,9 @@ struct MemRx {
 
 impl ByteTx for MemTx {
     fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
-        self.0.send(bytes.to_vec()).map_err(|_| io::Error::new(io::ErrorKind::BrokenPipe, "in-memory peer closed"))
+        self.0
+            .send(bytes.to_vec())
+            .map_err(|_| io::Error::new(io::ErrorKind::BrokenPipe, "in-memory peer closed"))
     }
 }
 
@@ -38,7 +51,10 @@ impl ByteRx for MemRx {
                 Ok(chunk) => self.pending = chunk,
                 Err(RecvTimeoutError::Timeout) => return Ok(0),
                 Err(RecvTimeoutError::Disconnected) => {
-                    return Err(io::Error::new(io::ErrorKind::BrokenPipe, "in-memory peer closed"))
+                    return Err(io::Error::new(
+                        io::ErrorKind::BrokenPipe,
+                        "in-memory peer closed",
+                    ))
                 }
             }
         }
@@ -55,6 +71,12 @@ impl Transport for MemTransport {
     }
 
     fn split(self: Box<Self>) -> io::Result<(Box<dyn ByteTx>, Box<dyn ByteRx>)> {
-        Ok((Box::new(MemTx(self.tx)), Box::new(MemRx { rx: self.rx, pending: Vec::new() })))
+        Ok((
+            Box::new(MemTx(self.tx)),
+            Box::new(MemRx {
+                rx: self.rx,
+                pending: Vec::new(),
+            }),
+        ))
     }
 }

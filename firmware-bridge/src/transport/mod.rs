@@ -49,25 +49,46 @@ impl std::str::FromStr for Endpoint {
         }
         if let Some(rest) = s.strip_prefix("serial:") {
             let (path, baud) = match rest.rsplit_once('@') {
-                Some((p, b)) => (p, b.parse().map_err(|_| format!("`{s}`: baud rate `{b}` is not an integer"))?),
+                Some((p, b)) => (
+                    p,
+                    b.parse()
+                        .map_err(|_| format!("`{s}`: baud rate `{b}` is not an integer"))?,
+                ),
                 None => (rest, serial::DEFAULT_BAUD),
             };
             if path.is_empty() {
-                return Err(format!("`{s}`: expected serial:PATH, e.g. serial:/dev/ttyUSB0"));
+                return Err(format!(
+                    "`{s}`: expected serial:PATH, e.g. serial:/dev/ttyUSB0"
+                ));
             }
-            return Ok(Endpoint::Serial { path: path.into(), baud });
+            return Ok(Endpoint::Serial {
+                path: path.into(),
+                baud,
+            });
         }
         if let Some(rest) = s.strip_prefix("can:") {
             let (iface, node) = match rest.split_once('#') {
-                Some((i, n)) => (i, n.parse().map_err(|_| format!("`{s}`: node id `{n}` is not 0..=127"))?),
+                Some((i, n)) => (
+                    i,
+                    n.parse()
+                        .map_err(|_| format!("`{s}`: node id `{n}` is not 0..=127"))?,
+                ),
                 None => (rest, 0),
             };
             if iface.is_empty() || node > can::MAX_NODE {
-                return Err(format!("`{s}`: expected can:IFACE[#NODE] with NODE 0..={}", can::MAX_NODE));
+                return Err(format!(
+                    "`{s}`: expected can:IFACE[#NODE] with NODE 0..={}",
+                    can::MAX_NODE
+                ));
             }
-            return Ok(Endpoint::Can { iface: iface.into(), node });
+            return Ok(Endpoint::Can {
+                iface: iface.into(),
+                node,
+            });
         }
-        Err(format!("`{s}`: expected serial:PATH[@BAUD], can:IFACE[#NODE] or mock"))
+        Err(format!(
+            "`{s}`: expected serial:PATH[@BAUD], can:IFACE[#NODE] or mock"
+        ))
     }
 }
 
@@ -80,14 +101,29 @@ mod tests {
         assert_eq!("mock".parse::<Endpoint>().unwrap(), Endpoint::Mock);
         assert_eq!(
             "serial:/dev/ttyUSB0@115200".parse::<Endpoint>().unwrap(),
-            Endpoint::Serial { path: "/dev/ttyUSB0".into(), baud: 115200 }
+            Endpoint::Serial {
+                path: "/dev/ttyUSB0".into(),
+                baud: 115200
+            }
         );
         assert_eq!(
             "serial:/dev/pts/3".parse::<Endpoint>().unwrap(),
-            Endpoint::Serial { path: "/dev/pts/3".into(), baud: serial::DEFAULT_BAUD }
+            Endpoint::Serial {
+                path: "/dev/pts/3".into(),
+                baud: serial::DEFAULT_BAUD
+            }
         );
-        assert_eq!("can:vcan0#3".parse::<Endpoint>().unwrap(), Endpoint::Can { iface: "vcan0".into(), node: 3 });
-        assert!("tcp:1.2.3.4".parse::<Endpoint>().unwrap_err().contains("expected"));
+        assert_eq!(
+            "can:vcan0#3".parse::<Endpoint>().unwrap(),
+            Endpoint::Can {
+                iface: "vcan0".into(),
+                node: 3
+            }
+        );
+        assert!("tcp:1.2.3.4"
+            .parse::<Endpoint>()
+            .unwrap_err()
+            .contains("expected"));
         assert!("can:vcan0#999".parse::<Endpoint>().is_err());
     }
 }

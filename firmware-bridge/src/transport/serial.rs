@@ -19,13 +19,24 @@ impl SerialTransport {
         let port = serialport::new(path, baud)
             .timeout(Duration::from_millis(20))
             .open()
-            .map_err(|e| io::Error::new(io::ErrorKind::NotFound, format!("opening serial port {path}: {e}")))?;
-        Ok(Self { port, name: path.to_string() })
+            .map_err(|e| {
+                io::Error::new(
+                    io::ErrorKind::NotFound,
+                    format!("opening serial port {path}: {e}"),
+                )
+            })?;
+        Ok(Self {
+            port,
+            name: path.to_string(),
+        })
     }
 
     /// Wrap an already open port (e.g. the master side of a PTY pair).
     pub fn from_port(port: Box<dyn SerialPort>, name: impl Into<String>) -> Self {
-        Self { port, name: name.into() }
+        Self {
+            port,
+            name: name.into(),
+        }
     }
 }
 
@@ -50,9 +61,16 @@ impl ByteRx for SerialRx {
             self.timeout = timeout;
         }
         match self.port.read(buf) {
-            Ok(0) => Err(io::Error::new(io::ErrorKind::UnexpectedEof, "serial port closed")),
+            Ok(0) => Err(io::Error::new(
+                io::ErrorKind::UnexpectedEof,
+                "serial port closed",
+            )),
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == io::ErrorKind::TimedOut || e.kind() == io::ErrorKind::WouldBlock => Ok(0),
+            Err(e)
+                if e.kind() == io::ErrorKind::TimedOut || e.kind() == io::ErrorKind::WouldBlock =>
+            {
+                Ok(0)
+            }
             Err(e) if e.kind() == io::ErrorKind::Interrupted => Ok(0),
             Err(e) => Err(e),
         }
@@ -67,6 +85,9 @@ impl Transport for SerialTransport {
     fn split(self: Box<Self>) -> io::Result<(Box<dyn ByteTx>, Box<dyn ByteRx>)> {
         let rx = self.port.try_clone().map_err(io::Error::other)?;
         let timeout = rx.timeout();
-        Ok((Box::new(SerialTx(self.port)), Box::new(SerialRx { port: rx, timeout })))
+        Ok((
+            Box::new(SerialTx(self.port)),
+            Box::new(SerialRx { port: rx, timeout }),
+        ))
     }
 }

@@ -4,4 +4,7 @@
 //!
 //! For now this holds [`onnx`], the protobuf types and a graph builder.
 
+pub mod model_config;
 pub mod onnx;
+pub mod r2fix;
+pub mod vpt;

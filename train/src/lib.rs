@@ -3,6 +3,12 @@
 //!
 //! libtorch comes from `scripts/setup.sh`, which installs the CPU half of the PyPI build into
 //! `.deps/libtorch`; `.cargo/config.toml` points `LIBTORCH` there.
+//!
+//! * [`model`]: ROCKET-2 `CrossViewRocket` with reference parameter names.
+//! * [`checkpoint`]: safetensors load/save with key/shape checking and inference.
+
+pub mod checkpoint;
+pub mod model;
 
 pub use tch;
 

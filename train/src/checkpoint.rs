@@ -1,0 +1,259 @@
+//! Checkpoints: safetensors with the reference state-dict names.
+//!
+//! * Loads files with or without the Lightning `mine_policy.` prefix.
+//! * [`infer_config`] reads the architecture from the weights: hiddim (`final_ln.weight`),
+//!   blocks (`recurrent.blocks.N`), heads (`r_layer` rows / 10), view tokens
+//!   (`view_cls_tokens`), previous-action token (presence of `action_embedding_layer.*`),
+//!   memory length (`b_nd` columns / tokens per step).
+//! * [`load_into`] checks names and shapes against the VarStore and fails with one error
+//!   listing every missing, unexpected and mis-shaped key; nothing is copied unless all match.
+//! * [`save`] writes a state dict the reference code can `load_state_dict` (same names,
+//!   float32), via a temporary file and a rename so a crash never leaves half a checkpoint.
+//!
+//! From a published checkpoint: a Hugging Face `model.safetensors` (`phython96/ROCKET-2-1x-22w`)
+//! loads as is. A Lightning `.ckpt` is a pickle; convert it once with Python:
+//! `sd = torch.load(p, map_location="cpu")["state_dict"]; safetensors.torch.save_file({k: v.float().contiguous() for k, v in sd.items()}, "rocket2.safetensors")`
+//! (the `mine_policy.` prefix may stay; we strip it).
+
+use export::model_config::{ModelConfig, ModelConfigError};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use tch::{nn, Kind, Tensor};
+
+/// The prefix Lightning checkpoints put before every key.
+pub const LIGHTNING_PREFIX: &str = "mine_policy.";
+
+/// A key whose shape differs between the file and the model.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ShapeMismatch {
+    pub key: String,
+    pub expected: Vec<i64>,
+    pub found: Vec<i64>,
+}
+
+/// Why a checkpoint could not be loaded or saved.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("reading checkpoint {path}: {message}")]
+    Read { path: PathBuf, message: String },
+    #[error("writing checkpoint {path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("checkpoint {path}: cannot infer the architecture: {message}")]
+    Infer { path: PathBuf, message: String },
+    #[error("checkpoint {path}: inferred config is invalid: {source}")]
+    Config {
+        path: PathBuf,
+        source: ModelConfigError,
+    },
+    #[error("{0}")]
+    Mismatch(KeyMismatch),
+}
+
+/// Every difference between a checkpoint's keys and the model's.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct KeyMismatch {
+    pub path: PathBuf,
+    pub missing: Vec<String>,
+    pub unexpected: Vec<String>,
+    pub mis_shaped: Vec<ShapeMismatch>,
+}
+
+impl fmt::Display for KeyMismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "checkpoint {} does not match the model: {} missing, {} unexpected, {} mis-shaped key(s)",
+            self.path.display(),
+            self.missing.len(),
+            self.unexpected.len(),
+            self.mis_shaped.len()
+        )?;
+        for k in &self.missing {
+            write!(f, "\n  missing:     {k}")?;
+        }
+        for k in &self.unexpected {
+            write!(f, "\n  unexpected:  {k}")?;
+        }
+        for m in &self.mis_shaped {
+            write!(
+                f,
+                "\n  mis-shaped:  {} expected {:?}, found {:?}",
+                m.key, m.expected, m.found
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// A state dict read from disk: key (prefix stripped) → float32 tensor.
+pub struct StateDict {
+    pub path: PathBuf,
+    pub tensors: BTreeMap<String, Tensor>,
+}
+
+impl StateDict {
+    /// Read a safetensors file; strips `mine_policy.`; converts f16/bf16/f64 to f32.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self, CheckpointError> {
+        let path = path.as_ref().to_path_buf();
+        let list = Tensor::read_safetensors(&path).map_err(|e| CheckpointError::Read {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        let mut tensors = BTreeMap::new();
+        for (k, t) in list {
+            let k = k
+                .strip_prefix(LIGHTNING_PREFIX)
+                .map(str::to_string)
+                .unwrap_or(k);
+            let t = if t.kind() == Kind::Float || t.kind() == Kind::Bool || t.kind() == Kind::Int64
+            {
+                t
+            } else {
+                t.to_kind(Kind::Float)
+            };
+            tensors.insert(k, t);
+        }
+        Ok(Self { path, tensors })
+    }
+
+    fn shape(&self, key: &str) -> Option<Vec<i64>> {
+        self.tensors.get(key).map(|t| t.size())
+    }
+}
+
+/// Read the architecture from the weights, starting from `base` for what weights cannot tell
+/// (backbones, image size, `timesteps`).
+pub fn infer_config(base: &ModelConfig, sd: &StateDict) -> Result<ModelConfig, CheckpointError> {
+    let err = |message: String| CheckpointError::Infer {
+        path: sd.path.clone(),
+        message,
+    };
+    let mut file = base.file.clone();
+    let need = |key: &str| {
+        sd.shape(key)
+            .ok_or_else(|| err(format!("key `{key}` is missing")))
+    };
+    let final_ln = need("final_ln.weight")?;
+    file.hiddim = final_ln[0] as usize;
+    let cls = need("view_cls_tokens")?;
+    if cls.len() != 3 {
+        return Err(err(format!(
+            "`view_cls_tokens` has shape {cls:?}, expected (1, nv, H)"
+        )));
+    }
+    file.num_view_tokens = cls[1] as usize;
+    file.use_prev_action = sd
+        .tensors
+        .keys()
+        .any(|k| k.starts_with("action_embedding_layer."));
+    let blocks = (0..)
+        .take_while(|i| {
+            sd.tensors
+                .contains_key(&format!("recurrent.blocks.{i}.pre_r_ln.weight"))
+        })
+        .count();
+    if blocks == 0 {
+        return Err(err("no `recurrent.blocks.0.*` keys".into()));
+    }
+    file.num_layers = blocks;
+    let r = need("recurrent.blocks.0.r.orc_block.r_layer.weight")?;
+    file.num_heads = (r[0] / 10) as usize;
+    let b_nd = need("recurrent.blocks.0.r.orc_block.b_nd")?;
+    let n = file.num_view_tokens + 1 + usize::from(file.use_prev_action);
+    let maxlen = b_nd[1] as usize;
+    if maxlen % n != 0 {
+        return Err(err(format!(
+            "b_nd has {maxlen} columns, not a multiple of {n} tokens per step"
+        )));
+    }
+    file.mem_len = maxlen / n;
+    ModelConfig::validate(file, &sd.path).map_err(|source| CheckpointError::Config {
+        path: sd.path.clone(),
+        source,
+    })
+}
+
+/// Compare a state dict with the VarStore: names and shapes.
+pub fn check(vs: &nn::VarStore, sd: &StateDict) -> Result<(), KeyMismatch> {
+    let vars = vs.variables();
+    let mut m = KeyMismatch {
+        path: sd.path.clone(),
+        missing: vec![],
+        unexpected: vec![],
+        mis_shaped: vec![],
+    };
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        match sd.tensors.get(name) {
+            None => m.missing.push(name.clone()),
+            Some(t) if t.size() != vars[name].size() => m.mis_shaped.push(ShapeMismatch {
+                key: name.clone(),
+                expected: vars[name].size(),
+                found: t.size(),
+            }),
+            Some(_) => {}
+        }
+    }
+    m.unexpected = sd
+        .tensors
+        .keys()
+        .filter(|k| !vars.contains_key(*k))
+        .cloned()
+        .collect();
+    if m.missing.is_empty() && m.unexpected.is_empty() && m.mis_shaped.is_empty() {
+        Ok(())
+    } else {
+        Err(m)
+    }
+}
+
+/// Copy a matching state dict into the VarStore; on any mismatch nothing is copied.
+pub fn load_into(vs: &mut nn::VarStore, sd: &StateDict) -> Result<(), CheckpointError> {
+    check(vs, sd).map_err(CheckpointError::Mismatch)?;
+    let vars = vs.variables();
+    tch::no_grad(|| {
+        for (name, var) in &vars {
+            let mut var = var.shallow_clone();
+            var.copy_(&sd.tensors[name].to_device(var.device()).to_kind(var.kind()));
+        }
+    });
+    Ok(())
+}
+
+/// Write every variable as float32 safetensors with its reference name (temp file + rename).
+pub fn save(vs: &nn::VarStore, path: impl AsRef<Path>) -> Result<(), CheckpointError> {
+    let path = path.as_ref();
+    let werr = |message: String| CheckpointError::Write {
+        path: path.into(),
+        message,
+    };
+    let mut vars: Vec<(String, Tensor)> = vs
+        .variables()
+        .into_iter()
+        .map(|(k, t)| (k, t.to_kind(Kind::Float).contiguous()))
+        .collect();
+    vars.sort_by(|a, b| a.0.cmp(&b.0));
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| werr("not a file path".into()))?
+        .to_string_lossy()
+        .into_owned();
+    let tmp = path.with_file_name(format!(".{file_name}.tmp"));
+    Tensor::write_safetensors(&vars, &tmp).map_err(|e| werr(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))
+}
+
+/// Fill every variable with the fixtures' deterministic rule `r2fix-v1`.
+pub fn fill_r2fix(vs: &nn::VarStore) {
+    tch::no_grad(|| {
+        for (name, var) in vs.variables() {
+            let shape: Vec<usize> = var.size().iter().map(|&d| d as usize).collect();
+            let data = export::r2fix::tensor(&name, &shape);
+            let src = Tensor::from_slice(&data).view(var.size().as_slice());
+            let mut var = var;
+            var.copy_(&src.to_device(var.device()));
+        }
+    });
+}

@@ -132,7 +132,7 @@ mod tests {
             assert_eq!(seed(key), s, "{key}");
             let t = tensor(key, shape);
             assert!(
-                (t[i as usize] - want).abs() <= 1e-9 + 1e-7 * want.abs(),
+                (t[i as usize] as f64 - want).abs() <= 1e-9 + 1e-7 * want.abs(),
                 "{key}[{i}] = {} want {want}",
                 t[i as usize]
             );

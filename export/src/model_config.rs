@@ -12,16 +12,13 @@ use std::path::{Path, PathBuf};
 
 /// Number of rows of `interaction.weight`: obj_id −1 ("none") … 8.
 pub const INTERACTION_ROWS: usize = 10;
-/// Factored VPT button classes.
-pub const BUTTON_CLASSES: usize = 8641;
-/// Camera classes (11 × 11 mu-law bins).
-pub const CAMERA_CLASSES: usize = 121;
+pub use crate::vpt::{BUTTON_CLASSES, CAMERA_CLASSES};
 /// Size of the auxiliary visibility head: [exist, point(2), bbox(4)].
 pub const AUX_VIS_DIM: usize = 7;
 /// Number of relative-position basis functions per head (`b_nd` rows).
 pub const REL_BIAS_BASIS: usize = 10;
 /// Binary env keys fed to the previous-action embedding.
-pub const PREV_ACTION_BINARY_KEYS: usize = 19;
+pub const PREV_ACTION_BINARY_KEYS: usize = crate::vpt::NUM_BINARY_KEYS;
 
 /// A timm VisionTransformer as the reference instantiates it (`features_only`, last block).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -268,10 +265,10 @@ impl ModelConfig {
     pub fn pi_token(&self) -> usize {
         self.tokens_per_step() - 1
     }
-    /// Index of the token the aux visibility head reads (`index_bias = -3`: the last view token
-    /// with the previous-action token, else... the reference's -3 relative to the step end).
+    /// Index of the token the aux visibility head reads: the reference's `index_bias` is −2,
+    /// or −3 with the previous-action token, i.e. always the last view token.
     pub fn aux_token(&self) -> usize {
-        self.tokens_per_step() - 3
+        self.file.num_view_tokens - 1
     }
 
     /// Every state-dict key with its shape, in the reference `state_dict()` order.
@@ -398,8 +395,8 @@ impl ModelConfig {
     }
 }
 
-/// Module-name suffixes of the previous-action binary tables (`act_<suffix>`), in the
-/// reference's BINARY_KEYS order (env keys with `.` replaced by `_`).
+/// Module-name suffixes of the previous-action binary tables (`act_<suffix>`): the env keys of
+/// [`crate::vpt::BINARY_KEYS`] with `.` replaced by `_`, same order (tested).
 pub const PREV_ACTION_MODULES: [&str; PREV_ACTION_BINARY_KEYS] = [
     "forward",
     "back",
@@ -445,6 +442,13 @@ mod tests {
         );
         for (name, _) in PRESETS {
             ModelConfig::preset(name).unwrap();
+        }
+    }
+
+    #[test]
+    fn prev_action_modules_follow_the_env_binary_keys() {
+        for (m, k) in PREV_ACTION_MODULES.iter().zip(crate::vpt::BINARY_KEYS) {
+            assert_eq!(*m, k.replace('.', "_"));
         }
     }
 

@@ -37,17 +37,16 @@ pub struct PolicyState {
 }
 
 impl PolicyState {
-    /// The reference `initial_state()`: zeros, nothing valid.
+    /// The reference `initial_state()`: zeros, nothing valid (float32).
     pub fn initial(cfg: &ModelConfig, batch: usize, device: Device) -> Self {
+        Self::initial_kind(cfg, batch, device, Kind::Float)
+    }
+
+    /// As [`PolicyState::initial`] in another float kind (bf16 inference).
+    pub fn initial_kind(cfg: &ModelConfig, batch: usize, device: Device, kind: Kind) -> Self {
+        let (b, m, h) = (batch as i64, cfg.maxlen() as i64, cfg.hiddim() as i64);
         let blocks = (0..cfg.num_layers())
-            .map(|_| {
-                BlockState::zeros(
-                    batch as i64,
-                    cfg.maxlen() as i64,
-                    cfg.hiddim() as i64,
-                    device,
-                )
-            })
+            .map(|_| BlockState::zeros(b, m, h, device, kind))
             .collect();
         Self { blocks }
     }
@@ -58,7 +57,7 @@ impl PolicyState {
         let keep =
             Tensor::from_slice(&reset.iter().map(|&r| !r).collect::<Vec<_>>()).to_device(device);
         for s in &mut self.blocks {
-            let kf = keep.to_kind(Kind::Float).view([-1, 1, 1]);
+            let kf = keep.to_kind(s.k.kind()).view([-1, 1, 1]);
             s.k = &s.k * &kf;
             s.v = &s.v * &kf;
             s.valid = s.valid.logical_and(&keep.view([-1, 1]));
@@ -251,8 +250,23 @@ impl Rocket2 {
         &self.cfg
     }
 
+    /// The reference trains with the DINO view backbone frozen: no gradients flow into
+    /// `view_backbone.*` (an optimizer must also leave those variables out).
+    pub fn freeze_view_backbone(vs: &nn::VarStore) {
+        for (name, t) in vs.variables() {
+            if name.starts_with("view_backbone.") {
+                let _ = t.set_requires_grad(false);
+            }
+        }
+    }
+
     pub fn device(&self) -> Device {
         self.device
+    }
+
+    /// Float kind of the parameters (f32, or bf16 after `VarStore::bfloat16`).
+    pub fn kind(&self) -> Kind {
+        self.view_cls_tokens.kind()
     }
 
     /// u8 (…, S, S, 3) RGB → float (…·, 3, S, S) normalized with ImageNet mean/std.
@@ -272,7 +286,7 @@ impl Rocket2 {
             .to_kind(Kind::Float)
             .to_device(self.device)
             .view([1, 3, 1, 1]);
-        (x - mean) / std
+        ((x - mean) / std).to_kind(self.kind())
     }
 
     /// 1×1 conv without bias on token features: (B, N, Cin) → (B, N, H).
@@ -287,7 +301,7 @@ impl Rocket2 {
         let g = self.view_backbone.forward(&self.preprocess_rgb(goal_image));
         let m = goal_mask
             .to_device(self.device)
-            .to_kind(Kind::Float)
+            .to_kind(self.kind())
             .view([-1, 1, s, s]);
         let mf = self.mask_backbone.forward(&m);
         Self::updim(&self.updim_cross, &Tensor::cat(&[g, mf], 2))
@@ -322,7 +336,7 @@ impl Rocket2 {
     pub fn prev_action_tokens(&self, buttons: &Tensor, camera: &Tensor) -> Option<Tensor> {
         let cam = self.camera_layer.as_ref()?;
         let buttons = buttons.to_device(self.device);
-        let mut act = cam.forward(&camera.to_device(self.device).to_kind(Kind::Float));
+        let mut act = cam.forward(&camera.to_device(self.device).to_kind(self.kind()));
         for (k, table) in self.binary_layers.iter().enumerate() {
             act += table.forward(&buttons.select(2, k as i64));
         }
@@ -374,6 +388,45 @@ impl Rocket2 {
     ) -> PolicyOutput {
         let view = self.view_tokens(input.image, cross);
         self.forward_tokens(&self.step_tokens(&view, input), state)
+    }
+
+    /// The goal of the unconditioned pass of classifier-free guidance (the reference's
+    /// `cfg_wrapper.py`): zero goal image and mask → cross tokens (B, N, H).
+    pub fn unconditioned_goal(&self, batch: usize) -> Tensor {
+        let s = self.cfg.image_size() as i64;
+        let b = batch as i64;
+        let img = Tensor::zeros([b, s, s, 3], (Kind::Uint8, self.device));
+        let mask = Tensor::zeros([b, s, s], (Kind::Uint8, self.device));
+        self.encode_goal(&img, &mask)
+    }
+
+    /// Classifier-free guidance: a conditioned pass with `cond_state` and an unconditioned one
+    /// (zero goal, obj_id −1) with its own memory `uncond_state`; the log-probabilities are
+    /// mixed as `(1+k)·cond − k·uncond` (not re-normalized, like the reference); value and aux
+    /// come from the conditioned pass.
+    pub fn forward_cfg(
+        &self,
+        input: &PolicyInput,
+        cross: &Tensor,
+        cross_uncond: &Tensor,
+        k: f64,
+        cond_state: &mut PolicyState,
+        uncond_state: &mut PolicyState,
+    ) -> PolicyOutput {
+        let view = self.view_tokens(input.image, cross);
+        let cond = self.forward_tokens(&self.step_tokens(&view, input), cond_state);
+        let none = input.obj_id.full_like(-1);
+        let uinput = PolicyInput {
+            obj_id: &none,
+            ..*input
+        };
+        let uview = self.view_tokens(input.image, cross_uncond);
+        let uncond = self.forward_tokens(&self.step_tokens(&uview, &uinput), uncond_state);
+        PolicyOutput {
+            buttons_logp: &cond.buttons_logp * (1.0 + k) - &uncond.buttons_logp * k,
+            camera_logp: &cond.camera_logp * (1.0 + k) - &uncond.camera_logp * k,
+            ..cond
+        }
     }
 
     /// `value_head.denormalize`.

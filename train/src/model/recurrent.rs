@@ -34,10 +34,10 @@ pub struct BlockState {
 }
 
 impl BlockState {
-    pub fn zeros(batch: i64, maxlen: i64, h: i64, device: Device) -> Self {
+    pub fn zeros(batch: i64, maxlen: i64, h: i64, device: Device, kind: Kind) -> Self {
         Self {
-            k: Tensor::zeros([batch, maxlen, h], (Kind::Float, device)),
-            v: Tensor::zeros([batch, maxlen, h], (Kind::Float, device)),
+            k: Tensor::zeros([batch, maxlen, h], (kind, device)),
+            v: Tensor::zeros([batch, maxlen, h], (kind, device)),
             valid: Tensor::zeros([batch, maxlen], (Kind::Bool, device)),
         }
     }
@@ -130,8 +130,8 @@ impl RecurrentBlock {
             .unsqueeze(0)
             .logical_and(&valid.unsqueeze(1))
             .unsqueeze(1); // (B, 1, L, cols)
-        let penalty = allowed.logical_not().to_kind(Kind::Float) * -1e9;
-        let attn = (logits + bias + penalty).softmax(-1, Kind::Float);
+        let penalty = allowed.logical_not().to_kind(x.kind()) * -1e9;
+        let attn = (logits + bias + penalty).softmax(-1, x.kind());
         let a = attn.matmul(&vh).transpose(1, 2).reshape([b, l, h]);
 
         let z = &y + self.proj_layer.forward(&a);

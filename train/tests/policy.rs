@@ -1,0 +1,415 @@
+//! Policy behaviour beyond the fixtures: stepping equals the whole-sequence run on random small
+//! configs for lengths crossing the window, batches with per-element resets, checkpoints,
+//! classifier-free guidance.
+
+use export::model_config::{ModelConfig, ModelConfigFile, VitConfig};
+use proptest::prelude::*;
+use std::path::Path;
+use tch::{nn, Device, Kind, Tensor};
+use train::checkpoint::{self, fill_r2fix, CheckpointError, StateDict};
+use train::model::{PolicyInput, PolicyState, Rocket2};
+
+fn tiny(
+    hiddim: usize,
+    heads: usize,
+    layers: usize,
+    nv: usize,
+    prev: bool,
+    mem_len: usize,
+) -> ModelConfig {
+    let vit = |embed_dim, in_chans| VitConfig {
+        embed_dim,
+        depth: 1,
+        num_heads: 2,
+        mlp_dim: 2 * embed_dim,
+        patch_size: 16,
+        in_chans,
+    };
+    let file = ModelConfigFile {
+        name: "tiny".into(),
+        image_size: 32,
+        hiddim,
+        num_heads: heads,
+        num_layers: layers,
+        mem_len,
+        timesteps: 4,
+        use_prev_action: prev,
+        num_view_tokens: nv,
+        view_backbone: vit(16, 3),
+        mask_backbone: vit(8, 1),
+    };
+    ModelConfig::validate(file, Path::new("<test>")).unwrap()
+}
+
+struct Episode {
+    image: Tensor,
+    obj_id: Tensor,
+    buttons: Tensor,
+    camera: Tensor,
+    goal: Tensor,
+    mask: Tensor,
+}
+
+fn episode(cfg: &ModelConfig, b: i64, t: i64, seed: i64) -> Episode {
+    tch::manual_seed(seed);
+    let s = cfg.image_size() as i64;
+    Episode {
+        image: Tensor::randint(256, [b, t, s, s, 3], (Kind::Uint8, Device::Cpu)),
+        obj_id: Tensor::randint_low(-1, 9, [b, t], (Kind::Int64, Device::Cpu)),
+        buttons: Tensor::randint(2, [b, t, 19], (Kind::Int64, Device::Cpu)),
+        camera: Tensor::randn([b, t, 2], (Kind::Float, Device::Cpu)) * 5.0,
+        goal: Tensor::randint(256, [b, s, s, 3], (Kind::Uint8, Device::Cpu)),
+        mask: Tensor::randint(2, [b, s, s], (Kind::Uint8, Device::Cpu)),
+    }
+}
+
+fn build(cfg: &ModelConfig) -> (nn::VarStore, Rocket2) {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let model = Rocket2::new(&vs, cfg);
+    fill_r2fix(&vs);
+    (vs, model)
+}
+
+fn max_excess(a: &Tensor, b: &Tensor) -> f64 {
+    ((a - b).abs() - (b.abs() * 1e-3 + 1e-4))
+        .max()
+        .double_value(&[])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 10, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn stepping_equals_the_whole_sequence_across_the_window(
+        h_heads in prop_oneof![Just((16usize, 2usize)), Just((32, 4)), Just((24, 3))],
+        layers in 1usize..=2, nv in 1usize..=3, prev in any::<bool>(), mem_len in 1usize..=3,
+        len_frac in 0.0f64..1.0, seed in 0i64..1000,
+    ) {
+        let cfg = tiny(h_heads.0, h_heads.1, layers, nv, prev, mem_len);
+        // Lengths from 1 to three times the window (in steps).
+        let t = 1 + (len_frac * (3 * mem_len) as f64) as i64;
+        let (_vs, model) = build(&cfg);
+        let _g = tch::no_grad_guard();
+        let ep = episode(&cfg, 2, t, seed);
+        let cross = model.encode_goal(&ep.goal, &ep.mask);
+        let input = PolicyInput { image: &ep.image, obj_id: &ep.obj_id, prev_buttons: &ep.buttons, prev_camera: &ep.camera };
+        let mut s_full = PolicyState::initial(&cfg, 2, Device::Cpu);
+        let full = model.forward(&input, &cross, &mut s_full);
+        let mut s_step = PolicyState::initial(&cfg, 2, Device::Cpu);
+        for i in 0..t {
+            let sl = |x: &Tensor| x.narrow(1, i, 1);
+            let (im, o, bt, c) = (sl(&ep.image), sl(&ep.obj_id), sl(&ep.buttons), sl(&ep.camera));
+            let step = model.forward(&PolicyInput { image: &im, obj_id: &o, prev_buttons: &bt, prev_camera: &c }, &cross, &mut s_step);
+            prop_assert!(max_excess(&step.buttons_logp, &sl(&full.buttons_logp)) <= 0.0, "buttons, step {}", i);
+            prop_assert!(max_excess(&step.camera_logp, &sl(&full.camera_logp)) <= 0.0, "camera, step {}", i);
+            prop_assert!(max_excess(&step.vpred, &sl(&full.vpred)) <= 0.0, "value, step {}", i);
+            prop_assert!(max_excess(&step.aux_vis, &sl(&full.aux_vis)) <= 0.0, "aux, step {}", i);
+        }
+        for (a, b) in s_step.blocks.iter().zip(&s_full.blocks) {
+            prop_assert!((&a.k - &b.k).abs().max().double_value(&[]) <= 1e-4);
+            prop_assert!(a.valid.equal(&b.valid));
+        }
+    }
+}
+
+#[test]
+fn batch_elements_are_independent_and_reset_per_element() {
+    let cfg = tiny(32, 4, 2, 2, true, 2);
+    let (_vs, model) = build(&cfg);
+    let _g = tch::no_grad_guard();
+    let ep = episode(&cfg, 2, 6, 7);
+    let cross = model.encode_goal(&ep.goal, &ep.mask);
+    // Batch of two, element 1 is reset before step 3 (a new episode starts there).
+    let mut state = PolicyState::initial(&cfg, 2, Device::Cpu);
+    let mut batched = Vec::new();
+    for i in 0..6 {
+        if i == 3 {
+            state.reset_where(&[false, true]);
+        }
+        let sl = |x: &Tensor| x.narrow(1, i, 1);
+        let (im, o, bt, c) = (
+            sl(&ep.image),
+            sl(&ep.obj_id),
+            sl(&ep.buttons),
+            sl(&ep.camera),
+        );
+        batched.push(
+            model
+                .forward(
+                    &PolicyInput {
+                        image: &im,
+                        obj_id: &o,
+                        prev_buttons: &bt,
+                        prev_camera: &c,
+                    },
+                    &cross,
+                    &mut state,
+                )
+                .buttons_logp,
+        );
+    }
+    // The same episodes run alone, batch 1.
+    for e in 0..2i64 {
+        let one = |x: &Tensor| x.narrow(0, e, 1);
+        let cross1 = one(&cross);
+        let mut s = PolicyState::initial(&cfg, 1, Device::Cpu);
+        for i in 0..6 {
+            if e == 1 && i == 3 {
+                s = PolicyState::initial(&cfg, 1, Device::Cpu);
+            }
+            let sl = |x: &Tensor| one(x).narrow(1, i, 1);
+            let (im, o, bt, c) = (
+                sl(&ep.image),
+                sl(&ep.obj_id),
+                sl(&ep.buttons),
+                sl(&ep.camera),
+            );
+            let out = model.forward(
+                &PolicyInput {
+                    image: &im,
+                    obj_id: &o,
+                    prev_buttons: &bt,
+                    prev_camera: &c,
+                },
+                &cross1,
+                &mut s,
+            );
+            assert!(
+                max_excess(&batched[i as usize].narrow(0, e, 1), &out.buttons_logp) <= 0.0,
+                "episode {e} step {i}"
+            );
+        }
+    }
+    // And the reset really changed element 1 (it is not a no-op).
+    let mut s = PolicyState::initial(&cfg, 2, Device::Cpu);
+    for i in 0..4 {
+        let sl = |x: &Tensor| x.narrow(1, i, 1);
+        let (im, o, bt, c) = (
+            sl(&ep.image),
+            sl(&ep.obj_id),
+            sl(&ep.buttons),
+            sl(&ep.camera),
+        );
+        let out = model.forward(
+            &PolicyInput {
+                image: &im,
+                obj_id: &o,
+                prev_buttons: &bt,
+                prev_camera: &c,
+            },
+            &cross,
+            &mut s,
+        );
+        if i == 3 {
+            assert!(
+                (out.buttons_logp.narrow(0, 1, 1) - batched[3].narrow(0, 1, 1))
+                    .abs()
+                    .max()
+                    .double_value(&[])
+                    > 1e-3
+            );
+        }
+    }
+}
+
+#[test]
+fn checkpoint_round_trip_with_and_without_prefix_and_config_inference() {
+    let cfg = ModelConfig::preset("rocket2-window").unwrap();
+    let (vs, _model) = build(&cfg);
+    let dir = tempfile::tempdir().unwrap();
+    let plain = dir.path().join("plain.safetensors");
+    checkpoint::save(&vs, &plain).unwrap();
+    // A Lightning-style file: every key under `mine_policy.`.
+    let prefixed = dir.path().join("lightning.safetensors");
+    let named: Vec<(String, Tensor)> = vs
+        .variables()
+        .into_iter()
+        .map(|(k, t)| (format!("mine_policy.{k}"), t))
+        .collect();
+    Tensor::write_safetensors(&named, &prefixed).unwrap();
+    // Infer the architecture from a different base: only backbones/image size come from it.
+    let mut base = cfg.file.clone();
+    base.hiddim = 64;
+    base.num_heads = 2;
+    base.num_layers = 1;
+    base.num_view_tokens = 1;
+    base.use_prev_action = false;
+    base.mem_len = 9;
+    let base = ModelConfig::validate(base, Path::new("<base>")).unwrap();
+    for path in [&plain, &prefixed] {
+        let sd = StateDict::read(path).unwrap();
+        let inferred = checkpoint::infer_config(&base, &sd).unwrap();
+        assert_eq!(
+            (
+                inferred.hiddim(),
+                inferred.num_heads(),
+                inferred.num_layers(),
+                inferred.num_view_tokens(),
+                inferred.use_prev_action(),
+                inferred.maxlen()
+            ),
+            (256, 4, 2, 9, true, 33)
+        );
+        let mut vs2 = nn::VarStore::new(Device::Cpu);
+        let _m2 = Rocket2::new(&vs2, &inferred);
+        checkpoint::load_into(&mut vs2, &sd).unwrap();
+        let a = vs.variables();
+        for (k, t) in vs2.variables() {
+            assert!(t.equal(&a[&k]), "{k} differs after the round trip");
+        }
+    }
+}
+
+#[test]
+fn checkpoint_mismatch_names_every_missing_unexpected_and_misshaped_key() {
+    let cfg = ModelConfig::preset("rocket2-window").unwrap();
+    let (vs, _model) = build(&cfg);
+    let mut vars: Vec<(String, Tensor)> = vs.variables().into_iter().collect();
+    vars.retain(|(k, _)| k != "final_ln.bias"); // missing
+    vars.push((
+        "view_backbone.model.norm.weight".into(),
+        Tensor::ones([768], (Kind::Float, Device::Cpu)),
+    )); // unexpected
+    for (k, t) in vars.iter_mut() {
+        if k == "aux_vis_head.weight" {
+            *t = Tensor::zeros([8, 256], (Kind::Float, Device::Cpu)); // wrong shape
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.safetensors");
+    Tensor::write_safetensors(&vars, &path).unwrap();
+    let sd = StateDict::read(&path).unwrap();
+    let mut vs2 = nn::VarStore::new(Device::Cpu);
+    let _m = Rocket2::new(&vs2, &cfg);
+    let before = vs2.variables()["final_ln.weight"].copy();
+    let err = checkpoint::load_into(&mut vs2, &sd).unwrap_err();
+    let CheckpointError::Mismatch(m) = &err else {
+        panic!("{err}")
+    };
+    assert_eq!(m.missing, vec!["final_ln.bias".to_string()]);
+    assert_eq!(
+        m.unexpected,
+        vec!["view_backbone.model.norm.weight".to_string()]
+    );
+    assert_eq!(m.mis_shaped.len(), 1);
+    assert_eq!(
+        (
+            m.mis_shaped[0].expected.clone(),
+            m.mis_shaped[0].found.clone()
+        ),
+        (vec![7, 256], vec![8, 256])
+    );
+    let text = err.to_string();
+    for needle in [
+        "bad.safetensors",
+        "final_ln.bias",
+        "view_backbone.model.norm.weight",
+        "aux_vis_head.weight",
+        "[7, 256]",
+        "[8, 256]",
+    ] {
+        assert!(text.contains(needle), "error text lacks {needle}:\n{text}");
+    }
+    assert!(
+        vs2.variables()["final_ln.weight"].equal(&before),
+        "nothing copied on mismatch"
+    );
+    // A file that is not safetensors at all names the path.
+    std::fs::write(dir.path().join("junk.safetensors"), b"not a checkpoint").unwrap();
+    let e = StateDict::read(dir.path().join("junk.safetensors"))
+        .err()
+        .expect("junk must not load")
+        .to_string();
+    assert!(e.contains("junk.safetensors"), "{e}");
+}
+
+#[test]
+fn classifier_free_guidance_mixes_with_a_separate_memory() {
+    let cfg = tiny(32, 4, 1, 2, true, 2);
+    let (_vs, model) = build(&cfg);
+    let _g = tch::no_grad_guard();
+    let ep = episode(&cfg, 1, 3, 11);
+    let cross = model.encode_goal(&ep.goal, &ep.mask);
+    let uncond = model.unconditioned_goal(1);
+    let input = PolicyInput {
+        image: &ep.image,
+        obj_id: &ep.obj_id,
+        prev_buttons: &ep.buttons,
+        prev_camera: &ep.camera,
+    };
+    let (mut c, mut u) = (
+        PolicyState::initial(&cfg, 1, Device::Cpu),
+        PolicyState::initial(&cfg, 1, Device::Cpu),
+    );
+    let mixed = model.forward_cfg(&input, &cross, &uncond, 1.5, &mut c, &mut u);
+    let cond = model.forward(
+        &input,
+        &cross,
+        &mut PolicyState::initial(&cfg, 1, Device::Cpu),
+    );
+    let none = ep.obj_id.full_like(-1);
+    let uinput = PolicyInput {
+        obj_id: &none,
+        ..input
+    };
+    let base = model.forward(
+        &uinput,
+        &uncond,
+        &mut PolicyState::initial(&cfg, 1, Device::Cpu),
+    );
+    let want = &cond.buttons_logp * 2.5 - &base.buttons_logp * 1.5;
+    assert!(max_excess(&mixed.buttons_logp, &want) <= 0.0);
+    assert!(mixed.vpred.allclose(&cond.vpred, 0.0, 0.0, false));
+    // The two memories evolved differently.
+    assert!(
+        (&c.blocks[0].k - &u.blocks[0].k)
+            .abs()
+            .max()
+            .double_value(&[])
+            > 1e-3
+    );
+}
+
+#[test]
+fn cpu_small_preset_trains_with_the_view_backbone_frozen() {
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    let (vs, model) = build(&cfg);
+    Rocket2::freeze_view_backbone(&vs);
+    let ep = episode(&cfg, 2, 3, 5);
+    let cross = model.encode_goal(&ep.goal, &ep.mask);
+    let input = PolicyInput {
+        image: &ep.image,
+        obj_id: &ep.obj_id,
+        prev_buttons: &ep.buttons,
+        prev_camera: &ep.camera,
+    };
+    let out = model.forward(
+        &input,
+        &cross,
+        &mut PolicyState::initial(&cfg, 2, Device::Cpu),
+    );
+    assert_eq!(out.buttons_logp.size(), vec![2, 3, 8641]);
+    assert_eq!(out.camera_logp.size(), vec![2, 3, 121]);
+    // Behaviour-cloning style loss on arbitrary targets; gradients reach everything but the view ViT.
+    let loss = -out.buttons_logp.select(2, 288).mean(Kind::Float)
+        - out.camera_logp.select(2, 60).mean(Kind::Float);
+    loss.backward();
+    let vars = vs.variables();
+    assert!(
+        !vars["view_backbone.model.blocks.0.attn.qkv.weight"]
+            .grad()
+            .defined(),
+        "view backbone is frozen"
+    );
+    assert!(vars["mask_backbone.model.blocks.0.attn.qkv.weight"]
+        .grad()
+        .defined());
+    assert!(
+        vars["recurrent.blocks.0.r.orc_block.b_nd"]
+            .grad()
+            .abs()
+            .sum(Kind::Float)
+            .double_value(&[])
+            > 0.0
+    );
+}

@@ -2,9 +2,15 @@
 //! exporter takes plain tensors (name, shape, `f32` data) and writes an ONNX `ModelProto`
 //! whose initializer names are the checkpoint keys.
 //!
-//! For now this holds [`onnx`], the protobuf types and a graph builder.
+//! It is also the *model contract* shared by `train` and `runtime`: [`model_config`] (typed
+//! configs and the state-dict layout), [`vpt`] (the action space), [`r2fix`] (fixture
+//! weights), [`graph`]/[`policy_onnx`] (the graphs) and [`package`] (manifest + files).
 
+pub mod fixtures;
+pub mod graph;
 pub mod model_config;
 pub mod onnx;
+pub mod package;
+pub mod policy_onnx;
 pub mod r2fix;
 pub mod vpt;

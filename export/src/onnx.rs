@@ -350,6 +350,14 @@ impl TensorProto {
 
     /// An int64 tensor (shapes, axes, indices), stored in `raw_data`. Panics like
     /// [`TensorProto::from_f32`].
+    /// A tensor of any element type from its little-endian bytes (`bytes.len()` must equal
+    /// the element count times the element size).
+    pub fn from_raw(name: impl Into<String>, dims: &[i64], ty: DataType, elem_size: usize, raw_data: Vec<u8>) -> Self {
+        assert_eq!(raw_data.len() % elem_size, 0);
+        let numel = raw_data.len() / elem_size;
+        Self::raw(name.into(), dims, ty, numel, raw_data)
+    }
+
     pub fn from_i64(name: impl Into<String>, dims: &[i64], data: &[i64]) -> Self {
         let raw = data.iter().flat_map(|x| x.to_le_bytes()).collect();
         Self::raw(name.into(), dims, DataType::Int64, data.len(), raw)

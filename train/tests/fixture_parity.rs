@@ -4,31 +4,11 @@
 
 use export::model_config::ModelConfig;
 use std::collections::HashMap;
-use std::path::PathBuf;
 use tch::{nn, Device, Kind, Tensor};
 use train::checkpoint::fill_r2fix;
 use train::model::{PolicyInput, PolicyOutput, PolicyState, Rocket2};
 
-/// `shared/fixtures`: `$ROCKET_FIXTURES`, else the first `shared/fixtures` found walking up
-/// from this crate (the checkout sits beside `shared/`).
-fn fixtures_dir() -> PathBuf {
-    if let Some(p) = std::env::var_os("ROCKET_FIXTURES") {
-        return p.into();
-    }
-    let mut dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    loop {
-        for cand in [dir.join("shared/fixtures"), dir.join("../shared/fixtures")] {
-            if cand.join("README.md").exists() {
-                return cand;
-            }
-        }
-        assert!(
-            dir.pop(),
-            "shared/fixtures not found above {}; set ROCKET_FIXTURES",
-            env!("CARGO_MANIFEST_DIR")
-        );
-    }
-}
+use export::fixtures::dir as fixtures_dir;
 
 struct Fixture {
     name: &'static str,

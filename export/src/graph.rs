@@ -1,0 +1,289 @@
+//! A small emitter for ONNX graphs: names values, adds initializers once (named by their
+//! checkpoint key), and provides the composite layers the policy needs. Weight precision is
+//! decided here, in one place:
+//!
+//! * `F32`: initializers as float32.
+//! * `F16`: every initializer stored as float16 and `Cast` to float32 on load (half the file
+//!   size; compute stays float32, which the CPU kernels want).
+//! * `Int8`: the weights of every matrix product (linear layers; not convolutions, embeddings,
+//!   norms) stored as int8 with per-output-channel symmetric scales and run with
+//!   `com.microsoft.DynamicQuantizeMatMul` (activations quantized per tensor at run time);
+//!   everything else float32.
+
+use crate::onnx::{AttributeProto, DataType, Dim, NodeProto, TensorProto, ValueInfoProto};
+use std::collections::{BTreeMap, HashSet};
+
+/// Weight storage precision of an export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F32,
+    F16,
+    Int8,
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "f32" => Ok(Self::F32),
+            "f16" => Ok(Self::F16),
+            "int8" => Ok(Self::Int8),
+            _ => Err(format!("precision `{s}`: expected f32, f16 or int8")),
+        }
+    }
+}
+
+/// Named float32 tensors (a state dict), shape + row-major data.
+#[derive(Debug, Default, Clone)]
+pub struct Weights {
+    pub tensors: BTreeMap<String, (Vec<usize>, Vec<f32>)>,
+}
+
+impl Weights {
+    pub fn get(&self, key: &str) -> &(Vec<usize>, Vec<f32>) {
+        self.tensors.get(key).unwrap_or_else(|| panic!("weight `{key}` missing (checked before export)"))
+    }
+}
+
+/// Graph under construction.
+pub struct Emitter<'w> {
+    pub nodes: Vec<NodeProto>,
+    pub initializers: Vec<TensorProto>,
+    pub inputs: Vec<ValueInfoProto>,
+    pub outputs: Vec<ValueInfoProto>,
+    weights: &'w Weights,
+    precision: Precision,
+    added: HashSet<String>,
+    loaded: BTreeMap<String, String>,
+    counter: usize,
+    pub uses_ms_domain: bool,
+}
+
+fn f16_bits(x: f32) -> u16 {
+    half::f16::from_f32(x).to_bits()
+}
+
+impl<'w> Emitter<'w> {
+    pub fn new(weights: &'w Weights, precision: Precision) -> Self {
+        Self {
+            nodes: Vec::new(),
+            initializers: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+            weights,
+            precision,
+            added: HashSet::new(),
+            loaded: BTreeMap::new(),
+            counter: 0,
+            uses_ms_domain: false,
+        }
+    }
+
+    pub fn input(&mut self, name: &str, ty: DataType, dims: &[i64]) -> String {
+        let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
+        self.inputs.push(ValueInfoProto::tensor(name, ty, &dims));
+        name.to_string()
+    }
+
+    /// Expose `value` as the graph output `name`.
+    pub fn output(&mut self, value: &str, name: &str, ty: DataType, dims: &[i64]) {
+        self.nodes.push(NodeProto::new("Identity", &[value], &[name]));
+        let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
+        self.outputs.push(ValueInfoProto::tensor(name, ty, &dims));
+    }
+
+    fn fresh(&mut self, hint: &str) -> String {
+        self.counter += 1;
+        format!("{hint}_{}", self.counter)
+    }
+
+    /// One node with one output.
+    pub fn op(&mut self, op: &str, inputs: &[&str], attrs: Vec<AttributeProto>) -> String {
+        let out = self.fresh(&op.to_lowercase());
+        let mut node = NodeProto::new(op, inputs, &[&out]).with_name(out.clone());
+        node.attribute = attrs;
+        self.nodes.push(node);
+        out
+    }
+
+    pub fn const_i64(&mut self, hint: &str, dims: &[i64], data: &[i64]) -> String {
+        let name = self.fresh(hint);
+        self.initializers.push(TensorProto::from_i64(name.clone(), dims, data));
+        name
+    }
+
+    pub fn const_f32(&mut self, hint: &str, dims: &[i64], data: &[f32]) -> String {
+        let name = self.fresh(hint);
+        self.initializers.push(TensorProto::from_f32(name.clone(), dims, data));
+        name
+    }
+
+    pub fn const_bool(&mut self, hint: &str, dims: &[i64], data: &[bool]) -> String {
+        let name = self.fresh(hint);
+        let raw = data.iter().map(|&b| b as u8).collect();
+        self.initializers.push(TensorProto::from_raw(name.clone(), dims, DataType::Bool, 1, raw));
+        name
+    }
+
+    /// A float weight by checkpoint key, as a float32 value (Cast from f16 in F16 mode).
+    pub fn weight(&mut self, key: &str) -> String {
+        if let Some(v) = self.loaded.get(key) {
+            return v.clone();
+        }
+        let (shape, data) = self.weights.get(key);
+        let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
+        let value = if self.precision == Precision::F16 {
+            let raw = data.iter().flat_map(|&x| f16_bits(x).to_le_bytes()).collect();
+            self.initializers.push(TensorProto::from_raw(key, &dims, DataType::Float16, 2, raw));
+            self.op("Cast", &[key], vec![AttributeProto::int("to", DataType::Float as i64)])
+        } else {
+            self.initializers.push(TensorProto::from_f32(key, &dims, data));
+            key.to_string()
+        };
+        self.added.insert(key.to_string());
+        self.loaded.insert(key.to_string(), value.clone());
+        value
+    }
+
+    /// `x · Wᵀ (+ b)` for a PyTorch linear weight `w_key` of shape (out, in).
+    pub fn linear(&mut self, x: &str, w_key: &str, b_key: Option<&str>) -> String {
+        let y = if self.precision == Precision::Int8 {
+            self.int8_matmul(x, w_key)
+        } else {
+            let w = self.weight(w_key);
+            let wt = self.op("Transpose", &[&w], vec![AttributeProto::ints("perm", &[1, 0])]);
+            self.op("MatMul", &[x, &wt], vec![])
+        };
+        match b_key {
+            Some(b) => {
+                let b = self.weight(b);
+                self.op("Add", &[&y, &b], vec![])
+            }
+            None => y,
+        }
+    }
+
+    /// `x · Wᵀ` for a raw (out, in) float matrix that is not a checkpoint key (e.g. the 1×1
+    /// conv of `updim_*` reshaped), stored under `name`.
+    pub fn linear_raw(&mut self, x: &str, name: &str, out: usize, inp: usize, data: &[f32]) -> String {
+        let w = if self.precision == Precision::F16 {
+            let raw = data.iter().flat_map(|&x| f16_bits(x).to_le_bytes()).collect();
+            self.initializers.push(TensorProto::from_raw(name, &[out as i64, inp as i64], DataType::Float16, 2, raw));
+            self.op("Cast", &[name], vec![AttributeProto::int("to", DataType::Float as i64)])
+        } else {
+            self.initializers.push(TensorProto::from_f32(name, &[out as i64, inp as i64], data));
+            name.to_string()
+        };
+        let wt = self.op("Transpose", &[&w], vec![AttributeProto::ints("perm", &[1, 0])]);
+        self.op("MatMul", &[x, &wt], vec![])
+    }
+
+    /// Per-output-channel symmetric int8 weights + DynamicQuantizeMatMul.
+    fn int8_matmul(&mut self, x: &str, w_key: &str) -> String {
+        let (shape, data) = self.weights.get(w_key);
+        let (out, inp) = (shape[0], shape[1]);
+        let mut q = vec![0i8; out * inp];
+        let mut scales = vec![0f32; out];
+        for o in 0..out {
+            let row = &data[o * inp..(o + 1) * inp];
+            let amax = row.iter().fold(0f32, |m, v| m.max(v.abs()));
+            let s = if amax > 0.0 { amax / 127.0 } else { 1.0 };
+            scales[o] = s;
+            for i in 0..inp {
+                // Stored transposed: B is (in, out) for A·B.
+                q[i * out + o] = (row[i] / s).round().clamp(-127.0, 127.0) as i8;
+            }
+        }
+        let raw = q.iter().map(|&v| v as u8).collect();
+        self.initializers.push(TensorProto::from_raw(w_key, &[inp as i64, out as i64], DataType::Int8, 1, raw));
+        self.added.insert(w_key.to_string());
+        let s = format!("{w_key}.scale");
+        self.initializers.push(TensorProto::from_f32(s.clone(), &[out as i64], &scales));
+        let zp = format!("{w_key}.zero_point");
+        self.initializers.push(TensorProto::from_raw(zp.clone(), &[out as i64], DataType::Int8, 1, vec![0u8; out]));
+        self.uses_ms_domain = true;
+        let outname = self.fresh("dqmatmul");
+        let mut node = NodeProto::new("DynamicQuantizeMatMul", &[x, w_key, &s, &zp], &[&outname]).with_name(outname.clone());
+        node.domain = "com.microsoft".into();
+        self.nodes.push(node);
+        outname
+    }
+
+    /// LayerNormalization over the last axis.
+    pub fn layer_norm(&mut self, x: &str, prefix: &str, eps: f32) -> String {
+        let w = self.weight(&format!("{prefix}.weight"));
+        let b = self.weight(&format!("{prefix}.bias"));
+        self.op(
+            "LayerNormalization",
+            &[x, &w, &b],
+            vec![AttributeProto::int("axis", -1), AttributeProto::float("epsilon", eps)],
+        )
+    }
+
+    /// Exact GELU: 0.5·x·(1 + erf(x/√2)).
+    pub fn gelu(&mut self, x: &str) -> String {
+        let inv_sqrt2 = self.const_f32("inv_sqrt2", &[], &[std::f32::consts::FRAC_1_SQRT_2]);
+        let half = self.const_f32("half", &[], &[0.5]);
+        let one = self.const_f32("one", &[], &[1.0]);
+        let a = self.op("Mul", &[x, &inv_sqrt2], vec![]);
+        let e = self.op("Erf", &[&a], vec![]);
+        let e1 = self.op("Add", &[&e, &one], vec![]);
+        let m = self.op("Mul", &[x, &e1], vec![]);
+        self.op("Mul", &[&m, &half], vec![])
+    }
+
+    pub fn reshape(&mut self, x: &str, shape: &[i64]) -> String {
+        let s = self.const_i64("shape", &[shape.len() as i64], shape);
+        self.op("Reshape", &[x, &s], vec![])
+    }
+
+    pub fn transpose(&mut self, x: &str, perm: &[i64]) -> String {
+        self.op("Transpose", &[x], vec![AttributeProto::ints("perm", perm)])
+    }
+
+    /// `x[start:end]` along `axis`.
+    pub fn slice(&mut self, x: &str, axis: i64, start: i64, end: i64) -> String {
+        let s = self.const_i64("start", &[1], &[start]);
+        let e = self.const_i64("end", &[1], &[end]);
+        let a = self.const_i64("axis", &[1], &[axis]);
+        self.op("Slice", &[x, &s, &e, &a], vec![])
+    }
+
+    /// `x[..., i, ...]` along `axis` (rank drops by one).
+    pub fn select(&mut self, x: &str, axis: i64, i: i64) -> String {
+        let idx = self.const_i64("idx", &[], &[i]);
+        self.op("Gather", &[x, &idx], vec![AttributeProto::int("axis", axis)])
+    }
+
+    pub fn concat(&mut self, xs: &[&str], axis: i64) -> String {
+        self.op("Concat", xs, vec![AttributeProto::int("axis", axis)])
+    }
+
+    /// Multi-head self-attention core on fused qkv (B, N, 3D) with contiguous heads, scale
+    /// 1/√hd: returns (B, N, D) before the output projection.
+    pub fn mhsa_fused(&mut self, qkv: &str, n: i64, d: i64, heads: i64) -> String {
+        let hd = d / heads;
+        let r = self.reshape(qkv, &[1, n, 3, heads, hd]);
+        let p = self.transpose(&r, &[2, 0, 3, 1, 4]); // (3, 1, heads, N, hd)
+        let q = self.select(&p, 0, 0);
+        let k = self.select(&p, 0, 1);
+        let v = self.select(&p, 0, 2);
+        let kt = self.transpose(&k, &[0, 1, 3, 2]);
+        let logits = self.op("MatMul", &[&q, &kt], vec![]);
+        let scale = self.const_f32("scale", &[], &[1.0 / (hd as f32).sqrt()]);
+        let logits = self.op("Mul", &[&logits, &scale], vec![]);
+        let attn = self.op("Softmax", &[&logits], vec![AttributeProto::int("axis", -1)]);
+        let a = self.op("MatMul", &[&attn, &v], vec![]);
+        let a = self.transpose(&a, &[0, 2, 1, 3]);
+        self.reshape(&a, &[1, n, d])
+    }
+
+    /// Keys of all checkpoint weights the graph references.
+    pub fn weight_keys(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.added.iter().cloned().collect();
+        v.sort();
+        v
+    }
+}
+

@@ -1,0 +1,338 @@
+//! The exported ROCKET-2 policy on ONNX Runtime: three sessions (vision, goal, step), the goal
+//! encoded once per episode, and the recurrent memory kept in two preallocated buffer sets
+//! that swap roles every step (the step graph reads one, writes the other), so the step cost
+//! does not grow with the episode and the hot path allocates nothing on the Rust side.
+//!
+//! ```text
+//!  frame (S×S RGB) ─▶ [image] vision.onnx [obs_tokens] ─┐
+//!  goal + mask ─▶ goal.onnx [cross_tokens] (per episode) ├▶ step.onnx ─▶ logp, value, aux
+//!  obj_id, prev action ─────────────────────────────────┘      │ ▲
+//!                            mem[parity] (K, V, valid) ────────┘ └── mem[1 − parity]
+//! ```
+//!
+//! Every input and output is bound once to an owned ORT tensor (`IoBinding`); a step writes
+//! its inputs into those tensors in place and runs the bindings through the C API
+//! (`RunWithBinding`), which is what keeps the step free of Rust heap allocations (the safe
+//! `run_binding` collects its outputs into a `Vec`). ONNX Runtime's own arena is warm after the
+//! first steps. `ort` needs `&mut Session` to run, so the sessions and the per-episode buffers
+//! live together in [`EdgePolicy`]; [`EdgePolicy::begin_episode`] resets the memory.
+
+use crate::ort_env::{environment, OrtError};
+use export::model_config::ModelConfig;
+use export::package::{ExportError, Manifest, TensorSpec};
+use export::policy_onnx::memory_names;
+use ort::memory::Allocator;
+use ort::session::{IoBinding, Session};
+use ort::value::{Tensor, TensorElementType};
+use ort::AsPointer;
+use std::path::{Path, PathBuf};
+
+/// Why the policy could not be loaded or run.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    #[error(transparent)]
+    Manifest(#[from] ExportError),
+    #[error(transparent)]
+    Ort(#[from] OrtError),
+    #[error("{graph}: {message}")]
+    Graph { graph: PathBuf, message: String },
+    #[error("onnx runtime: {0}")]
+    Run(String),
+    #[error("{what}: expected {expected} values, got {got}")]
+    Input { what: &'static str, expected: usize, got: usize },
+}
+
+fn ort_err(graph: &Path) -> impl Fn(ort::Error) -> PolicyError + '_ {
+    move |e| PolicyError::Graph { graph: graph.into(), message: e.to_string() }
+}
+
+/// Head outputs of one step (views into the bound output tensors).
+pub struct StepOutput<'a> {
+    pub buttons_logp: &'a [f32],
+    pub camera_logp: &'a [f32],
+    pub vpred: f32,
+    pub aux_vis: &'a [f32],
+}
+
+struct MemBlock {
+    k: Tensor<f32>,
+    v: Tensor<f32>,
+    valid: Tensor<bool>,
+}
+
+/// The policy with its episode state.
+pub struct EdgePolicy {
+    pub manifest: Manifest,
+    pub cfg: ModelConfig,
+    vision: Session,
+    goal: Session,
+    step: Session,
+    image: Tensor<u8>,
+    obs_tokens: Tensor<f32>,
+    cross_tokens: Tensor<f32>,
+    goal_image: Tensor<u8>,
+    goal_mask: Tensor<u8>,
+    obj_id: Tensor<i64>,
+    prev_buttons: Option<Tensor<i64>>,
+    prev_camera: Option<Tensor<f32>>,
+    mem: [Vec<MemBlock>; 2],
+    buttons_logp: Tensor<f32>,
+    camera_logp: Tensor<f32>,
+    vpred: Tensor<f32>,
+    aux_vis: Tensor<f32>,
+    vision_binding: IoBinding,
+    goal_binding: IoBinding,
+    step_bindings: [IoBinding; 2],
+    parity: usize,
+    steps: u64,
+}
+
+fn elem_name(t: TensorElementType) -> &'static str {
+    match t {
+        TensorElementType::Float32 => "float32",
+        TensorElementType::Uint8 => "uint8",
+        TensorElementType::Int64 => "int64",
+        TensorElementType::Bool => "bool",
+        _ => "other",
+    }
+}
+
+/// The session's declared inputs/outputs must equal the manifest's (names, shapes, dtypes).
+fn check_io(session: &Session, file: &Path, inputs: &[TensorSpec], outputs: &[TensorSpec]) -> Result<(), PolicyError> {
+    let check = |kind: &str, outlets: &[ort::value::Outlet], specs: &[TensorSpec]| -> Result<(), PolicyError> {
+        let err = |message: String| PolicyError::Graph { graph: file.into(), message };
+        if outlets.len() != specs.len() {
+            return Err(err(format!(
+                "the graph has {} {kind}s ({}), the manifest lists {} ({}): manifest and graph do not match",
+                outlets.len(),
+                outlets.iter().map(|o| o.name()).collect::<Vec<_>>().join(", "),
+                specs.len(),
+                specs.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        for (o, s) in outlets.iter().zip(specs) {
+            let ty = o.dtype();
+            let shape: Vec<i64> = ty.tensor_shape().map(|s| s.iter().copied().collect()).unwrap_or_default();
+            let dtype = ty.tensor_type().map(elem_name).unwrap_or("not a tensor");
+            if o.name() != s.name || shape != s.shape || dtype != s.dtype {
+                return Err(err(format!(
+                    "{kind} `{}` {:?} {dtype} in the graph, the manifest says `{}` {:?} {}: manifest and graph do not match",
+                    o.name(),
+                    shape,
+                    s.name,
+                    s.shape,
+                    s.dtype
+                )));
+            }
+        }
+        Ok(())
+    };
+    check("input", session.inputs(), inputs)?;
+    check("output", session.outputs(), outputs)
+}
+
+fn run(session: &mut Session, binding: &IoBinding) -> Result<(), PolicyError> {
+    // SAFETY: both pointers come from live objects; every bound value is owned by `self` and
+    // outlives the call. A non-null status is an error we read and release.
+    unsafe {
+        let api = ort::api();
+        let status = (api.RunWithBinding)(session.ptr().cast_mut(), std::ptr::null(), binding.ptr());
+        if !status.0.is_null() {
+            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0)).to_string_lossy().into_owned();
+            (api.ReleaseStatus)(status.0);
+            return Err(PolicyError::Run(msg));
+        }
+    }
+    Ok(())
+}
+
+impl EdgePolicy {
+    /// Load `dir` (manifest + graphs, hashes checked) with `threads` intra-op threads.
+    pub fn load(dir: &Path, threads: usize) -> Result<Self, PolicyError> {
+        let (manifest, cfg) = Manifest::load(dir)?;
+        let env = environment()?;
+        let open = |name: &str| -> Result<Session, PolicyError> {
+            let g = &manifest.graphs[name];
+            let file = dir.join(&g.file);
+            let gerr = |message: String| PolicyError::Graph { graph: file.clone(), message };
+            let builder = Session::builder(&env).map_err(|e| gerr(e.to_string()))?;
+            let mut builder = builder.with_intra_threads(threads).map_err(|e| gerr(e.to_string()))?;
+            let session = builder.commit_from_file(&file).map_err(|e| gerr(e.to_string()))?;
+            check_io(&session, &file, &g.inputs, &g.outputs)?;
+            Ok(session)
+        };
+        let vision = open("vision")?;
+        let goal = open("goal")?;
+        let step = open("step")?;
+        let alloc = Allocator::default();
+        let s = cfg.image_size();
+        let (np, h, m) = (cfg.num_patches(), cfg.hiddim(), cfg.maxlen());
+        let file = dir.join("step.onnx");
+        let e = ort_err(&file);
+        let mk_f = |shape: Vec<usize>| Tensor::<f32>::new(&alloc, shape);
+        let mut mem: [Vec<MemBlock>; 2] = [Vec::new(), Vec::new()];
+        for buf in mem.iter_mut() {
+            for _ in 0..cfg.num_layers() {
+                buf.push(MemBlock {
+                    k: mk_f(vec![1, m, h]).map_err(&e)?,
+                    v: mk_f(vec![1, m, h]).map_err(&e)?,
+                    valid: Tensor::<bool>::new(&alloc, vec![1, m]).map_err(&e)?,
+                });
+            }
+        }
+        let mut p = Self {
+            image: Tensor::<u8>::new(&alloc, vec![1, s, s, 3]).map_err(&e)?,
+            obs_tokens: mk_f(vec![1, np, h]).map_err(&e)?,
+            cross_tokens: mk_f(vec![1, np, h]).map_err(&e)?,
+            goal_image: Tensor::<u8>::new(&alloc, vec![1, s, s, 3]).map_err(&e)?,
+            goal_mask: Tensor::<u8>::new(&alloc, vec![1, s, s]).map_err(&e)?,
+            obj_id: Tensor::<i64>::new(&alloc, vec![1usize]).map_err(&e)?,
+            prev_buttons: if cfg.use_prev_action() { Some(Tensor::<i64>::new(&alloc, vec![1usize, 19]).map_err(&e)?) } else { None },
+            prev_camera: if cfg.use_prev_action() { Some(mk_f(vec![1, 2]).map_err(&e)?) } else { None },
+            buttons_logp: mk_f(vec![1, 8641]).map_err(&e)?,
+            camera_logp: mk_f(vec![1, 121]).map_err(&e)?,
+            vpred: mk_f(vec![1]).map_err(&e)?,
+            aux_vis: mk_f(vec![1, 7]).map_err(&e)?,
+            vision_binding: vision.create_binding().map_err(&e)?,
+            goal_binding: goal.create_binding().map_err(&e)?,
+            step_bindings: [step.create_binding().map_err(&e)?, step.create_binding().map_err(&e)?],
+            mem,
+            vision,
+            goal,
+            step,
+            manifest,
+            cfg,
+            parity: 0,
+            steps: 0,
+        };
+        p.bind(dir).map_err(ort_err(&dir.join("step.onnx")))?;
+        p.begin_episode_memory();
+        Ok(p)
+    }
+
+    fn bind(&mut self, _dir: &Path) -> Result<(), ort::Error> {
+        self.vision_binding.bind_input("image", &self.image)?;
+        self.vision_binding.bind_output("obs_tokens", &mut self.obs_tokens)?;
+        self.goal_binding.bind_input("goal_image", &self.goal_image)?;
+        self.goal_binding.bind_input("goal_mask", &self.goal_mask)?;
+        self.goal_binding.bind_output("cross_tokens", &mut self.cross_tokens)?;
+        for parity in 0..2 {
+            let b = &mut self.step_bindings[parity];
+            b.bind_input("obs_tokens", &self.obs_tokens)?;
+            b.bind_input("cross_tokens", &self.cross_tokens)?;
+            b.bind_input("obj_id", &self.obj_id)?;
+            if let (Some(pb), Some(pc)) = (&self.prev_buttons, &self.prev_camera) {
+                b.bind_input("prev_buttons", pb)?;
+                b.bind_input("prev_camera", pc)?;
+            }
+            b.bind_output("buttons_logp", &mut self.buttons_logp)?;
+            b.bind_output("camera_logp", &mut self.camera_logp)?;
+            b.bind_output("vpred", &mut self.vpred)?;
+            b.bind_output("aux_vis", &mut self.aux_vis)?;
+            let (read, write) = self.mem.split_at_mut(1);
+            let (src, dst) = if parity == 0 { (&mut read[0], &mut write[0]) } else { (&mut write[0], &mut read[0]) };
+            for (i, (s, d)) in src.iter_mut().zip(dst.iter_mut()).enumerate() {
+                let (ins, outs) = memory_names(i);
+                b.bind_input(ins[0].as_str(), &s.k)?;
+                b.bind_input(ins[1].as_str(), &s.v)?;
+                b.bind_input(ins[2].as_str(), &s.valid)?;
+                b.bind_output(outs[0].as_str(), &mut d.k)?;
+                b.bind_output(outs[1].as_str(), &mut d.v)?;
+                b.bind_output(outs[2].as_str(), &mut d.valid)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn begin_episode_memory(&mut self) {
+        for buf in self.mem.iter_mut() {
+            for b in buf.iter_mut() {
+                b.k.try_extract_tensor_mut::<f32>().expect("f32 tensor").1.fill(0.0);
+                b.v.try_extract_tensor_mut::<f32>().expect("f32 tensor").1.fill(0.0);
+                b.valid.try_extract_tensor_mut::<bool>().expect("bool tensor").1.fill(false);
+            }
+        }
+        if let (Some(pb), Some(pc)) = (&mut self.prev_buttons, &mut self.prev_camera) {
+            pb.try_extract_tensor_mut::<i64>().expect("i64").1.fill(0);
+            pc.try_extract_tensor_mut::<f32>().expect("f32").1.fill(0.0);
+        }
+        self.parity = 0;
+        self.steps = 0;
+    }
+
+    /// Start an episode: encode the goal (S×S RGB HWC and S×S 0/1 mask), set the interaction
+    /// id, clear the memory and the previous action.
+    pub fn begin_episode(&mut self, goal_rgb: &[u8], goal_mask: &[u8], obj_id: i64) -> Result<(), PolicyError> {
+        let s = self.cfg.image_size();
+        if goal_rgb.len() != s * s * 3 {
+            return Err(PolicyError::Input { what: "goal image", expected: s * s * 3, got: goal_rgb.len() });
+        }
+        if goal_mask.len() != s * s {
+            return Err(PolicyError::Input { what: "goal mask", expected: s * s, got: goal_mask.len() });
+        }
+        self.goal_image.try_extract_tensor_mut::<u8>().expect("u8").1.copy_from_slice(goal_rgb);
+        self.goal_mask.try_extract_tensor_mut::<u8>().expect("u8").1.copy_from_slice(goal_mask);
+        run(&mut self.goal, &self.goal_binding)?;
+        self.obj_id.try_extract_tensor_mut::<i64>().expect("i64").1[0] = obj_id;
+        self.begin_episode_memory();
+        Ok(())
+    }
+
+    /// Set the previous env action fed to the next step (buttons in BINARY_KEYS order,
+    /// camera [pitch, yaw] degrees).
+    pub fn set_prev_action(&mut self, buttons: &[i64; 19], camera: [f32; 2]) {
+        if let (Some(pb), Some(pc)) = (&mut self.prev_buttons, &mut self.prev_camera) {
+            pb.try_extract_tensor_mut::<i64>().expect("i64").1.copy_from_slice(buttons);
+            pc.try_extract_tensor_mut::<f32>().expect("f32").1.copy_from_slice(&camera);
+        }
+    }
+
+    /// Vision on a preprocessed S×S RGB frame (HWC u8).
+    pub fn vision(&mut self, frame_rgb: &[u8]) -> Result<(), PolicyError> {
+        let buf = self.image.try_extract_tensor_mut::<u8>().expect("u8").1;
+        if frame_rgb.len() != buf.len() {
+            return Err(PolicyError::Input { what: "frame", expected: buf.len(), got: frame_rgb.len() });
+        }
+        buf.copy_from_slice(frame_rgb);
+        run(&mut self.vision, &self.vision_binding)
+    }
+
+    /// The recurrent step on the last [`EdgePolicy::vision`] output.
+    pub fn step(&mut self) -> Result<StepOutput<'_>, PolicyError> {
+        run(&mut self.step, &self.step_bindings[self.parity])?;
+        self.parity ^= 1;
+        self.steps += 1;
+        Ok(self.output())
+    }
+
+    /// The heads of the last step.
+    pub fn output(&self) -> StepOutput<'_> {
+        StepOutput {
+            buttons_logp: self.buttons_logp.extract_tensor().1,
+            camera_logp: self.camera_logp.extract_tensor().1,
+            vpred: self.vpred.extract_tensor().1[0],
+            aux_vis: self.aux_vis.extract_tensor().1,
+        }
+    }
+
+    /// Steps since the episode began.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The current memory of block `i`: (K, V, valid), oldest slot first.
+    pub fn memory(&self, i: usize) -> (&[f32], &[f32], &[bool]) {
+        let b = &self.mem[self.parity][i];
+        (b.k.extract_tensor().1, b.v.extract_tensor().1, b.valid.extract_tensor().1)
+    }
+
+    /// The goal tokens of this episode.
+    pub fn cross_tokens(&self) -> &[f32] {
+        self.cross_tokens.extract_tensor().1
+    }
+
+    /// The vision output of the last frame.
+    pub fn obs_tokens(&self) -> &[f32] {
+        self.obs_tokens.extract_tensor().1
+    }
+}

@@ -1,0 +1,147 @@
+//! The step path allocates nothing on the Rust heap after warm-up (counting global
+//! allocator), and bad model directories fail with errors that say what is wrong.
+
+use export::graph::{Precision, Weights};
+use export::model_config::ModelConfig;
+use export::package::export_policy;
+use runtime::policy::{EdgePolicy, PolicyError};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Counts allocations made by the thread that switched counting on (other tests of this
+/// binary run in parallel threads and must not be counted).
+struct Counting;
+static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn small_export(dir: &std::path::Path) -> ModelConfig {
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(&cfg, &Weights::r2fix(&cfg), Precision::F32, dir, "r2fix").unwrap();
+    cfg
+}
+
+#[test]
+fn vision_and_step_allocate_nothing_after_warm_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_export(dir.path());
+    let mut p = EdgePolicy::load(dir.path(), 1).unwrap();
+    let s = cfg.image_size();
+    let goal = vec![100u8; s * s * 3];
+    let mask = vec![1u8; s * s];
+    p.begin_episode(&goal, &mask, 2).unwrap();
+    let mut frame = vec![0u8; s * s * 3];
+    let mut best = [0usize; 1];
+    for warm in 0..3 {
+        frame.fill(warm as u8 * 40);
+        p.vision(&frame).unwrap();
+        p.step().unwrap();
+    }
+    // The counter itself works: one deliberate allocation is seen.
+    COUNTING.with(|c| c.set(true));
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    COUNTING.with(|c| c.set(false));
+    assert_eq!(ALLOCS.swap(0, Ordering::SeqCst), 1, "the counting allocator must see allocations");
+    COUNTING.with(|c| c.set(true));
+    for t in 0..40u8 {
+        frame.fill(t.wrapping_mul(7));
+        p.set_prev_action(&[0; 19], [0.0, 1.0]);
+        p.vision(&frame).unwrap();
+        let out = p.step().unwrap();
+        best[0] = export::vpt::argmax(out.buttons_logp);
+    }
+    COUNTING.with(|c| c.set(false));
+    let n = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(n, 0, "{n} heap allocations in 40 steps (last argmax {})", best[0]);
+    assert_eq!(p.steps(), 43);
+}
+
+fn load_err(dir: &std::path::Path) -> String {
+    match EdgePolicy::load(dir, 1) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("{} loaded", dir.display()),
+    }
+}
+
+#[test]
+fn bad_model_directories_give_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    small_export(dir.path());
+    let d = dir.path();
+
+    // A graph file with different bytes than the manifest recorded.
+    let step = d.join("step.onnx");
+    let good = std::fs::read(&step).unwrap();
+    let mut bad = good.clone();
+    let mid = bad.len() / 2;
+    bad[mid] ^= 0xFF;
+    std::fs::write(&step, &bad).unwrap();
+    let e = load_err(d);
+    assert!(e.contains("step.onnx") && e.contains("sha256"), "{e}");
+
+    // A missing graph.
+    std::fs::remove_file(&step).unwrap();
+    let e = load_err(d);
+    assert!(e.contains("step.onnx"), "{e}");
+
+    // A corrupt graph whose manifest hash was updated: ONNX Runtime refuses it, by name.
+    std::fs::write(&step, b"definitely not protobuf").unwrap();
+    let manifest_path = d.join("manifest.json");
+    let mut m: serde_json::Value = serde_json::from_slice(&std::fs::read(&manifest_path).unwrap()).unwrap();
+    use sha2::Digest;
+    let hex: String = sha2::Sha256::digest(b"definitely not protobuf").iter().map(|b| format!("{b:02x}")).collect();
+    m["graphs"]["step"]["sha256"] = hex.into();
+    std::fs::write(&manifest_path, serde_json::to_vec(&m).unwrap()).unwrap();
+    let e = load_err(d);
+    assert!(e.contains("step.onnx"), "{e}");
+
+    // The right graph but a manifest that disagrees with it (a shape changed).
+    std::fs::write(&step, &good).unwrap();
+    let hex: String = sha2::Sha256::digest(&good).iter().map(|b| format!("{b:02x}")).collect();
+    m["graphs"]["step"]["sha256"] = hex.into();
+    m["graphs"]["step"]["inputs"][0]["shape"] = serde_json::json!([1, 99, 256]);
+    std::fs::write(&manifest_path, serde_json::to_vec(&m).unwrap()).unwrap();
+    let e = load_err(d);
+    assert!(e.contains("do not match") && e.contains("obs_tokens"), "{e}");
+
+    // No manifest at all.
+    std::fs::remove_file(&manifest_path).unwrap();
+    let e = load_err(d);
+    assert!(e.contains("manifest.json"), "{e}");
+
+    // Frames of the wrong size are refused, not truncated.
+    let dir2 = tempfile::tempdir().unwrap();
+    small_export(dir2.path());
+    let mut p = EdgePolicy::load(dir2.path(), 1).unwrap();
+    match p.vision(&[0u8; 10]) {
+        Err(PolicyError::Input { what, expected, got }) => assert_eq!((what, got), ("frame", 10), "{expected}"),
+        other => panic!("{:?}", other.err()),
+    }
+}

@@ -16,6 +16,10 @@ pub fn dir() -> PathBuf {
                 return cand;
             }
         }
-        assert!(dir.pop(), "shared/fixtures not found above {}; set ROCKET_FIXTURES", env!("CARGO_MANIFEST_DIR"));
+        assert!(
+            dir.pop(),
+            "shared/fixtures not found above {}; set ROCKET_FIXTURES",
+            env!("CARGO_MANIFEST_DIR")
+        );
     }
 }

@@ -42,7 +42,9 @@ pub struct Weights {
 
 impl Weights {
     pub fn get(&self, key: &str) -> &(Vec<usize>, Vec<f32>) {
-        self.tensors.get(key).unwrap_or_else(|| panic!("weight `{key}` missing (checked before export)"))
+        self.tensors
+            .get(key)
+            .unwrap_or_else(|| panic!("weight `{key}` missing (checked before export)"))
     }
 }
 
@@ -88,7 +90,8 @@ impl<'w> Emitter<'w> {
 
     /// Expose `value` as the graph output `name`.
     pub fn output(&mut self, value: &str, name: &str, ty: DataType, dims: &[i64]) {
-        self.nodes.push(NodeProto::new("Identity", &[value], &[name]));
+        self.nodes
+            .push(NodeProto::new("Identity", &[value], &[name]));
         let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
         self.outputs.push(ValueInfoProto::tensor(name, ty, &dims));
     }
@@ -109,20 +112,28 @@ impl<'w> Emitter<'w> {
 
     pub fn const_i64(&mut self, hint: &str, dims: &[i64], data: &[i64]) -> String {
         let name = self.fresh(hint);
-        self.initializers.push(TensorProto::from_i64(name.clone(), dims, data));
+        self.initializers
+            .push(TensorProto::from_i64(name.clone(), dims, data));
         name
     }
 
     pub fn const_f32(&mut self, hint: &str, dims: &[i64], data: &[f32]) -> String {
         let name = self.fresh(hint);
-        self.initializers.push(TensorProto::from_f32(name.clone(), dims, data));
+        self.initializers
+            .push(TensorProto::from_f32(name.clone(), dims, data));
         name
     }
 
     pub fn const_bool(&mut self, hint: &str, dims: &[i64], data: &[bool]) -> String {
         let name = self.fresh(hint);
         let raw = data.iter().map(|&b| b as u8).collect();
-        self.initializers.push(TensorProto::from_raw(name.clone(), dims, DataType::Bool, 1, raw));
+        self.initializers.push(TensorProto::from_raw(
+            name.clone(),
+            dims,
+            DataType::Bool,
+            1,
+            raw,
+        ));
         name
     }
 
@@ -134,11 +145,20 @@ impl<'w> Emitter<'w> {
         let (shape, data) = self.weights.get(key);
         let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
         let value = if self.precision == Precision::F16 {
-            let raw = data.iter().flat_map(|&x| f16_bits(x).to_le_bytes()).collect();
-            self.initializers.push(TensorProto::from_raw(key, &dims, DataType::Float16, 2, raw));
-            self.op("Cast", &[key], vec![AttributeProto::int("to", DataType::Float as i64)])
+            let raw = data
+                .iter()
+                .flat_map(|&x| f16_bits(x).to_le_bytes())
+                .collect();
+            self.initializers
+                .push(TensorProto::from_raw(key, &dims, DataType::Float16, 2, raw));
+            self.op(
+                "Cast",
+                &[key],
+                vec![AttributeProto::int("to", DataType::Float as i64)],
+            )
         } else {
-            self.initializers.push(TensorProto::from_f32(key, &dims, data));
+            self.initializers
+                .push(TensorProto::from_f32(key, &dims, data));
             key.to_string()
         };
         self.added.insert(key.to_string());
@@ -152,7 +172,11 @@ impl<'w> Emitter<'w> {
             self.int8_matmul(x, w_key)
         } else {
             let w = self.weight(w_key);
-            let wt = self.op("Transpose", &[&w], vec![AttributeProto::ints("perm", &[1, 0])]);
+            let wt = self.op(
+                "Transpose",
+                &[&w],
+                vec![AttributeProto::ints("perm", &[1, 0])],
+            );
             self.op("MatMul", &[x, &wt], vec![])
         };
         match b_key {
@@ -166,16 +190,41 @@ impl<'w> Emitter<'w> {
 
     /// `x · Wᵀ` for a raw (out, in) float matrix that is not a checkpoint key (e.g. the 1×1
     /// conv of `updim_*` reshaped), stored under `name`.
-    pub fn linear_raw(&mut self, x: &str, name: &str, out: usize, inp: usize, data: &[f32]) -> String {
+    pub fn linear_raw(
+        &mut self,
+        x: &str,
+        name: &str,
+        out: usize,
+        inp: usize,
+        data: &[f32],
+    ) -> String {
         let w = if self.precision == Precision::F16 {
-            let raw = data.iter().flat_map(|&x| f16_bits(x).to_le_bytes()).collect();
-            self.initializers.push(TensorProto::from_raw(name, &[out as i64, inp as i64], DataType::Float16, 2, raw));
-            self.op("Cast", &[name], vec![AttributeProto::int("to", DataType::Float as i64)])
+            let raw = data
+                .iter()
+                .flat_map(|&x| f16_bits(x).to_le_bytes())
+                .collect();
+            self.initializers.push(TensorProto::from_raw(
+                name,
+                &[out as i64, inp as i64],
+                DataType::Float16,
+                2,
+                raw,
+            ));
+            self.op(
+                "Cast",
+                &[name],
+                vec![AttributeProto::int("to", DataType::Float as i64)],
+            )
         } else {
-            self.initializers.push(TensorProto::from_f32(name, &[out as i64, inp as i64], data));
+            self.initializers
+                .push(TensorProto::from_f32(name, &[out as i64, inp as i64], data));
             name.to_string()
         };
-        let wt = self.op("Transpose", &[&w], vec![AttributeProto::ints("perm", &[1, 0])]);
+        let wt = self.op(
+            "Transpose",
+            &[&w],
+            vec![AttributeProto::ints("perm", &[1, 0])],
+        );
         self.op("MatMul", &[x, &wt], vec![])
     }
 
@@ -196,15 +245,29 @@ impl<'w> Emitter<'w> {
             }
         }
         let raw = q.iter().map(|&v| v as u8).collect();
-        self.initializers.push(TensorProto::from_raw(w_key, &[inp as i64, out as i64], DataType::Int8, 1, raw));
+        self.initializers.push(TensorProto::from_raw(
+            w_key,
+            &[inp as i64, out as i64],
+            DataType::Int8,
+            1,
+            raw,
+        ));
         self.added.insert(w_key.to_string());
         let s = format!("{w_key}.scale");
-        self.initializers.push(TensorProto::from_f32(s.clone(), &[out as i64], &scales));
+        self.initializers
+            .push(TensorProto::from_f32(s.clone(), &[out as i64], &scales));
         let zp = format!("{w_key}.zero_point");
-        self.initializers.push(TensorProto::from_raw(zp.clone(), &[out as i64], DataType::Int8, 1, vec![0u8; out]));
+        self.initializers.push(TensorProto::from_raw(
+            zp.clone(),
+            &[out as i64],
+            DataType::Int8,
+            1,
+            vec![0u8; out],
+        ));
         self.uses_ms_domain = true;
         let outname = self.fresh("dqmatmul");
-        let mut node = NodeProto::new("DynamicQuantizeMatMul", &[x, w_key, &s, &zp], &[&outname]).with_name(outname.clone());
+        let mut node = NodeProto::new("DynamicQuantizeMatMul", &[x, w_key, &s, &zp], &[&outname])
+            .with_name(outname.clone());
         node.domain = "com.microsoft".into();
         self.nodes.push(node);
         outname
@@ -217,7 +280,10 @@ impl<'w> Emitter<'w> {
         self.op(
             "LayerNormalization",
             &[x, &w, &b],
-            vec![AttributeProto::int("axis", -1), AttributeProto::float("epsilon", eps)],
+            vec![
+                AttributeProto::int("axis", -1),
+                AttributeProto::float("epsilon", eps),
+            ],
         )
     }
 
@@ -253,7 +319,11 @@ impl<'w> Emitter<'w> {
     /// `x[..., i, ...]` along `axis` (rank drops by one).
     pub fn select(&mut self, x: &str, axis: i64, i: i64) -> String {
         let idx = self.const_i64("idx", &[], &[i]);
-        self.op("Gather", &[x, &idx], vec![AttributeProto::int("axis", axis)])
+        self.op(
+            "Gather",
+            &[x, &idx],
+            vec![AttributeProto::int("axis", axis)],
+        )
     }
 
     pub fn concat(&mut self, xs: &[&str], axis: i64) -> String {
@@ -286,4 +356,3 @@ impl<'w> Emitter<'w> {
         v
     }
 }
-

@@ -352,7 +352,13 @@ impl TensorProto {
     /// [`TensorProto::from_f32`].
     /// A tensor of any element type from its little-endian bytes (`bytes.len()` must equal
     /// the element count times the element size).
-    pub fn from_raw(name: impl Into<String>, dims: &[i64], ty: DataType, elem_size: usize, raw_data: Vec<u8>) -> Self {
+    pub fn from_raw(
+        name: impl Into<String>,
+        dims: &[i64],
+        ty: DataType,
+        elem_size: usize,
+        raw_data: Vec<u8>,
+    ) -> Self {
         assert_eq!(raw_data.len() % elem_size, 0);
         let numel = raw_data.len() / elem_size;
         Self::raw(name.into(), dims, ty, numel, raw_data)

@@ -12,7 +12,10 @@
 //!   caller keeps a fixed-size window and the step cost does not grow with the episode.
 
 use crate::graph::{Emitter, Precision, Weights};
-use crate::model_config::{ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, PREV_ACTION_MODULES, REL_BIAS_BASIS};
+use crate::model_config::{
+    ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, PREV_ACTION_MODULES,
+    REL_BIAS_BASIS,
+};
 use crate::onnx::{self, AttributeProto, DataType, GraphBuilder, ModelProto, OperatorSetIdProto};
 
 pub const RGB_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
@@ -27,14 +30,21 @@ fn finish(e: Emitter, name: &str) -> ModelProto {
     graph.output = e.outputs;
     let mut m = onnx::model(graph, onnx::DEFAULT_OPSET);
     if ms {
-        m.opset_import.push(OperatorSetIdProto { domain: "com.microsoft".into(), version: 1 });
+        m.opset_import.push(OperatorSetIdProto {
+            domain: "com.microsoft".into(),
+            version: 1,
+        });
     }
     m
 }
 
 /// u8 NHWC RGB → normalized float NCHW.
 fn preprocess_rgb(e: &mut Emitter, image: &str) -> String {
-    let f = e.op("Cast", &[image], vec![AttributeProto::int("to", DataType::Float as i64)]);
+    let f = e.op(
+        "Cast",
+        &[image],
+        vec![AttributeProto::int("to", DataType::Float as i64)],
+    );
     let k = e.const_f32("inv255", &[], &[1.0 / 255.0]);
     let f = e.op("Mul", &[&f, &k], vec![]);
     let mean = e.const_f32("rgb_mean", &[1, 1, 1, 3], &RGB_MEAN);
@@ -54,7 +64,10 @@ fn vit(e: &mut Emitter, x: &str, root: &str, c: &VitConfig, num_patches: usize) 
     let conv = e.op(
         "Conv",
         &[x, &w, &b],
-        vec![AttributeProto::ints("kernel_shape", &[p, p]), AttributeProto::ints("strides", &[p, p])],
+        vec![
+            AttributeProto::ints("kernel_shape", &[p, p]),
+            AttributeProto::ints("strides", &[p, p]),
+        ],
     );
     let t = e.reshape(&conv, &[1, d, n]);
     let t = e.transpose(&t, &[0, 2, 1]);
@@ -65,14 +78,30 @@ fn vit(e: &mut Emitter, x: &str, root: &str, c: &VitConfig, num_patches: usize) 
     for i in 0..c.depth {
         let k = format!("{root}.blocks.{i}");
         let y = e.layer_norm(&h, &format!("{k}.norm1"), 1e-6);
-        let qkv = e.linear(&y, &format!("{k}.attn.qkv.weight"), Some(&format!("{k}.attn.qkv.bias")));
+        let qkv = e.linear(
+            &y,
+            &format!("{k}.attn.qkv.weight"),
+            Some(&format!("{k}.attn.qkv.bias")),
+        );
         let a = e.mhsa_fused(&qkv, n + 1, d, c.num_heads as i64);
-        let a = e.linear(&a, &format!("{k}.attn.proj.weight"), Some(&format!("{k}.attn.proj.bias")));
+        let a = e.linear(
+            &a,
+            &format!("{k}.attn.proj.weight"),
+            Some(&format!("{k}.attn.proj.bias")),
+        );
         h = e.op("Add", &[&h, &a], vec![]);
         let y = e.layer_norm(&h, &format!("{k}.norm2"), 1e-6);
-        let f = e.linear(&y, &format!("{k}.mlp.fc1.weight"), Some(&format!("{k}.mlp.fc1.bias")));
+        let f = e.linear(
+            &y,
+            &format!("{k}.mlp.fc1.weight"),
+            Some(&format!("{k}.mlp.fc1.bias")),
+        );
         let f = e.gelu(&f);
-        let f = e.linear(&f, &format!("{k}.mlp.fc2.weight"), Some(&format!("{k}.mlp.fc2.bias")));
+        let f = e.linear(
+            &f,
+            &format!("{k}.mlp.fc2.weight"),
+            Some(&format!("{k}.mlp.fc2.bias")),
+        );
         h = e.op("Add", &[&h, &f], vec![]);
     }
     e.slice(&h, 1, 1, n + 1)
@@ -90,33 +119,73 @@ fn updim(e: &mut Emitter, x: &str, key: &str, weights: &Weights) -> String {
 }
 
 /// `vision.onnx`.
-pub fn vision_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) -> (ModelProto, Vec<String>) {
+pub fn vision_graph(
+    cfg: &ModelConfig,
+    weights: &Weights,
+    precision: Precision,
+) -> (ModelProto, Vec<String>) {
     let mut e = Emitter::new(weights, precision);
     let s = cfg.image_size() as i64;
     let image = e.input("image", DataType::Uint8, &[1, s, s, 3]);
     let x = preprocess_rgb(&mut e, &image);
-    let f = vit(&mut e, &x, "view_backbone.model", &cfg.file.view_backbone, cfg.num_patches());
+    let f = vit(
+        &mut e,
+        &x,
+        "view_backbone.model",
+        &cfg.file.view_backbone,
+        cfg.num_patches(),
+    );
     let t = updim(&mut e, &f, "updim_obs.weight", weights);
-    e.output(&t, "obs_tokens", DataType::Float, &[1, cfg.num_patches() as i64, cfg.hiddim() as i64]);
+    e.output(
+        &t,
+        "obs_tokens",
+        DataType::Float,
+        &[1, cfg.num_patches() as i64, cfg.hiddim() as i64],
+    );
     let keys = e.weight_keys();
     (finish(e, "rocket2_vision"), keys)
 }
 
 /// `goal.onnx`.
-pub fn goal_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) -> (ModelProto, Vec<String>) {
+pub fn goal_graph(
+    cfg: &ModelConfig,
+    weights: &Weights,
+    precision: Precision,
+) -> (ModelProto, Vec<String>) {
     let mut e = Emitter::new(weights, precision);
     let s = cfg.image_size() as i64;
     let image = e.input("goal_image", DataType::Uint8, &[1, s, s, 3]);
     let mask = e.input("goal_mask", DataType::Uint8, &[1, s, s]);
     let x = preprocess_rgb(&mut e, &image);
-    let g = vit(&mut e, &x, "view_backbone.model", &cfg.file.view_backbone, cfg.num_patches());
+    let g = vit(
+        &mut e,
+        &x,
+        "view_backbone.model",
+        &cfg.file.view_backbone,
+        cfg.num_patches(),
+    );
     // The mask enters raw (0/1), one channel, no normalization.
-    let m = e.op("Cast", &[&mask], vec![AttributeProto::int("to", DataType::Float as i64)]);
+    let m = e.op(
+        "Cast",
+        &[&mask],
+        vec![AttributeProto::int("to", DataType::Float as i64)],
+    );
     let m = e.reshape(&m, &[1, 1, s, s]);
-    let mf = vit(&mut e, &m, "mask_backbone.model", &cfg.file.mask_backbone, cfg.num_patches());
+    let mf = vit(
+        &mut e,
+        &m,
+        "mask_backbone.model",
+        &cfg.file.mask_backbone,
+        cfg.num_patches(),
+    );
     let cat = e.concat(&[&g, &mf], 2);
     let t = updim(&mut e, &cat, "updim_cross.weight", weights);
-    e.output(&t, "cross_tokens", DataType::Float, &[1, cfg.num_patches() as i64, cfg.hiddim() as i64]);
+    e.output(
+        &t,
+        "cross_tokens",
+        DataType::Float,
+        &[1, cfg.num_patches() as i64, cfg.hiddim() as i64],
+    );
     let keys = e.weight_keys();
     (finish(e, "rocket2_goal"), keys)
 }
@@ -124,13 +193,25 @@ pub fn goal_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
 /// Names of the memory tensors of block `i`: (k, v, valid) inputs and outputs.
 pub fn memory_names(i: usize) -> ([String; 3], [String; 3]) {
     (
-        [format!("mem_k_{i}"), format!("mem_v_{i}"), format!("mem_valid_{i}")],
-        [format!("new_k_{i}"), format!("new_v_{i}"), format!("new_valid_{i}")],
+        [
+            format!("mem_k_{i}"),
+            format!("mem_v_{i}"),
+            format!("mem_valid_{i}"),
+        ],
+        [
+            format!("new_k_{i}"),
+            format!("new_v_{i}"),
+            format!("new_valid_{i}"),
+        ],
     )
 }
 
 /// `step.onnx`.
-pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) -> (ModelProto, Vec<String>) {
+pub fn step_graph(
+    cfg: &ModelConfig,
+    weights: &Weights,
+    precision: Precision,
+) -> (ModelProto, Vec<String>) {
     let mut e = Emitter::new(weights, precision);
     let h = cfg.hiddim() as i64;
     let np = cfg.num_patches() as i64;
@@ -146,7 +227,11 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
     let obj_id = e.input("obj_id", DataType::Int64, &[1]);
     let (prev_buttons, prev_camera) = if cfg.use_prev_action() {
         (
-            Some(e.input("prev_buttons", DataType::Int64, &[1, PREV_ACTION_MODULES.len() as i64])),
+            Some(e.input(
+                "prev_buttons",
+                DataType::Int64,
+                &[1, PREV_ACTION_MODULES.len() as i64],
+            )),
             Some(e.input("prev_camera", DataType::Float, &[1, 2])),
         )
     } else {
@@ -167,14 +252,30 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
     let l = nv + 2 * np;
     for i in 0..cfg.num_layers() {
         let k = format!("view_resampler.layers.{i}");
-        let qkv = e.linear(&x, &format!("{k}.self_attn.in_proj_weight"), Some(&format!("{k}.self_attn.in_proj_bias")));
+        let qkv = e.linear(
+            &x,
+            &format!("{k}.self_attn.in_proj_weight"),
+            Some(&format!("{k}.self_attn.in_proj_bias")),
+        );
         let a = e.mhsa_fused(&qkv, l, h, heads);
-        let a = e.linear(&a, &format!("{k}.self_attn.out_proj.weight"), Some(&format!("{k}.self_attn.out_proj.bias")));
+        let a = e.linear(
+            &a,
+            &format!("{k}.self_attn.out_proj.weight"),
+            Some(&format!("{k}.self_attn.out_proj.bias")),
+        );
         let r = e.op("Add", &[&x, &a], vec![]);
         x = e.layer_norm(&r, &format!("{k}.norm1"), 1e-5);
-        let f = e.linear(&x, &format!("{k}.linear1.weight"), Some(&format!("{k}.linear1.bias")));
+        let f = e.linear(
+            &x,
+            &format!("{k}.linear1.weight"),
+            Some(&format!("{k}.linear1.bias")),
+        );
         let f = e.op("Relu", &[&f], vec![]);
-        let f = e.linear(&f, &format!("{k}.linear2.weight"), Some(&format!("{k}.linear2.bias")));
+        let f = e.linear(
+            &f,
+            &format!("{k}.linear2.weight"),
+            Some(&format!("{k}.linear2.bias")),
+        );
         let r = e.op("Add", &[&x, &f], vec![]);
         x = e.layer_norm(&r, &format!("{k}.norm2"), 1e-5);
     }
@@ -184,14 +285,24 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
     let one = e.const_i64("one_i64", &[], &[1]);
     let row = e.op("Add", &[&obj_id, &one], vec![]);
     let table = e.weight("interaction.weight");
-    let cond = e.op("Gather", &[&table, &row], vec![AttributeProto::int("axis", 0)]); // (1, H)
+    let cond = e.op(
+        "Gather",
+        &[&table, &row],
+        vec![AttributeProto::int("axis", 0)],
+    ); // (1, H)
     let cond = e.reshape(&cond, &[1, 1, h]);
     let mut parts = vec![view, cond];
     if let (Some(pb), Some(pc)) = (&prev_buttons, &prev_camera) {
-        let mut act = e.linear(pc, "action_embedding_layer.camera_layer.weight", Some("action_embedding_layer.camera_layer.bias"));
+        let mut act = e.linear(
+            pc,
+            "action_embedding_layer.camera_layer.weight",
+            Some("action_embedding_layer.camera_layer.bias"),
+        );
         for (k, name) in PREV_ACTION_MODULES.iter().enumerate() {
             let b = e.select(pb, 1, k as i64); // (1,)
-            let t = e.weight(&format!("action_embedding_layer.binary_layers.act_{name}.weight"));
+            let t = e.weight(&format!(
+                "action_embedding_layer.binary_layers.act_{name}.weight"
+            ));
             let emb = e.op("Gather", &[&t, &b], vec![AttributeProto::int("axis", 0)]);
             act = e.op("Add", &[&act, &emb], vec![]);
         }
@@ -224,10 +335,18 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
         let k = format!("recurrent.blocks.{i}");
         let o = format!("{k}.r.orc_block");
         let y = e.layer_norm(&x, &format!("{k}.pre_r_ln"), 1e-5);
-        let q = e.linear(&y, &format!("{o}.q_layer.weight"), Some(&format!("{o}.q_layer.bias")));
+        let q = e.linear(
+            &y,
+            &format!("{o}.q_layer.weight"),
+            Some(&format!("{o}.q_layer.bias")),
+        );
         let kk = e.linear(&y, &format!("{o}.k_layer.weight"), None);
         let vv = e.linear(&y, &format!("{o}.v_layer.weight"), None);
-        let r = e.linear(&y, &format!("{o}.r_layer.weight"), Some(&format!("{o}.r_layer.bias")));
+        let r = e.linear(
+            &y,
+            &format!("{o}.r_layer.weight"),
+            Some(&format!("{o}.r_layer.bias")),
+        );
         let kc = e.concat(&[mk, &kk], 1);
         let vc = e.concat(&[mv, &vv], 1);
         let valid = e.concat(&[mm, &ones], 1);
@@ -243,7 +362,11 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
         let rh = e.transpose(&rh, &[0, 2, 1, 3]);
         let b_nd = e.weight(&format!("{o}.b_nd"));
         let rb = e.op("MatMul", &[&rh, &b_nd], vec![]); // (1, heads, n, maxlen) by distance
-        let bias = e.op("GatherElements", &[&rb, &index], vec![AttributeProto::int("axis", 3)]);
+        let bias = e.op(
+            "GatherElements",
+            &[&rb, &index],
+            vec![AttributeProto::int("axis", 3)],
+        );
         let vu = e.reshape(&valid, &[1, 1, 1, cols]);
         let allowed = e.op("And", &[&band, &vu], vec![]);
         let penalty = e.op("Where", &[&allowed, &zero, &neg], vec![]);
@@ -253,12 +376,20 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
         let a = e.op("MatMul", &[&attn, &vh], vec![]);
         let a = e.transpose(&a, &[0, 2, 1, 3]);
         let a = e.reshape(&a, &[1, n, h]);
-        let a = e.linear(&a, &format!("{o}.proj_layer.weight"), Some(&format!("{o}.proj_layer.bias")));
+        let a = e.linear(
+            &a,
+            &format!("{o}.proj_layer.weight"),
+            Some(&format!("{o}.proj_layer.bias")),
+        );
         let z = e.op("Add", &[&y, &a], vec![]); // residual on the normalized input (reference)
         let m = e.layer_norm(&z, &format!("{k}.mlp0.norm"), 1e-5);
         let m = e.linear(&m, &format!("{k}.mlp0.layer.weight"), None);
         let m = e.op("Relu", &[&m], vec![]);
-        let m = e.linear(&m, &format!("{k}.mlp1.layer.weight"), Some(&format!("{k}.mlp1.layer.bias")));
+        let m = e.linear(
+            &m,
+            &format!("{k}.mlp1.layer.weight"),
+            Some(&format!("{k}.mlp1.layer.bias")),
+        );
         x = e.op("Add", &[&z, &m], vec![]);
         let nk = e.slice(&kc, 1, n, cols);
         let nvv = e.slice(&vc, 1, n, cols);
@@ -274,15 +405,37 @@ pub fn step_graph(cfg: &ModelConfig, weights: &Weights, precision: Precision) ->
     let z = e.layer_norm(&z, "final_ln", 1e-5);
     let pi = e.select(&z, 1, n - 1);
     let aux = e.select(&z, 1, nv - 1);
-    let bl = e.linear(&pi, "pi_head.buttons.linear_layer.weight", Some("pi_head.buttons.linear_layer.bias"));
+    let bl = e.linear(
+        &pi,
+        "pi_head.buttons.linear_layer.weight",
+        Some("pi_head.buttons.linear_layer.bias"),
+    );
     let bl = e.op("LogSoftmax", &[&bl], vec![AttributeProto::int("axis", -1)]);
-    let cl = e.linear(&pi, "pi_head.camera.linear_layer.weight", Some("pi_head.camera.linear_layer.bias"));
+    let cl = e.linear(
+        &pi,
+        "pi_head.camera.linear_layer.weight",
+        Some("pi_head.camera.linear_layer.bias"),
+    );
     let cl = e.op("LogSoftmax", &[&cl], vec![AttributeProto::int("axis", -1)]);
-    let v = e.linear(&pi, "value_head.linear.weight", Some("value_head.linear.bias"));
+    let v = e.linear(
+        &pi,
+        "value_head.linear.weight",
+        Some("value_head.linear.bias"),
+    );
     let v = e.reshape(&v, &[1]);
     let av = e.linear(&aux, "aux_vis_head.weight", Some("aux_vis_head.bias"));
-    e.output(&bl, "buttons_logp", DataType::Float, &[1, BUTTON_CLASSES as i64]);
-    e.output(&cl, "camera_logp", DataType::Float, &[1, CAMERA_CLASSES as i64]);
+    e.output(
+        &bl,
+        "buttons_logp",
+        DataType::Float,
+        &[1, BUTTON_CLASSES as i64],
+    );
+    e.output(
+        &cl,
+        "camera_logp",
+        DataType::Float,
+        &[1, CAMERA_CLASSES as i64],
+    );
     e.output(&v, "vpred", DataType::Float, &[1]);
     e.output(&av, "aux_vis", DataType::Float, &[1, AUX_VIS_DIM as i64]);
     // Memory outputs after the heads, in block order (the order of `package::graph_io`).

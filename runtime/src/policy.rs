@@ -39,11 +39,18 @@ pub enum PolicyError {
     #[error("onnx runtime: {0}")]
     Run(String),
     #[error("{what}: expected {expected} values, got {got}")]
-    Input { what: &'static str, expected: usize, got: usize },
+    Input {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
 }
 
 fn ort_err(graph: &Path) -> impl Fn(ort::Error) -> PolicyError + '_ {
-    move |e| PolicyError::Graph { graph: graph.into(), message: e.to_string() }
+    move |e| PolicyError::Graph {
+        graph: graph.into(),
+        message: e.to_string(),
+    }
 }
 
 /// Head outputs of one step (views into the bound output tensors).
@@ -98,9 +105,20 @@ fn elem_name(t: TensorElementType) -> &'static str {
 }
 
 /// The session's declared inputs/outputs must equal the manifest's (names, shapes, dtypes).
-fn check_io(session: &Session, file: &Path, inputs: &[TensorSpec], outputs: &[TensorSpec]) -> Result<(), PolicyError> {
-    let check = |kind: &str, outlets: &[ort::value::Outlet], specs: &[TensorSpec]| -> Result<(), PolicyError> {
-        let err = |message: String| PolicyError::Graph { graph: file.into(), message };
+fn check_io(
+    session: &Session,
+    file: &Path,
+    inputs: &[TensorSpec],
+    outputs: &[TensorSpec],
+) -> Result<(), PolicyError> {
+    let check = |kind: &str,
+                 outlets: &[ort::value::Outlet],
+                 specs: &[TensorSpec]|
+     -> Result<(), PolicyError> {
+        let err = |message: String| PolicyError::Graph {
+            graph: file.into(),
+            message,
+        };
         if outlets.len() != specs.len() {
             return Err(err(format!(
                 "the graph has {} {kind}s ({}), the manifest lists {} ({}): manifest and graph do not match",
@@ -112,7 +130,10 @@ fn check_io(session: &Session, file: &Path, inputs: &[TensorSpec], outputs: &[Te
         }
         for (o, s) in outlets.iter().zip(specs) {
             let ty = o.dtype();
-            let shape: Vec<i64> = ty.tensor_shape().map(|s| s.iter().copied().collect()).unwrap_or_default();
+            let shape: Vec<i64> = ty
+                .tensor_shape()
+                .map(|s| s.iter().copied().collect())
+                .unwrap_or_default();
             let dtype = ty.tensor_type().map(elem_name).unwrap_or("not a tensor");
             if o.name() != s.name || shape != s.shape || dtype != s.dtype {
                 return Err(err(format!(
@@ -136,9 +157,12 @@ fn run(session: &mut Session, binding: &IoBinding) -> Result<(), PolicyError> {
     // outlives the call. A non-null status is an error we read and release.
     unsafe {
         let api = ort::api();
-        let status = (api.RunWithBinding)(session.ptr().cast_mut(), std::ptr::null(), binding.ptr());
+        let status =
+            (api.RunWithBinding)(session.ptr().cast_mut(), std::ptr::null(), binding.ptr());
         if !status.0.is_null() {
-            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0)).to_string_lossy().into_owned();
+            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0))
+                .to_string_lossy()
+                .into_owned();
             (api.ReleaseStatus)(status.0);
             return Err(PolicyError::Run(msg));
         }
@@ -154,10 +178,17 @@ impl EdgePolicy {
         let open = |name: &str| -> Result<Session, PolicyError> {
             let g = &manifest.graphs[name];
             let file = dir.join(&g.file);
-            let gerr = |message: String| PolicyError::Graph { graph: file.clone(), message };
+            let gerr = |message: String| PolicyError::Graph {
+                graph: file.clone(),
+                message,
+            };
             let builder = Session::builder(&env).map_err(|e| gerr(e.to_string()))?;
-            let mut builder = builder.with_intra_threads(threads).map_err(|e| gerr(e.to_string()))?;
-            let session = builder.commit_from_file(&file).map_err(|e| gerr(e.to_string()))?;
+            let mut builder = builder
+                .with_intra_threads(threads)
+                .map_err(|e| gerr(e.to_string()))?;
+            let session = builder
+                .commit_from_file(&file)
+                .map_err(|e| gerr(e.to_string()))?;
             check_io(&session, &file, &g.inputs, &g.outputs)?;
             Ok(session)
         };
@@ -187,15 +218,26 @@ impl EdgePolicy {
             goal_image: Tensor::<u8>::new(&alloc, vec![1, s, s, 3]).map_err(&e)?,
             goal_mask: Tensor::<u8>::new(&alloc, vec![1, s, s]).map_err(&e)?,
             obj_id: Tensor::<i64>::new(&alloc, vec![1usize]).map_err(&e)?,
-            prev_buttons: if cfg.use_prev_action() { Some(Tensor::<i64>::new(&alloc, vec![1usize, 19]).map_err(&e)?) } else { None },
-            prev_camera: if cfg.use_prev_action() { Some(mk_f(vec![1, 2]).map_err(&e)?) } else { None },
+            prev_buttons: if cfg.use_prev_action() {
+                Some(Tensor::<i64>::new(&alloc, vec![1usize, 19]).map_err(&e)?)
+            } else {
+                None
+            },
+            prev_camera: if cfg.use_prev_action() {
+                Some(mk_f(vec![1, 2]).map_err(&e)?)
+            } else {
+                None
+            },
             buttons_logp: mk_f(vec![1, 8641]).map_err(&e)?,
             camera_logp: mk_f(vec![1, 121]).map_err(&e)?,
             vpred: mk_f(vec![1]).map_err(&e)?,
             aux_vis: mk_f(vec![1, 7]).map_err(&e)?,
             vision_binding: vision.create_binding().map_err(&e)?,
             goal_binding: goal.create_binding().map_err(&e)?,
-            step_bindings: [step.create_binding().map_err(&e)?, step.create_binding().map_err(&e)?],
+            step_bindings: [
+                step.create_binding().map_err(&e)?,
+                step.create_binding().map_err(&e)?,
+            ],
             mem,
             vision,
             goal,
@@ -212,10 +254,13 @@ impl EdgePolicy {
 
     fn bind(&mut self, _dir: &Path) -> Result<(), ort::Error> {
         self.vision_binding.bind_input("image", &self.image)?;
-        self.vision_binding.bind_output("obs_tokens", &mut self.obs_tokens)?;
-        self.goal_binding.bind_input("goal_image", &self.goal_image)?;
+        self.vision_binding
+            .bind_output("obs_tokens", &mut self.obs_tokens)?;
+        self.goal_binding
+            .bind_input("goal_image", &self.goal_image)?;
         self.goal_binding.bind_input("goal_mask", &self.goal_mask)?;
-        self.goal_binding.bind_output("cross_tokens", &mut self.cross_tokens)?;
+        self.goal_binding
+            .bind_output("cross_tokens", &mut self.cross_tokens)?;
         for parity in 0..2 {
             let b = &mut self.step_bindings[parity];
             b.bind_input("obs_tokens", &self.obs_tokens)?;
@@ -230,7 +275,11 @@ impl EdgePolicy {
             b.bind_output("vpred", &mut self.vpred)?;
             b.bind_output("aux_vis", &mut self.aux_vis)?;
             let (read, write) = self.mem.split_at_mut(1);
-            let (src, dst) = if parity == 0 { (&mut read[0], &mut write[0]) } else { (&mut write[0], &mut read[0]) };
+            let (src, dst) = if parity == 0 {
+                (&mut read[0], &mut write[0])
+            } else {
+                (&mut write[0], &mut read[0])
+            };
             for (i, (s, d)) in src.iter_mut().zip(dst.iter_mut()).enumerate() {
                 let (ins, outs) = memory_names(i);
                 b.bind_input(ins[0].as_str(), &s.k)?;
@@ -247,9 +296,19 @@ impl EdgePolicy {
     fn begin_episode_memory(&mut self) {
         for buf in self.mem.iter_mut() {
             for b in buf.iter_mut() {
-                b.k.try_extract_tensor_mut::<f32>().expect("f32 tensor").1.fill(0.0);
-                b.v.try_extract_tensor_mut::<f32>().expect("f32 tensor").1.fill(0.0);
-                b.valid.try_extract_tensor_mut::<bool>().expect("bool tensor").1.fill(false);
+                b.k.try_extract_tensor_mut::<f32>()
+                    .expect("f32 tensor")
+                    .1
+                    .fill(0.0);
+                b.v.try_extract_tensor_mut::<f32>()
+                    .expect("f32 tensor")
+                    .1
+                    .fill(0.0);
+                b.valid
+                    .try_extract_tensor_mut::<bool>()
+                    .expect("bool tensor")
+                    .1
+                    .fill(false);
             }
         }
         if let (Some(pb), Some(pc)) = (&mut self.prev_buttons, &mut self.prev_camera) {
@@ -262,16 +321,37 @@ impl EdgePolicy {
 
     /// Start an episode: encode the goal (S×S RGB HWC and S×S 0/1 mask), set the interaction
     /// id, clear the memory and the previous action.
-    pub fn begin_episode(&mut self, goal_rgb: &[u8], goal_mask: &[u8], obj_id: i64) -> Result<(), PolicyError> {
+    pub fn begin_episode(
+        &mut self,
+        goal_rgb: &[u8],
+        goal_mask: &[u8],
+        obj_id: i64,
+    ) -> Result<(), PolicyError> {
         let s = self.cfg.image_size();
         if goal_rgb.len() != s * s * 3 {
-            return Err(PolicyError::Input { what: "goal image", expected: s * s * 3, got: goal_rgb.len() });
+            return Err(PolicyError::Input {
+                what: "goal image",
+                expected: s * s * 3,
+                got: goal_rgb.len(),
+            });
         }
         if goal_mask.len() != s * s {
-            return Err(PolicyError::Input { what: "goal mask", expected: s * s, got: goal_mask.len() });
+            return Err(PolicyError::Input {
+                what: "goal mask",
+                expected: s * s,
+                got: goal_mask.len(),
+            });
         }
-        self.goal_image.try_extract_tensor_mut::<u8>().expect("u8").1.copy_from_slice(goal_rgb);
-        self.goal_mask.try_extract_tensor_mut::<u8>().expect("u8").1.copy_from_slice(goal_mask);
+        self.goal_image
+            .try_extract_tensor_mut::<u8>()
+            .expect("u8")
+            .1
+            .copy_from_slice(goal_rgb);
+        self.goal_mask
+            .try_extract_tensor_mut::<u8>()
+            .expect("u8")
+            .1
+            .copy_from_slice(goal_mask);
         run(&mut self.goal, &self.goal_binding)?;
         self.obj_id.try_extract_tensor_mut::<i64>().expect("i64").1[0] = obj_id;
         self.begin_episode_memory();
@@ -282,8 +362,14 @@ impl EdgePolicy {
     /// camera [pitch, yaw] degrees).
     pub fn set_prev_action(&mut self, buttons: &[i64; 19], camera: [f32; 2]) {
         if let (Some(pb), Some(pc)) = (&mut self.prev_buttons, &mut self.prev_camera) {
-            pb.try_extract_tensor_mut::<i64>().expect("i64").1.copy_from_slice(buttons);
-            pc.try_extract_tensor_mut::<f32>().expect("f32").1.copy_from_slice(&camera);
+            pb.try_extract_tensor_mut::<i64>()
+                .expect("i64")
+                .1
+                .copy_from_slice(buttons);
+            pc.try_extract_tensor_mut::<f32>()
+                .expect("f32")
+                .1
+                .copy_from_slice(&camera);
         }
     }
 
@@ -291,7 +377,11 @@ impl EdgePolicy {
     pub fn vision(&mut self, frame_rgb: &[u8]) -> Result<(), PolicyError> {
         let buf = self.image.try_extract_tensor_mut::<u8>().expect("u8").1;
         if frame_rgb.len() != buf.len() {
-            return Err(PolicyError::Input { what: "frame", expected: buf.len(), got: frame_rgb.len() });
+            return Err(PolicyError::Input {
+                what: "frame",
+                expected: buf.len(),
+                got: frame_rgb.len(),
+            });
         }
         buf.copy_from_slice(frame_rgb);
         run(&mut self.vision, &self.vision_binding)
@@ -323,7 +413,11 @@ impl EdgePolicy {
     /// The current memory of block `i`: (K, V, valid), oldest slot first.
     pub fn memory(&self, i: usize) -> (&[f32], &[f32], &[bool]) {
         let b = &self.mem[self.parity][i];
-        (b.k.extract_tensor().1, b.v.extract_tensor().1, b.valid.extract_tensor().1)
+        (
+            b.k.extract_tensor().1,
+            b.v.extract_tensor().1,
+            b.valid.extract_tensor().1,
+        )
     }
 
     /// The goal tokens of this episode.

@@ -68,7 +68,11 @@ fn vision_and_step_allocate_nothing_after_warm_up() {
     COUNTING.with(|c| c.set(true));
     drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
     COUNTING.with(|c| c.set(false));
-    assert_eq!(ALLOCS.swap(0, Ordering::SeqCst), 1, "the counting allocator must see allocations");
+    assert_eq!(
+        ALLOCS.swap(0, Ordering::SeqCst),
+        1,
+        "the counting allocator must see allocations"
+    );
     COUNTING.with(|c| c.set(true));
     for t in 0..40u8 {
         frame.fill(t.wrapping_mul(7));
@@ -79,7 +83,11 @@ fn vision_and_step_allocate_nothing_after_warm_up() {
     }
     COUNTING.with(|c| c.set(false));
     let n = ALLOCS.load(Ordering::SeqCst);
-    assert_eq!(n, 0, "{n} heap allocations in 40 steps (last argmax {})", best[0]);
+    assert_eq!(
+        n, 0,
+        "{n} heap allocations in 40 steps (last argmax {})",
+        best[0]
+    );
     assert_eq!(p.steps(), 43);
 }
 
@@ -114,9 +122,13 @@ fn bad_model_directories_give_clear_errors() {
     // A corrupt graph whose manifest hash was updated: ONNX Runtime refuses it, by name.
     std::fs::write(&step, b"definitely not protobuf").unwrap();
     let manifest_path = d.join("manifest.json");
-    let mut m: serde_json::Value = serde_json::from_slice(&std::fs::read(&manifest_path).unwrap()).unwrap();
+    let mut m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&manifest_path).unwrap()).unwrap();
     use sha2::Digest;
-    let hex: String = sha2::Sha256::digest(b"definitely not protobuf").iter().map(|b| format!("{b:02x}")).collect();
+    let hex: String = sha2::Sha256::digest(b"definitely not protobuf")
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     m["graphs"]["step"]["sha256"] = hex.into();
     std::fs::write(&manifest_path, serde_json::to_vec(&m).unwrap()).unwrap();
     let e = load_err(d);
@@ -124,12 +136,18 @@ fn bad_model_directories_give_clear_errors() {
 
     // The right graph but a manifest that disagrees with it (a shape changed).
     std::fs::write(&step, &good).unwrap();
-    let hex: String = sha2::Sha256::digest(&good).iter().map(|b| format!("{b:02x}")).collect();
+    let hex: String = sha2::Sha256::digest(&good)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     m["graphs"]["step"]["sha256"] = hex.into();
     m["graphs"]["step"]["inputs"][0]["shape"] = serde_json::json!([1, 99, 256]);
     std::fs::write(&manifest_path, serde_json::to_vec(&m).unwrap()).unwrap();
     let e = load_err(d);
-    assert!(e.contains("do not match") && e.contains("obs_tokens"), "{e}");
+    assert!(
+        e.contains("do not match") && e.contains("obs_tokens"),
+        "{e}"
+    );
 
     // No manifest at all.
     std::fs::remove_file(&manifest_path).unwrap();
@@ -141,7 +159,11 @@ fn bad_model_directories_give_clear_errors() {
     small_export(dir2.path());
     let mut p = EdgePolicy::load(dir2.path(), 1).unwrap();
     match p.vision(&[0u8; 10]) {
-        Err(PolicyError::Input { what, expected, got }) => assert_eq!((what, got), ("frame", 10), "{expected}"),
+        Err(PolicyError::Input {
+            what,
+            expected,
+            got,
+        }) => assert_eq!((what, got), ("frame", 10), "{expected}"),
         other => panic!("{:?}", other.err()),
     }
 }

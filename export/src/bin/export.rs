@@ -40,7 +40,10 @@ fn run() -> Result<()> {
     let cfg = ModelConfig::preset_or_file(&cli.config)?;
     let t = Instant::now();
     let (weights, source) = if cli.weights == "r2fix" {
-        (Weights::r2fix(&cfg), "r2fix-v1 (synthetic fixture weights)".to_string())
+        (
+            Weights::r2fix(&cfg),
+            "r2fix-v1 (synthetic fixture weights)".to_string(),
+        )
     } else {
         let path = PathBuf::from(&cli.weights);
         let w = Weights::from_safetensors(&path)?;
@@ -50,8 +53,18 @@ fn run() -> Result<()> {
     let manifest = export_policy(&cfg, &weights, cli.precision, &cli.out, &source)
         .with_context(|| format!("exporting into {}", cli.out.display()))?;
     for (name, g) in &manifest.graphs {
-        println!("{name:<7} {:>12} bytes  sha256 {}  {}", g.bytes, &g.sha256[..16], cli.out.join(&g.file).display());
+        println!(
+            "{name:<7} {:>12} bytes  sha256 {}  {}",
+            g.bytes,
+            &g.sha256[..16],
+            cli.out.join(&g.file).display()
+        );
     }
-    println!("exported {} ({:?}) in {:.1} s", cfg.name(), cli.precision, t.elapsed().as_secs_f64());
+    println!(
+        "exported {} ({:?}) in {:.1} s",
+        cfg.name(),
+        cli.precision,
+        t.elapsed().as_secs_f64()
+    );
     Ok(())
 }

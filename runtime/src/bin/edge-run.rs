@@ -1,0 +1,110 @@
+//! `edge-run`: the ROCKET policy on the car. Thin: flags → `runtime::edge`.
+
+use anyhow::Result;
+use clap::Parser;
+use firmware_bridge::Endpoint;
+use runtime::edge::{EdgeOptions, EdgeRun, Interaction};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Parser)]
+#[command(about = "Run the exported ROCKET policy on the car: camera → policy → action map → car")]
+struct Cli {
+    /// v4l2:/dev/videoN, dir:PATH (image sequence), mcap:FILE (replay) or mock
+    #[arg(long)]
+    camera: String,
+    /// Goal view image (PNG/JPEG)
+    #[arg(long)]
+    goal: PathBuf,
+    /// Target mask on the goal view (PNG, same size as the goal image; nonzero = target)
+    #[arg(long)]
+    goal_mask: Option<PathBuf>,
+    /// Target box on the goal view, pixels: x0,y0,x1,y1
+    #[arg(long)]
+    goal_box: Option<String>,
+    #[arg(long, value_enum, default_value = "approach")]
+    interaction: Interaction,
+    /// Exported model directory (manifest.json + graphs)
+    #[arg(long)]
+    model: PathBuf,
+    /// serial:PATH[@BAUD], can:IFACE[#NODE] or mock
+    #[arg(long, default_value = "mock")]
+    bridge: Endpoint,
+    /// Car config TOML (default: embedded configs/car/default.toml)
+    #[arg(long)]
+    car_config: Option<PathBuf>,
+    /// Ticks per second (0 = no deadline)
+    #[arg(long, default_value_t = 2.0)]
+    hz: f64,
+    #[arg(long)]
+    max_steps: Option<u64>,
+    /// Record the run to this MCAP file
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Sample actions with this seed (default: greedy)
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Action-mapping table (default: embedded configs/action_maps/robot_car.toml)
+    #[arg(long)]
+    action_map: Option<PathBuf>,
+    /// ONNX Runtime intra-op threads
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// Refuse camera frames older than this many ms
+    #[arg(long, default_value_t = 1000)]
+    max_frame_age_ms: u64,
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = run() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let cli = Cli::parse();
+    let shutdown = Arc::new(AtomicBool::new(false));
+    {
+        let s = shutdown.clone();
+        ctrlc::set_handler(move || s.store(true, Ordering::Relaxed))?;
+    }
+    let opts = EdgeOptions {
+        camera: cli.camera,
+        goal: cli.goal,
+        goal_mask: cli.goal_mask,
+        goal_box: cli.goal_box,
+        interaction: cli.interaction,
+        model: cli.model,
+        bridge: cli.bridge,
+        car_config: cli.car_config,
+        hz: cli.hz,
+        max_steps: cli.max_steps,
+        record: cli.record,
+        seed: cli.seed,
+        action_map: cli.action_map,
+        threads: cli.threads,
+        max_frame_age: Duration::from_millis(cli.max_frame_age_ms),
+        argv: std::env::args().collect(),
+    };
+    let summary = EdgeRun::start(opts, shutdown)?.run()?;
+    println!(
+        "steps {}  end {:?}  overruns {}  stale frames {}  mean tick {:.1} ms",
+        summary.steps, summary.end, summary.overruns, summary.stale_frames, summary.mean_tick_ms
+    );
+    for (i, a) in summary.actions.iter().enumerate() {
+        println!("action {i}: buttons {} camera {}", a.buttons, a.camera);
+    }
+    if let Some(p) = summary.record {
+        println!("recorded {}", p.display());
+    }
+    Ok(())
+}

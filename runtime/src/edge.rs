@@ -1,0 +1,418 @@
+//! The edge loop behind `edge-run`: capture → preprocess → vision → step → decode → map →
+//! bridge, one tick at a time, with a deadline per tick and the car stopped on every failure
+//! path (overrun, stale or lost camera, lost link, Ctrl+C). Every run can be recorded to MCAP
+//! (`--record`), and a recording replays (`--camera mcap:FILE`) to the same actions.
+//!
+//! Lifecycle: [`EdgeRun::start`] (load the model, encode the goal, open camera and bridge,
+//! start the recording) → [`EdgeRun::tick`] per step → [`EdgeRun::finish`] (stop the car,
+//! close the recording).
+
+use crate::action_map::{self, ActionMap, CarActionMap, CarPlan};
+use crate::camera::{self, AnySource, Frame, FrameSource, SourceOptions};
+use crate::policy::EdgePolicy;
+use crate::preprocess::{self, Preprocessor};
+use crate::record::{
+    ActionSelection, CameraEncoding, PolicyStep, Recorder, RecorderOptions, RunMeta, StageTimings,
+    TelemetryRecord, Visibility,
+};
+use anyhow::{bail, Context, Result};
+use export::vpt::{self, AgentAction, EnvAction, Sampler};
+use firmware_bridge::{open_endpoint, CarConfig, CarLink, Endpoint, LinkStatus, MockCarServer};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The interaction types of the paper's tasks, as ROCKET-2 ids (launch.py SEGMENT_MAPPING).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Interaction {
+    Approach,
+    Break,
+    Interact,
+    Hunt,
+}
+
+impl Interaction {
+    pub fn obj_id(self) -> i64 {
+        match self {
+            Interaction::Hunt => 0,
+            Interaction::Break => 2,
+            Interaction::Interact => 3,
+            Interaction::Approach => 6,
+        }
+    }
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct EdgeOptions {
+    pub camera: String,
+    pub goal: PathBuf,
+    pub goal_mask: Option<PathBuf>,
+    pub goal_box: Option<String>,
+    pub interaction: Interaction,
+    pub model: PathBuf,
+    pub bridge: Endpoint,
+    pub car_config: Option<PathBuf>,
+    /// Ticks per second; 0 = no deadline (as fast as the pipeline goes).
+    pub hz: f64,
+    pub max_steps: Option<u64>,
+    pub record: Option<PathBuf>,
+    /// `None`: greedy decoding; `Some(seed)`: seeded Gumbel-max sampling.
+    pub seed: Option<u64>,
+    pub action_map: Option<PathBuf>,
+    pub threads: usize,
+    /// Frames older than this when the tick reads them are refused (the car is stopped).
+    pub max_frame_age: Duration,
+    pub argv: Vec<String>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum EndReason {
+    MaxSteps,
+    CameraEnded,
+    Interrupted,
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub steps: u64,
+    pub overruns: u64,
+    pub stale_frames: u64,
+    pub actions: Vec<AgentAction>,
+    pub end: EndReason,
+    pub record: Option<PathBuf>,
+    pub mean_tick_ms: f64,
+}
+
+/// A running edge loop.
+pub struct EdgeRun {
+    opts: EdgeOptions,
+    policy: EdgePolicy,
+    source: AnySource,
+    link: CarLink,
+    mock: Option<MockCarServer>,
+    map: CarActionMap,
+    pre: Preprocessor,
+    frame: Frame,
+    input: Vec<u8>,
+    sampler: Option<Sampler>,
+    recorder: Option<Recorder>,
+    shutdown: Arc<AtomicBool>,
+    prev: EnvAction,
+    steps: u64,
+    overruns: u64,
+    stale: u64,
+    actions: Vec<AgentAction>,
+    tick_ms_sum: f64,
+}
+
+fn now_ns() -> u64 {
+    camera::unix_now_ns()
+}
+
+impl EdgeRun {
+    /// Load everything; fails with a clear error naming the bad input.
+    pub fn start(opts: EdgeOptions, shutdown: Arc<AtomicBool>) -> Result<Self> {
+        let mut policy = EdgePolicy::load(&opts.model, opts.threads)
+            .with_context(|| format!("loading the model from {}", opts.model.display()))?;
+        let s = policy.cfg.image_size() as u32;
+        let goal = preprocess::load_goal_image(&opts.goal, s).context("--goal")?;
+        let mask = match (&opts.goal_mask, &opts.goal_box) {
+            (Some(m), None) => {
+                preprocess::load_goal_mask(m, goal.source_size, s).context("--goal-mask")?
+            }
+            (None, Some(b)) => {
+                let [x0, y0, x1, y1] = preprocess::parse_goal_box(b).context("--goal-box")?;
+                preprocess::mask_from_box(x0, y0, x1, y1, goal.source_size.0, goal.source_size.1, s)
+                    .context("--goal-box")?
+            }
+            (None, None) => bail!("give the target as --goal-mask PNG or --goal-box x0,y0,x1,y1"),
+            (Some(_), Some(_)) => bail!("give either --goal-mask or --goal-box, not both"),
+        };
+        policy
+            .begin_episode(&goal.rgb, &mask, opts.interaction.obj_id())
+            .context("encoding the goal")?;
+
+        let map = match &opts.action_map {
+            Some(p) => ActionMap::from_file(p)?.into_car()?,
+            None => ActionMap::robot_car_default(),
+        };
+        let car_cfg = match &opts.car_config {
+            Some(p) => CarConfig::from_file(p)?,
+            None => CarConfig::embedded_default(),
+        };
+        let source = camera::open_source(&opts.camera, &SourceOptions::default())
+            .with_context(|| format!("opening --camera {}", opts.camera))?;
+        let (transport, mock) = open_endpoint(&opts.bridge, &car_cfg)
+            .with_context(|| format!("opening --bridge {:?}", opts.bridge))?;
+        let link = CarLink::connect_with_cancel(transport, car_cfg, shutdown.clone())
+            .context("connecting to the car")?;
+
+        let mut recorder = match &opts.record {
+            Some(path) => {
+                // PNG keeps replay bit-exact: the replayed run sees the very pixels this one saw.
+                let ropts = RecorderOptions {
+                    camera: CameraEncoding::Png,
+                    ..RecorderOptions::default()
+                };
+                Some(
+                    Recorder::create(path, ropts)
+                        .with_context(|| format!("--record {}", path.display()))?,
+                )
+            }
+            None => None,
+        };
+        if let Some(r) = recorder.as_mut() {
+            let t = now_ns();
+            let mut flags = std::collections::BTreeMap::new();
+            flags.insert(
+                "interaction".into(),
+                format!("{:?}", opts.interaction).to_lowercase(),
+            );
+            flags.insert("hz".into(), opts.hz.to_string());
+            flags.insert("bridge".into(), format!("{:?}", opts.bridge));
+            let meta = RunMeta {
+                model_dir: opts.model.display().to_string(),
+                seed: opts.seed.unwrap_or(0),
+                camera: opts.camera.clone(),
+                flags,
+                argv: opts.argv.clone(),
+                version: env!("CARGO_PKG_VERSION").into(),
+            };
+            r.write_meta(t, &meta)?;
+            r.write_goal_image(t, &goal.rgb, s, s)?;
+            r.write_goal_mask(t, &mask, s, s)?;
+        }
+        let sampler = opts.seed.map(Sampler::new);
+        let n = policy.cfg.image_size();
+        Ok(Self {
+            pre: Preprocessor::new(s),
+            input: vec![0; n * n * 3],
+            frame: Frame::new(),
+            sampler,
+            recorder,
+            shutdown,
+            prev: EnvAction::noop(),
+            steps: 0,
+            overruns: 0,
+            stale: 0,
+            actions: Vec::new(),
+            tick_ms_sum: 0.0,
+            opts,
+            policy,
+            source,
+            link,
+            mock,
+            map,
+        })
+    }
+
+    fn stop_car(&self, why: &str) {
+        tracing::warn!("stopping the car: {why}");
+        if let Err(e) = self.link.stop() {
+            tracing::error!("stop failed: {e}");
+        }
+    }
+
+    /// One tick. `Ok(None)` to continue, `Ok(Some(reason))` when the run is over.
+    pub fn tick(&mut self) -> Result<Option<EndReason>> {
+        if self.shutdown.load(Ordering::Relaxed) {
+            return Ok(Some(EndReason::Interrupted));
+        }
+        if let Some(max) = self.opts.max_steps {
+            if self.steps >= max {
+                return Ok(Some(EndReason::MaxSteps));
+            }
+        }
+        if self.link.status() == LinkStatus::Lost {
+            self.stop_car("link lost");
+            bail!("link to the car lost");
+        }
+        let t0 = Instant::now();
+        let deadline =
+            (self.opts.hz > 0.0).then(|| t0 + Duration::from_secs_f64(1.0 / self.opts.hz));
+        let mut tm = StageTimings::default();
+
+        // Capture. The mock camera sees the mock car's pose (closed loop).
+        if let (Some(mock), Some(cam)) = (&self.mock, self.source.as_mock_mut()) {
+            let car = mock.car();
+            let p = car.pose();
+            cam.set_pose(
+                p.x as f32,
+                p.y as f32,
+                p.yaw as f32,
+                car.camera_pitch_deg() as f32,
+            );
+        }
+        let got = match self.source.next_frame_into(&mut self.frame) {
+            Ok(got) => got,
+            Err(e) => {
+                self.stop_car("camera lost");
+                return Err(e).context("camera");
+            }
+        };
+        if !got {
+            return Ok(Some(EndReason::CameraEnded));
+        }
+        let t1 = Instant::now();
+        tm.capture = StageTimings::ms(t1 - t0);
+        if self.frame.check_fresh(t1, self.opts.max_frame_age).is_err() {
+            self.stale += 1;
+            self.stop_car("stale camera frame");
+            return Ok(None);
+        }
+        if let Some(r) = self.recorder.as_mut() {
+            r.write_camera(&self.frame)?;
+        }
+
+        // Preprocess, vision, step.
+        let t1 = Instant::now();
+        self.pre
+            .run(
+                &self.frame.rgb,
+                self.frame.width,
+                self.frame.height,
+                &mut self.input,
+            )
+            .context("preprocessing the frame")?;
+        let t2 = Instant::now();
+        self.policy
+            .set_prev_action(&self.prev.binary_values(), self.prev.camera);
+        self.policy.vision(&self.input)?;
+        let t3 = Instant::now();
+        let out = self.policy.step()?;
+        let t4 = Instant::now();
+        let (action, selection) = match self.sampler.as_mut() {
+            Some(s) => (
+                s.sample(out.buttons_logp, out.camera_logp),
+                ActionSelection::Sampled,
+            ),
+            None => (
+                vpt::greedy(out.buttons_logp, out.camera_logp),
+                ActionSelection::Greedy,
+            ),
+        };
+        let aux = out.aux_vis;
+        let visibility = Visibility {
+            exist_prob: 1.0 / (1.0 + (-aux[0]).exp()),
+            point_yx: [aux[1], aux[2]],
+            bbox: [aux[3], aux[4], aux[5], aux[6]],
+        };
+        let env = vpt::agent_to_env(&action);
+        let t5 = Instant::now();
+        let pitch_now = self
+            .link
+            .telemetry()
+            .map(|(t, _)| t.camera_pitch_deg as f64)
+            .unwrap_or(0.0);
+        let plan: CarPlan = self.map.car_commands(&env, pitch_now);
+        let t6 = Instant::now();
+        tm.preprocess = StageTimings::ms(t2 - t1);
+        tm.vision = StageTimings::ms(t3 - t2);
+        tm.step = StageTimings::ms(t4 - t3);
+        tm.decode = StageTimings::ms(t5 - t4);
+        tm.map = StageTimings::ms(t6 - t5);
+
+        // Bridge: sequential, each command waits for completion, unless the tick already
+        // missed its deadline, in which case the (stale) action is dropped and the car stopped.
+        let overrun = deadline.is_some_and(|d| Instant::now() > d);
+        if overrun {
+            self.overruns += 1;
+            self.stop_car("tick deadline missed before the action went out");
+        } else if let Err(e) = action_map::execute(&plan, &self.link) {
+            self.stop_car("command failed");
+            return Err(e).context("driving the car");
+        }
+        let t7 = Instant::now();
+        tm.bridge = StageTimings::ms(t7 - t6);
+        tm.tick = StageTimings::ms(t7 - t0);
+        self.tick_ms_sum += tm.tick as f64;
+
+        if let Some(r) = self.recorder.as_mut() {
+            let step = PolicyStep {
+                step: self.steps,
+                frame_seq: self.frame.seq,
+                frame_stamp_ns: self.frame.stamp_ns,
+                agent_action: action.into(),
+                env_action: (&env).into(),
+                selection,
+                visibility,
+                timings_ms: tm,
+                car_plan: if overrun {
+                    vec!["(dropped: overrun)".into()]
+                } else {
+                    plan.iter().map(|c| format!("{c:?}")).collect()
+                },
+            };
+            let t = now_ns();
+            r.write_step(t, &step)?;
+            if let Some((tel, _)) = self.link.telemetry() {
+                r.write_telemetry(t, &TelemetryRecord::from(&tel))?;
+            }
+        }
+        self.actions.push(action);
+        self.prev = env;
+        self.steps += 1;
+        // Hold the rate: wait out the rest of the period.
+        if let Some(d) = deadline {
+            let left = d.saturating_duration_since(Instant::now());
+            if !left.is_zero() {
+                std::thread::sleep(left);
+            }
+        }
+        Ok(None)
+    }
+
+    /// Stop the car, close the recording.
+    pub fn finish(self, end: EndReason) -> Result<RunSummary> {
+        let EdgeRun {
+            link,
+            recorder,
+            steps,
+            overruns,
+            stale,
+            actions,
+            tick_ms_sum,
+            mock,
+            ..
+        } = self;
+        let stopped = link.shutdown();
+        let record = match recorder {
+            Some(r) => Some(r.finish()?),
+            None => None,
+        };
+        drop(mock);
+        stopped.context("sending stop at the end of the run")?;
+        Ok(RunSummary {
+            steps,
+            overruns,
+            stale_frames: stale,
+            actions,
+            end,
+            record,
+            mean_tick_ms: if steps > 0 {
+                tick_ms_sum / steps as f64
+            } else {
+                0.0
+            },
+        })
+    }
+
+    /// Run to the end.
+    pub fn run(mut self) -> Result<RunSummary> {
+        loop {
+            match self.tick() {
+                Ok(None) => continue,
+                Ok(Some(end)) => return self.finish(end),
+                Err(e) => {
+                    // Keep what was recorded: close the file, then report the error.
+                    let _ = self.finish(EndReason::Interrupted);
+                    return Err(e);
+                }
+            }
+        }
+    }
+}

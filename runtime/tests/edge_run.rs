@@ -1,0 +1,251 @@
+//! `edge-run` end to end, as a separate process: a `dir:` camera, the mock car on a real PTY,
+//! a recording; the car receives exactly the mapped commands of the policy's actions, and the
+//! recording replays (`--camera mcap:`) to the same actions.
+
+use car_protocol::Msg;
+use export::graph::{Precision, Weights};
+use export::model_config::ModelConfig;
+use export::package::export_policy;
+use firmware_bridge::{CarConfig, MockCarServer};
+use runtime::action_map::{ActionMap, CarCommand};
+use runtime::record::read_recording;
+use std::path::Path;
+use std::process::Command;
+
+fn write_inputs(dir: &Path, frames: usize) {
+    let cam = dir.join("frames");
+    std::fs::create_dir_all(&cam).unwrap();
+    for i in 0..frames {
+        let img = image::RgbImage::from_fn(320, 180, |x, y| {
+            image::Rgb([
+                ((x * 3 + y + 17 * i as u32) % 256) as u8,
+                ((y * 2 + 5 * i as u32) % 256) as u8,
+                ((x ^ y) % 256) as u8,
+            ])
+        });
+        img.save(cam.join(format!("{i:04}.png"))).unwrap();
+    }
+    image::RgbImage::from_fn(320, 180, |x, y| {
+        image::Rgb([(x % 256) as u8, (y % 256) as u8, 90])
+    })
+    .save(dir.join("goal.png"))
+    .unwrap();
+    image::GrayImage::from_fn(320, 180, |x, y| {
+        image::Luma([if (x as i32 - 160).pow(2) + (y as i32 - 90).pow(2) < 900 {
+            255
+        } else {
+            0
+        }])
+    })
+    .save(dir.join("mask.png"))
+    .unwrap();
+}
+
+fn edge_run(
+    dir: &Path,
+    camera: &str,
+    bridge: &str,
+    record: &Path,
+    extra: &[&str],
+) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args([
+            "--camera",
+            camera,
+            "--bridge",
+            bridge,
+            "--hz",
+            "0",
+            "--threads",
+            "1",
+        ])
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .arg("--goal-mask")
+        .arg(dir.join("mask.png"))
+        .arg("--model")
+        .arg(dir.join("model"))
+        .arg("--record")
+        .arg(record)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn edge_run_drives_the_mock_car_over_a_pty_with_exactly_the_mapped_commands_and_replays() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(
+        &cfg,
+        &Weights::r2fix(&cfg),
+        Precision::F32,
+        &dir.join("model"),
+        "r2fix",
+    )
+    .unwrap();
+    let n = 6;
+    write_inputs(dir, n);
+    let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
+    let tty = format!("serial:{}", server.tty_path().unwrap());
+    let rec = dir.join("run.mcap");
+    let camera = format!("dir:{}", dir.join("frames").display());
+    let out = edge_run(dir, &camera, &tty, &rec, &["--max-steps", "6"]);
+    assert!(
+        out.status.success(),
+        "edge-run failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let recording = read_recording(&rec).unwrap();
+    assert_eq!(recording.steps.len(), n, "one record per step");
+    assert_eq!(recording.frames.len(), n, "every camera frame recorded");
+    assert!(recording.goal_image.is_some() && recording.goal_mask.is_some());
+
+    // What the action map makes of the recorded actions, in order.
+    let map = ActionMap::robot_car_default();
+    let mut expected = Vec::new();
+    for s in &recording.steps {
+        let env: export::vpt::EnvAction = (&s.env_action).into();
+        assert_eq!(
+            export::vpt::agent_to_env(&s.agent_action.into()),
+            env,
+            "recorded env action = decoded agent action"
+        );
+        expected.extend(map.car_commands(&env, 0.0).iter().copied());
+    }
+    // What the car executed (the final Stop comes from shutdown).
+    let car = server.car();
+    let mut executed: Vec<Msg> = car.executed().iter().map(|e| e.msg).collect();
+    assert_eq!(
+        executed.pop(),
+        Some(Msg::Stop),
+        "stop at the end of the run"
+    );
+    assert!(
+        !expected.is_empty(),
+        "the policy did something the car can do"
+    );
+    assert_eq!(
+        executed.len(),
+        expected.len(),
+        "executed {executed:?}\nexpected {expected:?}"
+    );
+    for (got, want) in executed.iter().zip(&expected) {
+        match (got, want) {
+            (Msg::Translate { dx_m, dy_m }, CarCommand::Translate { dx_m: x, dy_m: y }) => {
+                assert_eq!((*dx_m, *dy_m), (*x as f32, *y as f32))
+            }
+            (Msg::Rotate { yaw_deg }, CarCommand::Rotate { deg }) => {
+                assert_eq!(*yaw_deg, *deg as f32)
+            }
+            (
+                Msg::Beep {
+                    freq_hz,
+                    duration_ms,
+                },
+                CarCommand::Beep {
+                    freq_hz: f,
+                    duration_ms: d,
+                },
+            ) => {
+                assert_eq!((*freq_hz, *duration_ms), (*f, *d))
+            }
+            // The absolute pitch target depends on the pitch the car reported at that moment.
+            (Msg::CameraPitch { .. }, CarCommand::CameraPitch { .. }) => {}
+            (g, w) => panic!("car executed {g:?} where the map says {w:?}"),
+        }
+    }
+    drop(car);
+
+    // Replay: same model, same flags, frames from the recording → same actions.
+    let rec2 = dir.join("replay.mcap");
+    let out = edge_run(dir, &format!("mcap:{}", rec.display()), "mock", &rec2, &[]);
+    assert!(
+        out.status.success(),
+        "replay failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let replay = read_recording(&rec2).unwrap();
+    let a: Vec<_> = recording.steps.iter().map(|s| s.agent_action).collect();
+    let b: Vec<_> = replay.steps.iter().map(|s| s.agent_action).collect();
+    assert_eq!(a, b, "the replay reproduces the actions");
+}
+
+#[test]
+fn edge_run_bad_inputs_give_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(
+        &cfg,
+        &Weights::r2fix(&cfg),
+        Precision::F32,
+        &dir.join("model"),
+        "r2fix",
+    )
+    .unwrap();
+    write_inputs(dir, 2);
+    let camera = format!("dir:{}", dir.join("frames").display());
+    // A mask whose size differs from the goal image.
+    image::GrayImage::new(100, 100)
+        .save(dir.join("small_mask.png"))
+        .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args(["--camera", &camera, "--max-steps", "1"])
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .arg("--goal-mask")
+        .arg(dir.join("small_mask.png"))
+        .arg("--model")
+        .arg(dir.join("model"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("small_mask.png")
+            && err.contains("100")
+            && err.contains("320"),
+        "{err}"
+    );
+    // An action map naming an unknown action.
+    std::fs::write(
+        dir.join("bad_map.toml"),
+        runtime::action_map::ROBOT_CAR_TOML
+            .replace("[actions]", "[actions]\nfly = { to = \"masked\" }"),
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args(["--camera", &camera, "--max-steps", "1"])
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .arg("--goal-mask")
+        .arg(dir.join("mask.png"))
+        .arg("--model")
+        .arg(dir.join("model"))
+        .arg("--action-map")
+        .arg(dir.join("bad_map.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("fly") && err.contains("bad_map.toml"),
+        "{err}"
+    );
+    // A model directory that does not exist.
+    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args(["--camera", &camera, "--goal-box", "10,10,50,50"])
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .arg("--model")
+        .arg(dir.join("nope"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("nope") && err.contains("manifest.json"),
+        "{err}"
+    );
+}

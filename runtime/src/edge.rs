@@ -244,7 +244,7 @@ impl EdgeRun {
                 p.x as f32,
                 p.y as f32,
                 p.yaw as f32,
-                car.camera_pitch_deg() as f32,
+                (car.camera_pitch_deg() as f32).to_radians(),
             );
         }
         let got = match self.source.next_frame_into(&mut self.frame) {

@@ -69,6 +69,17 @@ pub fn dylib_path() -> Option<(PathBuf, DylibSource)> {
 }
 
 static ENVIRONMENT: Mutex<Option<Environment>> = Mutex::new(None);
+static THREADS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Intra-op threads of the process-wide thread pool, if set before the first
+/// [`environment`] call (default: all cores).
+///
+/// Every session shares this one pool. With a pool per session, the vision session's idle
+/// threads keep spinning while the step session runs right after it, and on a 2-core car
+/// computer that costs the step ~20 % (measured: `cargo bench -p runtime --bench edge_step`).
+pub fn set_threads(n: usize) {
+    THREADS.store(n, std::sync::atomic::Ordering::Relaxed);
+}
 
 /// The process's ONNX Runtime environment, loading the library on first use.
 ///
@@ -93,6 +104,15 @@ pub fn environment() -> Result<Environment, OrtError> {
     })?;
     let env = builder
         .with_name("runtime")
+        .with_global_thread_pool({
+            let n = match THREADS.load(std::sync::atomic::Ordering::Relaxed) {
+                0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                n => n,
+            };
+            ort::environment::GlobalThreadPoolOptions::default()
+                .with_intra_threads(n)
+                .map_err(OrtError::Environment)?
+        })
         .build()
         .map_err(OrtError::Environment)?;
     *slot = Some(env.clone());

@@ -171,9 +171,11 @@ fn run(session: &mut Session, binding: &IoBinding) -> Result<(), PolicyError> {
 }
 
 impl EdgePolicy {
-    /// Load `dir` (manifest + graphs, hashes checked) with `threads` intra-op threads.
+    /// Load `dir` (manifest + graphs, hashes checked). `threads` sizes the process-wide ONNX
+    /// Runtime thread pool if this is the first policy loaded (see [`crate::ort_env::set_threads`]).
     pub fn load(dir: &Path, threads: usize) -> Result<Self, PolicyError> {
         let (manifest, cfg) = Manifest::load(dir)?;
+        crate::ort_env::set_threads(threads);
         let env = environment()?;
         let open = |name: &str| -> Result<Session, PolicyError> {
             let g = &manifest.graphs[name];

@@ -34,7 +34,9 @@ fn frame(len: usize, t: u64) -> Vec<u8> {
 }
 
 fn model_dir(cfg: &ModelConfig, p: Precision) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/bench-models").join(format!("{}-{p:?}", cfg.name()));
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../target/bench-models")
+        .join(format!("{}-{p:?}", cfg.name()));
     if !dir.join("manifest.json").exists() {
         eprintln!("exporting {} {p:?} into {}", cfg.name(), dir.display());
         export_policy(cfg, &Weights::r2fix(cfg), p, &dir, "r2fix").unwrap();
@@ -43,14 +45,19 @@ fn model_dir(cfg: &ModelConfig, p: Precision) -> PathBuf {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     let preset = args.first().map(String::as_str).unwrap_or("rocket2-1x");
     let steps: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let late: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     let cfg = ModelConfig::preset(preset).unwrap();
     let s = cfg.image_size();
     let goal = frame(s * s * 3, 999_999);
-    let mask: Vec<u8> = (0..s * s).map(|i| u8::from((i % s) > s / 3 && (i % s) < s / 2 && (i / s) > s / 3)).collect();
+    let mask: Vec<u8> = (0..s * s)
+        .map(|i| u8::from((i % s) > s / 3 && (i % s) < s / 2 && (i / s) > s / 3))
+        .collect();
     let mut greedy: Vec<Vec<vpt::AgentAction>> = Vec::new();
     for p in [Precision::F32, Precision::Int8] {
         let dir = model_dir(&cfg, p);
@@ -74,7 +81,10 @@ fn main() {
                 actions.push(a);
             }
             if t + 1 == late {
-                println!("edge_step preset={preset} precision={p:?} step_ms_at_t{late}={:.1}", (t2 - t1).as_secs_f64() * 1e3);
+                println!(
+                    "edge_step preset={preset} precision={p:?} step_ms_at_t{late}={:.1}",
+                    (t2 - t1).as_secs_f64() * 1e3
+                );
             }
             let env = vpt::agent_to_env(&a);
             pol.set_prev_action(&env.binary_values(), env.camera);
@@ -104,16 +114,56 @@ fn main() {
         let mut raw = Vec::new();
         for _ in 0..steps.min(5) {
             let mut inputs: Vec<(String, ort::value::DynValue)> = vec![
-                ("obs_tokens".into(), ort::value::Tensor::from_array(([1, np, h], vec![0.1f32; np * h])).unwrap().into_dyn()),
-                ("cross_tokens".into(), ort::value::Tensor::from_array(([1, np, h], vec![0.1f32; np * h])).unwrap().into_dyn()),
-                ("obj_id".into(), ort::value::Tensor::from_array(([1usize], vec![6i64])).unwrap().into_dyn()),
-                ("prev_buttons".into(), ort::value::Tensor::from_array(([1usize, 19], vec![0i64; 19])).unwrap().into_dyn()),
-                ("prev_camera".into(), ort::value::Tensor::from_array(([1usize, 2], vec![0f32; 2])).unwrap().into_dyn()),
+                (
+                    "obs_tokens".into(),
+                    ort::value::Tensor::from_array(([1, np, h], vec![0.1f32; np * h]))
+                        .unwrap()
+                        .into_dyn(),
+                ),
+                (
+                    "cross_tokens".into(),
+                    ort::value::Tensor::from_array(([1, np, h], vec![0.1f32; np * h]))
+                        .unwrap()
+                        .into_dyn(),
+                ),
+                (
+                    "obj_id".into(),
+                    ort::value::Tensor::from_array(([1usize], vec![6i64]))
+                        .unwrap()
+                        .into_dyn(),
+                ),
+                (
+                    "prev_buttons".into(),
+                    ort::value::Tensor::from_array(([1usize, 19], vec![0i64; 19]))
+                        .unwrap()
+                        .into_dyn(),
+                ),
+                (
+                    "prev_camera".into(),
+                    ort::value::Tensor::from_array(([1usize, 2], vec![0f32; 2]))
+                        .unwrap()
+                        .into_dyn(),
+                ),
             ];
             for i in 0..cfg.num_layers() {
-                inputs.push((format!("mem_k_{i}"), ort::value::Tensor::from_array(([1, m, h], vec![0f32; m * h])).unwrap().into_dyn()));
-                inputs.push((format!("mem_v_{i}"), ort::value::Tensor::from_array(([1, m, h], vec![0f32; m * h])).unwrap().into_dyn()));
-                inputs.push((format!("mem_valid_{i}"), ort::value::Tensor::from_array(([1, m], vec![true; m])).unwrap().into_dyn()));
+                inputs.push((
+                    format!("mem_k_{i}"),
+                    ort::value::Tensor::from_array(([1, m, h], vec![0f32; m * h]))
+                        .unwrap()
+                        .into_dyn(),
+                ));
+                inputs.push((
+                    format!("mem_v_{i}"),
+                    ort::value::Tensor::from_array(([1, m, h], vec![0f32; m * h]))
+                        .unwrap()
+                        .into_dyn(),
+                ));
+                inputs.push((
+                    format!("mem_valid_{i}"),
+                    ort::value::Tensor::from_array(([1, m], vec![true; m]))
+                        .unwrap()
+                        .into_dyn(),
+                ));
             }
             let t0 = Instant::now();
             let out = sess.run(inputs).unwrap();
@@ -123,8 +173,16 @@ fn main() {
         println!("edge_step preset={preset} precision={p:?} raw_ort_step_ms={:.1} (Session::run, inputs built per call)", median(&mut raw));
     }
     let n = greedy[0].len();
-    let same_b = greedy[0].iter().zip(&greedy[1]).filter(|(a, b)| a.buttons == b.buttons).count();
-    let same_c = greedy[0].iter().zip(&greedy[1]).filter(|(a, b)| a.camera == b.camera).count();
+    let same_b = greedy[0]
+        .iter()
+        .zip(&greedy[1])
+        .filter(|(a, b)| a.buttons == b.buttons)
+        .count();
+    let same_c = greedy[0]
+        .iter()
+        .zip(&greedy[1])
+        .filter(|(a, b)| a.camera == b.camera)
+        .count();
     println!(
         "edge_step preset={preset} int8_vs_f32_greedy_agreement buttons={same_b}/{n} camera={same_c}/{n} (each run closed-loop on its own actions; frames identical)"
     );

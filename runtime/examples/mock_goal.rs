@@ -8,7 +8,10 @@ use runtime::camera::MockCamera;
 use std::path::PathBuf;
 
 fn main() {
-    let out = std::env::args().nth(1).map(PathBuf::from).unwrap_or_else(|| PathBuf::from("configs/demo"));
+    let out = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("configs/demo"));
     std::fs::create_dir_all(&out).unwrap();
     let mut cam = MockCamera::new(640, 360);
     // From the far corner, looking back at the ball, camera tilted down.
@@ -19,15 +22,26 @@ fn main() {
     let mut with_ball = Vec::new();
     cam.render_into(&mut with_ball);
     // The mask: the pixels that change when the ball is taken away.
-    let saved = cam.scene.ball;
     cam.scene.ball = [100.0, 100.0, -100.0];
     let mut without = Vec::new();
     cam.render_into(&mut without);
-    cam.scene.ball = saved;
-    let mask: Vec<u8> = with_ball.chunks_exact(3).zip(without.chunks_exact(3)).map(|(a, b)| if a != b { 255 } else { 0 }).collect();
+    let mask: Vec<u8> = with_ball
+        .chunks_exact(3)
+        .zip(without.chunks_exact(3))
+        .map(|(a, b)| if a != b { 255 } else { 0 })
+        .collect();
     let on = mask.iter().filter(|&&m| m != 0).count();
     assert!(on > 50, "the ball must be in the goal view ({on} pixels)");
-    image::RgbImage::from_raw(640, 360, with_ball).unwrap().save(out.join("goal.png")).unwrap();
-    image::GrayImage::from_raw(640, 360, mask).unwrap().save(out.join("goal_mask.png")).unwrap();
-    println!("wrote {} and goal_mask.png ({on} target pixels)", out.join("goal.png").display());
+    image::RgbImage::from_raw(640, 360, with_ball)
+        .unwrap()
+        .save(out.join("goal.png"))
+        .unwrap();
+    image::GrayImage::from_raw(640, 360, mask)
+        .unwrap()
+        .save(out.join("goal_mask.png"))
+        .unwrap();
+    println!(
+        "wrote {} and goal_mask.png ({on} target pixels)",
+        out.join("goal.png").display()
+    );
 }

@@ -173,6 +173,32 @@ fn edge_run_drives_the_mock_car_over_a_pty_with_exactly_the_mapped_commands_and_
     assert_eq!(a, b, "the replay reproduces the actions");
 }
 
+/// Run `edge-run` with the camera, goal and model of `dir` plus `args`; expect failure and
+/// return stderr.
+fn edge_run_fails(
+    dir: &Path,
+    goal_args: &[&std::ffi::OsStr],
+    model: &str,
+    args: &[&std::ffi::OsStr],
+) -> String {
+    let camera = format!("dir:{}", dir.join("frames").display());
+    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args(["--camera", &camera, "--max-steps", "1"])
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .args(goal_args)
+        .arg("--model")
+        .arg(dir.join(model))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success(),
+        "edge-run succeeded with {goal_args:?} {args:?}"
+    );
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 #[test]
 fn edge_run_bad_inputs_give_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
@@ -187,65 +213,53 @@ fn edge_run_bad_inputs_give_clear_errors() {
     )
     .unwrap();
     write_inputs(dir, 2);
-    let camera = format!("dir:{}", dir.join("frames").display());
+    let mask = dir.join("mask.png");
+    let mask_args = [std::ffi::OsStr::new("--goal-mask"), mask.as_os_str()];
     // A mask whose size differs from the goal image.
     image::GrayImage::new(100, 100)
         .save(dir.join("small_mask.png"))
         .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
-        .args(["--camera", &camera, "--max-steps", "1"])
-        .arg("--goal")
-        .arg(dir.join("goal.png"))
-        .arg("--goal-mask")
-        .arg(dir.join("small_mask.png"))
-        .arg("--model")
-        .arg(dir.join("model"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let small = dir.join("small_mask.png");
+    let err = edge_run_fails(
+        dir,
+        &[std::ffi::OsStr::new("--goal-mask"), small.as_os_str()],
+        "model",
+        &[],
+    );
     assert!(
-        !out.status.success()
-            && err.contains("small_mask.png")
-            && err.contains("100")
-            && err.contains("320"),
+        err.contains("small_mask.png") && err.contains("100") && err.contains("320"),
         "{err}"
     );
     // An action map naming an unknown action.
+    let bad_map = dir.join("bad_map.toml");
     std::fs::write(
-        dir.join("bad_map.toml"),
+        &bad_map,
         runtime::action_map::ROBOT_CAR_TOML
             .replace("[actions]", "[actions]\nfly = { to = \"masked\" }"),
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
-        .args(["--camera", &camera, "--max-steps", "1"])
-        .arg("--goal")
-        .arg(dir.join("goal.png"))
-        .arg("--goal-mask")
-        .arg(dir.join("mask.png"))
-        .arg("--model")
-        .arg(dir.join("model"))
-        .arg("--action-map")
-        .arg(dir.join("bad_map.toml"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("fly") && err.contains("bad_map.toml"),
-        "{err}"
+    let err = edge_run_fails(
+        dir,
+        &mask_args,
+        "model",
+        &[std::ffi::OsStr::new("--action-map"), bad_map.as_os_str()],
     );
+    assert!(err.contains("fly") && err.contains("bad_map.toml"), "{err}");
     // A model directory that does not exist.
-    let out = Command::new(env!("CARGO_BIN_EXE_edge-run"))
-        .args(["--camera", &camera, "--goal-box", "10,10,50,50"])
-        .arg("--goal")
-        .arg(dir.join("goal.png"))
-        .arg("--model")
-        .arg(dir.join("nope"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = edge_run_fails(dir, &mask_args, "nope", &[]);
     assert!(
-        !out.status.success() && err.contains("nope") && err.contains("manifest.json"),
+        err.contains("nope") && err.contains("manifest.json"),
         "{err}"
     );
+    // A goal box outside the goal image.
+    let err = edge_run_fails(
+        dir,
+        &[
+            std::ffi::OsStr::new("--goal-box"),
+            std::ffi::OsStr::new("10,10,500,50"),
+        ],
+        "model",
+        &[],
+    );
+    assert!(err.contains("goal box") && err.contains("500"), "{err}");
 }

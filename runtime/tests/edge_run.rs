@@ -49,16 +49,13 @@ fn edge_run(
     extra: &[&str],
 ) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_edge-run"))
-        .args([
-            "--camera",
-            camera,
-            "--bridge",
-            bridge,
-            "--hz",
-            "0",
-            "--threads",
-            "1",
-        ])
+        .args(["--camera", camera, "--bridge", bridge, "--threads", "1"])
+        // No deadline unless the test sets one.
+        .args(if extra.contains(&"--hz") {
+            &[][..]
+        } else {
+            &["--hz", "0"][..]
+        })
         .arg("--goal")
         .arg(dir.join("goal.png"))
         .arg("--goal-mask")
@@ -262,4 +259,54 @@ fn edge_run_bad_inputs_give_clear_errors() {
         &[],
     );
     assert!(err.contains("goal box") && err.contains("500"), "{err}");
+}
+
+#[test]
+fn overrun_ticks_drop_the_action_and_stop_the_car() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(
+        &cfg,
+        &Weights::r2fix(&cfg),
+        Precision::F32,
+        &dir.join("model"),
+        "r2fix",
+    )
+    .unwrap();
+    write_inputs(dir, 4);
+    let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
+    let tty = format!("serial:{}", server.tty_path().unwrap());
+    let camera = format!("dir:{}", dir.join("frames").display());
+    // 10 kHz: no tick can finish capture + inference within 0.1 ms, so every action is late.
+    let out = edge_run(
+        dir,
+        &camera,
+        &tty,
+        &dir.join("late.mcap"),
+        &["--max-steps", "4", "--hz", "10000"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("overruns 4"), "{stdout}");
+    let car = server.car();
+    let executed: Vec<Msg> = car.executed().iter().map(|e| e.msg).collect();
+    assert!(
+        executed.iter().all(|m| *m == Msg::Stop),
+        "only stops reach the car: {executed:?}"
+    );
+    assert_eq!(
+        executed.len(),
+        5,
+        "one stop per late tick and one at the end"
+    );
+    let rec = read_recording(&dir.join("late.mcap")).unwrap();
+    assert!(rec
+        .steps
+        .iter()
+        .all(|s| s.car_plan == vec!["(dropped: overrun)".to_string()]));
 }

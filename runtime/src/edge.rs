@@ -319,12 +319,19 @@ impl EdgeRun {
         // Bridge: sequential, each command waits for completion, unless the tick already
         // missed its deadline, in which case the (stale) action is dropped and the car stopped.
         let overrun = deadline.is_some_and(|d| Instant::now() > d);
+        let mut interrupted = false;
         if overrun {
             self.overruns += 1;
             self.stop_car("tick deadline missed before the action went out");
         } else if let Err(e) = action_map::execute(&plan, &self.link) {
-            self.stop_car("command failed");
-            return Err(e).context("driving the car");
+            if self.shutdown.load(Ordering::Relaxed) {
+                // Ctrl+C cancelled the move in flight: record the step, then end (`finish`
+                // sends the stop).
+                interrupted = true;
+            } else {
+                self.stop_car("command failed");
+                return Err(e).context("driving the car");
+            }
         }
         let t7 = Instant::now();
         tm.bridge = StageTimings::ms(t7 - t6);
@@ -356,6 +363,9 @@ impl EdgeRun {
         self.actions.push(action);
         self.prev = env;
         self.steps += 1;
+        if interrupted {
+            return Ok(Some(EndReason::Interrupted));
+        }
         // Hold the rate: wait out the rest of the period.
         if let Some(d) = deadline {
             let left = d.saturating_duration_since(Instant::now());

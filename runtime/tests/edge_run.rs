@@ -310,3 +310,70 @@ fn overrun_ticks_drop_the_action_and_stop_the_car() {
         .iter()
         .all(|s| s.car_plan == vec!["(dropped: overrun)".to_string()]));
 }
+
+#[test]
+fn ctrl_c_stops_the_car_and_closes_the_recording() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(
+        &cfg,
+        &Weights::r2fix(&cfg),
+        Precision::F32,
+        &dir.join("model"),
+        "r2fix",
+    )
+    .unwrap();
+    write_inputs(dir, 1);
+    let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
+    let rec = dir.join("int.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_edge-run"))
+        .args(["--camera", "mock", "--hz", "5", "--threads", "1"])
+        .arg("--bridge")
+        .arg(format!("serial:{}", server.tty_path().unwrap()))
+        .arg("--goal")
+        .arg(dir.join("goal.png"))
+        .arg("--goal-mask")
+        .arg(dir.join("mask.png"))
+        .arg("--model")
+        .arg(dir.join("model"))
+        .arg("--record")
+        .arg(&rec)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it run a few ticks (the mock camera never ends).
+    let start = std::time::Instant::now();
+    while server.car().executed().len() < 2 && start.elapsed() < std::time::Duration::from_secs(30)
+    {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let t = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(20),
+            "edge-run did not exit after Ctrl+C"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let mut out = String::new();
+    std::io::Read::read_to_string(child.stdout.as_mut().unwrap(), &mut out).unwrap();
+    assert!(status.success(), "Ctrl+C is a clean end: {out}");
+    assert!(out.contains("Interrupted"), "{out}");
+    assert_eq!(
+        server.car().executed().last().map(|e| e.msg),
+        Some(Msg::Stop),
+        "Stop sent on Ctrl+C"
+    );
+    let recording = read_recording(&rec).expect("the recording was finished, not left as .tmp");
+    assert!(!recording.steps.is_empty());
+}

@@ -1,0 +1,29 @@
+//! `voxel-sim`: a fast, deterministic voxel world with Minecraft's player physics, mining rule
+//! and the VPT action space, for training agents without a Minecraft server.
+//!
+//! Layout: [`block`] (types and properties) → [`world`] (chunked storage) ← [`worldgen`]
+//! (terrain) → [`physics`] (AABB movement at 20 ticks/s) → [`player`] (pose, inventory,
+//! mining) → [`env`] (`Env`, `VecEnv`, commands). Rendering is a later addition behind
+//! [`env::Observer`].
+//!
+//! Determinism: all randomness comes from [`rng`], seeded from the environment seed; no
+//! wall-clock, no thread-dependent state. Same seed and same actions give the same state.
+
+pub mod action;
+pub mod block;
+pub mod commands;
+pub mod env;
+pub mod item;
+pub mod mob;
+pub mod physics;
+pub mod player;
+pub mod rng;
+pub mod world;
+pub mod worldgen;
+
+pub use action::Action;
+pub use block::{Block, ToolKind};
+pub use env::{Env, EnvConfig, Event, Info, Pose, StepResult, VecEnv};
+pub use item::{Inventory, Item, Tier};
+pub use world::World;
+pub use worldgen::{Biome, GenKind, WorldGen};

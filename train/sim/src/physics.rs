@@ -1,0 +1,314 @@
+//! Minecraft player movement at 20 ticks/s (Java Edition 1.13+ `LivingEntity.travel` and
+//! `Entity.move`, as described on the Minecraft Wiki "Movement" / "Entity" pages and in
+//! well-known decompiled-source write-ups).
+//!
+//! Per tick, with `slip` = slipperiness of the block under the feet (0.6 for ordinary blocks):
+//!
+//! ```text
+//! input  : forward/strafe ∈ {-1,0,1}, × 0.3 when sneaking, then × 0.98
+//! accel  : on ground  speed · 0.21600002 / slip³   (speed 0.1, × 1.3 sprinting; = speed at slip 0.6)
+//!          in air     0.02 (0.026 sprinting)
+//! jump   : vy = 0.42 on the ground (+0.2 forward when sprinting)
+//! move   : v += accel · rotate(input, yaw); swept collision y, then x, then z
+//! drag   : vy = (vy − 0.08) · 0.98 ;  vx, vz ×= 0.91 · slip on ground, 0.91 in air
+//! ```
+//!
+//! The ground terminal speed is `a / (1 − 0.546)`: 0.098/0.454 = 0.21586 blocks/tick = 4.317
+//! blocks/s walking, ×1.3 → 5.612 sprinting, ×0.3 → 1.295 sneaking. A standing jump peaks at
+//! 1.2522 blocks. (The brief quotes `0.21600002/(0.6·0.91)³`; that mixes the 1.8 constant
+//! `0.16277136 = 0.546³` with the 1.13 one `0.21600002 = 0.6³` and would give 5.7 blocks/s,
+//! so the 1.13 form is used.)
+//!
+//! Conventions: position is the centre of the bottom face of the box. Yaw in degrees, 0 faces
+//! +z (south), increasing clockwise seen from above (90 faces −x, west); pitch in degrees,
+//! positive looks down, clamped to ±90.
+//!
+//! Not modelled: water/lava physics (liquids are passable air), sneak edge protection,
+//! auto step-up, ladders, fall damage.
+
+use crate::world::World;
+
+pub const TICKS_PER_SECOND: u32 = 20;
+pub const PLAYER_WIDTH: f64 = 0.6;
+pub const PLAYER_HEIGHT: f64 = 1.8;
+pub const EYE_HEIGHT: f64 = 1.62;
+pub const WALK_SPEED: f64 = 0.1;
+pub const SPRINT_MULTIPLIER: f64 = 1.3;
+pub const SNEAK_MULTIPLIER: f64 = 0.3;
+pub const INPUT_SCALE: f64 = 0.98;
+pub const GROUND_FRICTION_CONSTANT: f64 = 0.216_000_02;
+pub const AIR_ACCEL: f64 = 0.02;
+pub const SPRINT_AIR_ACCEL: f64 = 0.026;
+pub const AIR_DRAG: f64 = 0.91;
+pub const GRAVITY: f64 = 0.08;
+pub const VERTICAL_DRAG: f64 = 0.98;
+pub const JUMP_VELOCITY: f64 = 0.42;
+pub const SPRINT_JUMP_BOOST: f64 = 0.2;
+/// Velocities below this are zeroed at the start of a tick (1.13+ `aiStep`).
+pub const MIN_VELOCITY: f64 = 0.003;
+/// Slack for float drift when testing contact between boxes.
+const EPS: f64 = 1e-7;
+
+/// Axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: [f64; 3],
+    pub max: [f64; 3],
+}
+
+impl Aabb {
+    pub fn block(x: i32, y: i32, z: i32) -> Aabb {
+        let (x, y, z) = (x as f64, y as f64, z as f64);
+        Aabb { min: [x, y, z], max: [x + 1.0, y + 1.0, z + 1.0] }
+    }
+    /// Box of width `w` and height `h` standing at `pos`.
+    pub fn standing(pos: [f64; 3], w: f64, h: f64) -> Aabb {
+        let r = w / 2.0;
+        Aabb { min: [pos[0] - r, pos[1], pos[2] - r], max: [pos[0] + r, pos[1] + h, pos[2] + r] }
+    }
+    pub fn intersects(&self, o: &Aabb) -> bool {
+        (0..3).all(|a| self.max[a] > o.min[a] + EPS && self.min[a] < o.max[a] - EPS)
+    }
+    fn shifted(mut self, axis: usize, d: f64) -> Aabb {
+        self.min[axis] += d;
+        self.max[axis] += d;
+        self
+    }
+    /// Clips a move of `d` along `axis` so that `self` does not enter `o`.
+    fn clip(&self, o: &Aabb, axis: usize, d: f64) -> f64 {
+        let overlap_others = (0..3)
+            .filter(|&a| a != axis)
+            .all(|a| self.max[a] > o.min[a] + EPS && self.min[a] < o.max[a] - EPS);
+        if !overlap_others {
+            return d;
+        }
+        if d > 0.0 && self.max[axis] <= o.min[axis] + EPS {
+            d.min(o.min[axis] - self.max[axis]).max(0.0)
+        } else if d < 0.0 && self.min[axis] >= o.max[axis] - EPS {
+            d.max(o.max[axis] - self.min[axis]).min(0.0)
+        } else {
+            d
+        }
+    }
+}
+
+/// A moving box with Minecraft's velocity state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Body {
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+    pub yaw: f64,
+    pub pitch: f64,
+    pub on_ground: bool,
+    pub width: f64,
+    pub height: f64,
+    /// Movement-speed attribute (player 0.1; Minecraft mobs 0.2–0.25, scaled by their AI).
+    pub speed: f64,
+}
+
+impl Body {
+    pub fn player(pos: [f64; 3]) -> Body {
+        Body {
+            pos,
+            vel: [0.0; 3],
+            yaw: 0.0,
+            pitch: 0.0,
+            on_ground: false,
+            width: PLAYER_WIDTH,
+            height: PLAYER_HEIGHT,
+            speed: WALK_SPEED,
+        }
+    }
+    pub fn aabb(&self) -> Aabb {
+        Aabb::standing(self.pos, self.width, self.height)
+    }
+    /// Unit look vector: yaw 0 → +z, yaw 90 → −x, pitch 90 → −y.
+    pub fn look_dir(&self) -> [f64; 3] {
+        let (y, p) = (self.yaw.to_radians(), self.pitch.to_radians());
+        [-y.sin() * p.cos(), -p.sin(), y.cos() * p.cos()]
+    }
+    /// Adds camera deltas; pitch is clamped to ±90, yaw wrapped to [-180, 180).
+    pub fn turn(&mut self, pitch_delta: f64, yaw_delta: f64) {
+        self.pitch = (self.pitch + pitch_delta).clamp(-90.0, 90.0);
+        self.yaw = (self.yaw + yaw_delta + 180.0).rem_euclid(360.0) - 180.0;
+    }
+}
+
+/// Movement keys for one tick, in Minecraft's `(forward, strafe)` form: strafe +1 is left.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MoveInput {
+    pub forward: f64,
+    pub strafe: f64,
+    pub jump: bool,
+    pub sprint: bool,
+    pub sneak: bool,
+}
+
+/// Moves `body` by `d` with per-axis swept collision against solid blocks (y, then x, then
+/// z). Sets `on_ground` and zeroes the velocity on blocked axes. Returns which axes were hit.
+pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [bool; 3] {
+    let mut bb = body.aabb();
+    let lo: Vec<i32> = (0..3).map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1).collect();
+    let hi: Vec<i32> = (0..3).map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1).collect();
+    let mut boxes = Vec::new();
+    for y in lo[1]..=hi[1] {
+        for z in lo[2]..=hi[2] {
+            for x in lo[0]..=hi[0] {
+                if world.get(x, y, z).is_solid() {
+                    boxes.push(Aabb::block(x, y, z));
+                }
+            }
+        }
+    }
+    let mut hit = [false; 3];
+    for axis in [1usize, 0, 2] {
+        let mut m = d[axis];
+        for b in &boxes {
+            m = bb.clip(b, axis, m);
+        }
+        hit[axis] = m != d[axis];
+        bb = bb.shifted(axis, m);
+    }
+    body.pos = [(bb.min[0] + bb.max[0]) / 2.0, bb.min[1], (bb.min[2] + bb.max[2]) / 2.0];
+    body.on_ground = hit[1] && d[1] < 0.0;
+    for (v, h) in body.vel.iter_mut().zip(hit) {
+        if h {
+            *v = 0.0;
+        }
+    }
+    hit
+}
+
+/// One 50 ms tick of player movement.
+pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
+    for v in &mut body.vel {
+        if v.abs() < MIN_VELOCITY {
+            *v = 0.0;
+        }
+    }
+    let sneak = if input.sneak { SNEAK_MULTIPLIER } else { 1.0 };
+    let forward = input.forward * sneak * INPUT_SCALE;
+    let strafe = input.strafe * sneak * INPUT_SCALE;
+    let sprinting = input.sprint && input.forward > 0.0 && !input.sneak;
+    let yaw = body.yaw.to_radians();
+    let (sin, cos) = yaw.sin_cos();
+
+    if input.jump && body.on_ground {
+        body.vel[1] = JUMP_VELOCITY;
+        if sprinting {
+            body.vel[0] -= sin * SPRINT_JUMP_BOOST;
+            body.vel[2] += cos * SPRINT_JUMP_BOOST;
+        }
+    }
+
+    let below = world.get(
+        body.pos[0].floor() as i32,
+        (body.pos[1] - 0.5).floor() as i32,
+        body.pos[2].floor() as i32,
+    );
+    let slip = below.slipperiness();
+    let accel = if body.on_ground {
+        let speed = body.speed * if sprinting { SPRINT_MULTIPLIER } else { 1.0 };
+        speed * (GROUND_FRICTION_CONSTANT / (slip * slip * slip))
+    } else if sprinting {
+        SPRINT_AIR_ACCEL
+    } else {
+        AIR_ACCEL
+    };
+    let hdrag = if body.on_ground { slip * AIR_DRAG } else { AIR_DRAG };
+
+    // moveRelative: normalise only inputs longer than 1 (diagonals), then rotate by yaw.
+    let len2 = forward * forward + strafe * strafe;
+    if len2 >= 1e-7 {
+        let k = accel / len2.sqrt().max(1.0);
+        let (f, s) = (forward * k, strafe * k);
+        body.vel[0] += s * cos - f * sin;
+        body.vel[2] += f * cos + s * sin;
+    }
+
+    let v = body.vel;
+    move_and_collide(world, body, v);
+
+    body.vel[1] = (body.vel[1] - GRAVITY) * VERTICAL_DRAG;
+    body.vel[0] *= hdrag;
+    body.vel[2] *= hdrag;
+}
+
+/// A voxel hit by [`raycast`]: the cell and the face normal it was entered through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Hit {
+    pub pos: [i32; 3],
+    /// Outward normal of the entered face; zero if the ray started inside the block.
+    pub normal: [i32; 3],
+}
+
+/// Voxel DDA (Amanatides & Woo 1987) from `origin` along `dir` up to `reach` blocks; returns
+/// the first cell whose block satisfies `stop`.
+pub fn raycast(
+    world: &mut World,
+    origin: [f64; 3],
+    dir: [f64; 3],
+    reach: f64,
+    stop: impl Fn(crate::block::Block) -> bool,
+) -> Option<Hit> {
+    let mut cell = [0i32; 3];
+    let mut step = [0i32; 3];
+    let mut t_max = [f64::INFINITY; 3];
+    let mut t_delta = [f64::INFINITY; 3];
+    for a in 0..3 {
+        cell[a] = origin[a].floor() as i32;
+        if dir[a] > 0.0 {
+            step[a] = 1;
+            t_delta[a] = 1.0 / dir[a];
+            t_max[a] = (cell[a] as f64 + 1.0 - origin[a]) * t_delta[a];
+        } else if dir[a] < 0.0 {
+            step[a] = -1;
+            t_delta[a] = -1.0 / dir[a];
+            t_max[a] = (origin[a] - cell[a] as f64) * t_delta[a];
+        }
+    }
+    let mut normal = [0i32; 3];
+    let mut t = 0.0;
+    while t <= reach {
+        if stop(world.get(cell[0], cell[1], cell[2])) {
+            return Some(Hit { pos: cell, normal });
+        }
+        let a = if t_max[0] < t_max[1] {
+            if t_max[0] < t_max[2] { 0 } else { 2 }
+        } else if t_max[1] < t_max[2] {
+            1
+        } else {
+            2
+        };
+        t = t_max[a];
+        t_max[a] += t_delta[a];
+        cell[a] += step[a];
+        normal = [0; 3];
+        normal[a] = -step[a];
+    }
+    None
+}
+
+/// Distance along the ray to where it enters `b` (slab test), if within `[0, reach]`.
+pub fn ray_aabb(origin: [f64; 3], dir: [f64; 3], b: &Aabb, reach: f64) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, reach);
+    for a in 0..3 {
+        if dir[a].abs() < 1e-12 {
+            if origin[a] < b.min[a] || origin[a] > b.max[a] {
+                return None;
+            }
+        } else {
+            let inv = 1.0 / dir[a];
+            let (mut ta, mut tb) = ((b.min[a] - origin[a]) * inv, (b.max[a] - origin[a]) * inv);
+            if ta > tb {
+                std::mem::swap(&mut ta, &mut tb);
+            }
+            t0 = t0.max(ta);
+            t1 = t1.min(tb);
+            if t0 > t1 {
+                return None;
+            }
+        }
+    }
+    Some(t0)
+}

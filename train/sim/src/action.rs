@@ -32,6 +32,9 @@ impl Action {
         Self::default()
     }
     pub fn forward() -> Self {
-        Action { forward: true, ..Self::default() }
+        Action {
+            forward: true,
+            ..Self::default()
+        }
     }
 }

@@ -84,7 +84,16 @@ const fn p(
     solid: bool,
     transparent: bool,
 ) -> BlockProps {
-    BlockProps { name, hardness, tool, requires_tool, min_level, solid, transparent, liquid: false }
+    BlockProps {
+        name,
+        hardness,
+        tool,
+        requires_tool,
+        min_level,
+        solid,
+        transparent,
+        liquid: false,
+    }
 }
 
 use ToolKind::{Axe, Pickaxe, Shovel};
@@ -94,10 +103,21 @@ const PROPS: [BlockProps; Block::COUNT] = [
     p("air", Some(0.0), None, false, 0, false, true),
     p("stone", Some(1.5), Some(Pickaxe), true, 0, true, false),
     p("dirt", Some(0.5), Some(Shovel), false, 0, true, false),
-    p("grass_block", Some(0.6), Some(Shovel), false, 0, true, false),
+    p(
+        "grass_block",
+        Some(0.6),
+        Some(Shovel),
+        false,
+        0,
+        true,
+        false,
+    ),
     p("sand", Some(0.5), Some(Shovel), false, 0, true, false),
     p("gravel", Some(0.6), Some(Shovel), false, 0, true, false),
-    BlockProps { liquid: true, ..p("water", Some(100.0), None, false, 0, false, true) },
+    BlockProps {
+        liquid: true,
+        ..p("water", Some(100.0), None, false, 0, false, true)
+    },
     p("bedrock", None, None, false, 0, true, false),
     p("oak_log", Some(2.0), Some(Axe), false, 0, true, false),
     p("oak_leaves", Some(0.2), None, false, 0, true, true),
@@ -105,9 +125,33 @@ const PROPS: [BlockProps; Block::COUNT] = [
     p("coal_ore", Some(3.0), Some(Pickaxe), true, 0, true, false),
     p("iron_ore", Some(3.0), Some(Pickaxe), true, 1, true, false),
     p("gold_ore", Some(3.0), Some(Pickaxe), true, 2, true, false),
-    p("diamond_ore", Some(3.0), Some(Pickaxe), true, 2, true, false),
-    p("diamond_block", Some(5.0), Some(Pickaxe), true, 2, true, false),
-    p("crafting_table", Some(2.5), Some(Axe), false, 0, true, false),
+    p(
+        "diamond_ore",
+        Some(3.0),
+        Some(Pickaxe),
+        true,
+        2,
+        true,
+        false,
+    ),
+    p(
+        "diamond_block",
+        Some(5.0),
+        Some(Pickaxe),
+        true,
+        2,
+        true,
+        false,
+    ),
+    p(
+        "crafting_table",
+        Some(2.5),
+        Some(Axe),
+        false,
+        0,
+        true,
+        false,
+    ),
     p("furnace", Some(3.5), Some(Pickaxe), true, 0, true, false),
     p("anvil", Some(5.0), Some(Pickaxe), true, 0, true, true),
     p("chest", Some(2.5), Some(Axe), false, 0, true, true),
@@ -116,8 +160,19 @@ const PROPS: [BlockProps; Block::COUNT] = [
     p("poppy", Some(0.0), None, false, 0, false, true),
     p("cactus", Some(0.4), None, false, 0, true, true),
     p("snow_block", Some(0.2), Some(Shovel), true, 0, true, false),
-    p("cobblestone", Some(2.0), Some(Pickaxe), true, 0, true, false),
-    BlockProps { liquid: true, ..p("lava", Some(100.0), None, false, 0, false, true) },
+    p(
+        "cobblestone",
+        Some(2.0),
+        Some(Pickaxe),
+        true,
+        0,
+        true,
+        false,
+    ),
+    BlockProps {
+        liquid: true,
+        ..p("lava", Some(100.0), None, false, 0, false, true)
+    },
 ];
 
 impl Block {
@@ -262,6 +317,9 @@ mod tests {
         assert!(!Block::Poppy.is_solid() && Block::Poppy.is_targetable());
         assert!(Block::Leaves.is_solid() && Block::Leaves.is_transparent());
         assert!(!Block::Water.is_targetable());
-        assert_eq!(Block::Stone.drop(), Some((crate::item::Item::Block(Block::Cobblestone), 1)));
+        assert_eq!(
+            Block::Stone.drop(),
+            Some((crate::item::Item::Block(Block::Cobblestone), 1))
+        );
     }
 }

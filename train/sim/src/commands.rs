@@ -71,8 +71,12 @@ impl World {
         rng: &mut Rng,
     ) -> Option<[f64; 3]> {
         for _ in 0..SPREAD_ATTEMPTS {
-            let x = rng.range_f64(center_x - max_distance, center_x + max_distance).floor() as i32;
-            let z = rng.range_f64(center_z - max_distance, center_z + max_distance).floor() as i32;
+            let x = rng
+                .range_f64(center_x - max_distance, center_x + max_distance)
+                .floor() as i32;
+            let z = rng
+                .range_f64(center_z - max_distance, center_z + max_distance)
+                .floor() as i32;
             let (px, pz) = (x as f64 + 0.5, z as f64 + 0.5);
             if (px - center_x).abs() > max_distance || (pz - center_z).abs() > max_distance {
                 continue;
@@ -110,8 +114,15 @@ impl Env {
 
     /// `/spreadplayers` for the player, drawing from the env's seeded stream. Returns the
     /// new position.
-    pub fn spreadplayers(&mut self, center_x: f64, center_z: f64, max_distance: f64) -> Option<[f64; 3]> {
-        let p = self.world.spreadplayers(center_x, center_z, max_distance, &mut self.rng)?;
+    pub fn spreadplayers(
+        &mut self,
+        center_x: f64,
+        center_z: f64,
+        max_distance: f64,
+    ) -> Option<[f64; 3]> {
+        let p = self
+            .world
+            .spreadplayers(center_x, center_z, max_distance, &mut self.rng)?;
         let (yaw, pitch) = (self.player.body.yaw, self.player.body.pitch);
         self.teleport(p[0], p[1], p[2], yaw, pitch);
         Some(p)

@@ -85,14 +85,23 @@ pub struct EnvConfig {
 
 impl Default for EnvConfig {
     fn default() -> Self {
-        EnvConfig { gen: GenKind::Default, max_steps: 36_000, spawn_radius: 64.0, mobs: 0, reward: zero_reward }
+        EnvConfig {
+            gen: GenKind::Default,
+            max_steps: 36_000,
+            spawn_radius: 64.0,
+            mobs: 0,
+            reward: zero_reward,
+        }
     }
 }
 
 impl EnvConfig {
     /// Superflat world, handy for tests and physics checks.
     pub fn flat() -> Self {
-        EnvConfig { gen: GenKind::Flat, ..Self::default() }
+        EnvConfig {
+            gen: GenKind::Flat,
+            ..Self::default()
+        }
     }
 }
 
@@ -121,7 +130,10 @@ impl Env {
         let mut env = Env {
             seed,
             config,
-            world: World::new(WorldGen { seed, kind: config.gen }),
+            world: World::new(WorldGen {
+                seed,
+                kind: config.gen,
+            }),
             player: Player::new([0.5, 0.0, 0.5]),
             mobs: Vec::new(),
             rng: Rng::new(seed),
@@ -134,21 +146,30 @@ impl Env {
 
     /// Fresh world from the seed, player spread near the origin, empty inventory.
     pub fn reset(&mut self) -> Info {
-        self.world = World::new(WorldGen { seed: self.seed, kind: self.config.gen });
+        self.world = World::new(WorldGen {
+            seed: self.seed,
+            kind: self.config.gen,
+        });
         self.rng = Rng::new(self.seed ^ 0x0053_5041_574e);
         self.steps = 0;
         self.events.clear();
         self.mobs.clear();
         self.player = Player::new([0.5, 0.0, 0.5]);
         let r = self.config.spawn_radius;
-        let spawn = self.world.spreadplayers(0.0, 0.0, r, &mut self.rng).unwrap_or_else(|| {
-            let y = self.world.top_y(0, 0) + 1;
-            [0.5, y as f64, 0.5]
-        });
+        let spawn = self
+            .world
+            .spreadplayers(0.0, 0.0, r, &mut self.rng)
+            .unwrap_or_else(|| {
+                let y = self.world.top_y(0, 0) + 1;
+                [0.5, y as f64, 0.5]
+            });
         self.teleport(spawn[0], spawn[1], spawn[2], 0.0, 0.0);
         for i in 0..self.config.mobs {
             let kind = MobKind::ALL[i % MobKind::ALL.len()];
-            if let Some(p) = self.world.spreadplayers(spawn[0], spawn[2], 16.0, &mut self.rng) {
+            if let Some(p) = self
+                .world
+                .spreadplayers(spawn[0], spawn[2], 16.0, &mut self.rng)
+            {
                 self.mobs.push(Mob::new(kind, p));
             }
         }
@@ -159,7 +180,13 @@ impl Env {
     pub fn info(&self) -> Info {
         let b = &self.player.body;
         Info {
-            pose: Pose { x: b.pos[0], y: b.pos[1], z: b.pos[2], yaw: b.yaw, pitch: b.pitch },
+            pose: Pose {
+                x: b.pos[0],
+                y: b.pos[1],
+                z: b.pos[2],
+                yaw: b.yaw,
+                pitch: b.pitch,
+            },
             on_ground: b.on_ground,
             events: self.events.clone(),
             inventory: self.player.inventory.summary(),
@@ -191,21 +218,33 @@ impl Env {
             let hit = self.player.target(&mut self.world);
             let block_dist = hit.map_or(f64::INFINITY, |h| {
                 let b = Aabb::block(h.pos[0], h.pos[1], h.pos[2]);
-                physics::ray_aabb(self.player.eye(), self.player.body.look_dir(), &b, f64::INFINITY)
-                    .unwrap_or(0.0)
+                physics::ray_aabb(
+                    self.player.eye(),
+                    self.player.body.look_dir(),
+                    &b,
+                    f64::INFINITY,
+                )
+                .unwrap_or(0.0)
             });
             match self.targeted_mob(block_dist) {
                 Some(i) if a.attack => {
                     self.player.mining = None;
                     self.hit_mob(i);
                 }
-                _ => self.player.mine(&mut self.world, a.attack, hit, &mut self.events),
+                _ => self
+                    .player
+                    .mine(&mut self.world, a.attack, hit, &mut self.events),
             }
             let boxes: Vec<Aabb> = self.mobs.iter().map(|m| m.body.aabb()).collect();
-            self.player.use_item(&mut self.world, a.use_, hit, &boxes, &mut self.events);
+            self.player
+                .use_item(&mut self.world, a.use_, hit, &boxes, &mut self.events);
             self.player.drop_item(a.drop, &mut self.events);
         }
-        let input = if active { Player::move_input(a) } else { Default::default() };
+        let input = if active {
+            Player::move_input(a)
+        } else {
+            Default::default()
+        };
         physics::tick(&mut self.world, &mut self.player.body, &input);
         for m in &mut self.mobs {
             m.tick(&mut self.world, &mut self.rng);
@@ -271,7 +310,10 @@ pub struct VecEnv {
 impl VecEnv {
     pub fn new(seeds: &[u64], config: EnvConfig, threads: usize) -> Self {
         let envs = seeds.iter().map(|&s| Env::new(s, config)).collect();
-        VecEnv { envs, threads: threads.max(1) }
+        VecEnv {
+            envs,
+            threads: threads.max(1),
+        }
     }
 
     pub fn reset(&mut self) -> Vec<Info> {
@@ -288,10 +330,18 @@ impl VecEnv {
                 .chunks_mut(per)
                 .zip(actions.chunks(per))
                 .map(|(envs, acts)| {
-                    s.spawn(move || envs.iter_mut().zip(acts).map(|(e, a)| e.step(a)).collect::<Vec<_>>())
+                    s.spawn(move || {
+                        envs.iter_mut()
+                            .zip(acts)
+                            .map(|(e, a)| e.step(a))
+                            .collect::<Vec<_>>()
+                    })
                 })
                 .collect();
-            handles.into_iter().flat_map(|h| h.join().expect("env thread panicked")).collect()
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().expect("env thread panicked"))
+                .collect()
         })
     }
 }

@@ -97,7 +97,11 @@ pub fn damage_per_tick(block: Block, held: Option<Item>, on_ground: bool) -> Opt
         Some(Item::Tool(kind, tier)) if Some(kind) == block.preferred_tool() => tier.speed(),
         _ => 1.0,
     };
-    let divisor = if can_harvest(block, held) { 30.0 } else { 100.0 };
+    let divisor = if can_harvest(block, held) {
+        30.0
+    } else {
+        100.0
+    };
     let airborne = if on_ground { 1.0 } else { 5.0 };
     Some(speed / hardness / divisor / airborne)
 }
@@ -113,7 +117,11 @@ pub fn break_ticks(block: Block, held: Option<Item>) -> Option<u32> {
         Some(Item::Tool(kind, tier)) if Some(kind) == block.preferred_tool() => tier.speed(),
         _ => 1.0,
     };
-    let divisor = if can_harvest(block, held) { 30.0 } else { 100.0 };
+    let divisor = if can_harvest(block, held) {
+        30.0
+    } else {
+        100.0
+    };
     Some(((hardness * divisor / speed) - 1e-9).ceil().max(1.0) as u32)
 }
 
@@ -138,7 +146,10 @@ pub struct Inventory {
 
 impl Default for Inventory {
     fn default() -> Self {
-        Inventory { slots: [None; SLOTS], selected: 0 }
+        Inventory {
+            slots: [None; SLOTS],
+            selected: 0,
+        }
     }
 }
 
@@ -193,7 +204,12 @@ impl Inventory {
     }
 
     pub fn count(&self, item: Item) -> u32 {
-        self.slots.iter().flatten().filter(|s| s.item == item).map(|s| s.count).sum()
+        self.slots
+            .iter()
+            .flatten()
+            .filter(|s| s.item == item)
+            .map(|s| s.count)
+            .sum()
     }
 
     pub fn clear(&mut self) {
@@ -238,7 +254,10 @@ mod tests {
         assert_eq!(break_ticks(Block::Stone, Some(WOOD_PICK)), Some(23));
         assert_eq!(break_ticks(Block::Stone, None), Some(150));
         assert_eq!(break_ticks(Block::Dirt, None), Some(15));
-        assert_eq!(break_ticks(Block::Log, Some(Item::Tool(ToolKind::Axe, Tier::Stone))), Some(15));
+        assert_eq!(
+            break_ticks(Block::Log, Some(Item::Tool(ToolKind::Axe, Tier::Stone))),
+            Some(15)
+        );
         assert_eq!(break_ticks(Block::Poppy, None), Some(1));
         assert_eq!(break_ticks(Block::Bedrock, Some(WOOD_PICK)), None);
     }
@@ -248,8 +267,14 @@ mod tests {
         assert!(!can_harvest(Block::Stone, None));
         assert!(can_harvest(Block::Stone, Some(WOOD_PICK)));
         assert!(!can_harvest(Block::IronOre, Some(WOOD_PICK)));
-        assert!(can_harvest(Block::IronOre, Some(Item::Tool(ToolKind::Pickaxe, Tier::Stone))));
-        assert!(!can_harvest(Block::DiamondOre, Some(Item::Tool(ToolKind::Pickaxe, Tier::Stone))));
+        assert!(can_harvest(
+            Block::IronOre,
+            Some(Item::Tool(ToolKind::Pickaxe, Tier::Stone))
+        ));
+        assert!(!can_harvest(
+            Block::DiamondOre,
+            Some(Item::Tool(ToolKind::Pickaxe, Tier::Stone))
+        ));
         assert!(can_harvest(Block::Log, None));
     }
 

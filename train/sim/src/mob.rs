@@ -63,8 +63,20 @@ impl Mob {
         let (w, h) = kind.size();
         // Mob AI walks at speed × 1.0 modifier, but mobs accelerate with a 0.4-ish factor
         // relative to the player input; 0.4 keeps a cow near its wiki walking pace (~1.7 b/s).
-        let body = Body { width: w, height: h, speed: kind.speed() * 0.4, ..Body::player(pos) };
-        Mob { kind, body, health: kind.max_health(), wander: true, walk_ticks: 0, blocked: false }
+        let body = Body {
+            width: w,
+            height: h,
+            speed: kind.speed() * 0.4,
+            ..Body::player(pos)
+        };
+        Mob {
+            kind,
+            body,
+            health: kind.max_health(),
+            wander: true,
+            walk_ticks: 0,
+            blocked: false,
+        }
     }
 
     pub fn is_dead(&self) -> bool {

@@ -59,12 +59,18 @@ pub struct Aabb {
 impl Aabb {
     pub fn block(x: i32, y: i32, z: i32) -> Aabb {
         let (x, y, z) = (x as f64, y as f64, z as f64);
-        Aabb { min: [x, y, z], max: [x + 1.0, y + 1.0, z + 1.0] }
+        Aabb {
+            min: [x, y, z],
+            max: [x + 1.0, y + 1.0, z + 1.0],
+        }
     }
     /// Box of width `w` and height `h` standing at `pos`.
     pub fn standing(pos: [f64; 3], w: f64, h: f64) -> Aabb {
         let r = w / 2.0;
-        Aabb { min: [pos[0] - r, pos[1], pos[2] - r], max: [pos[0] + r, pos[1] + h, pos[2] + r] }
+        Aabb {
+            min: [pos[0] - r, pos[1], pos[2] - r],
+            max: [pos[0] + r, pos[1] + h, pos[2] + r],
+        }
     }
     pub fn intersects(&self, o: &Aabb) -> bool {
         (0..3).all(|a| self.max[a] > o.min[a] + EPS && self.min[a] < o.max[a] - EPS)
@@ -148,8 +154,12 @@ pub struct MoveInput {
 /// z). Sets `on_ground` and zeroes the velocity on blocked axes. Returns which axes were hit.
 pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [bool; 3] {
     let mut bb = body.aabb();
-    let lo: Vec<i32> = (0..3).map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1).collect();
-    let hi: Vec<i32> = (0..3).map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1).collect();
+    let lo: Vec<i32> = (0..3)
+        .map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1)
+        .collect();
+    let hi: Vec<i32> = (0..3)
+        .map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1)
+        .collect();
     let mut boxes = Vec::new();
     for y in lo[1]..=hi[1] {
         for z in lo[2]..=hi[2] {
@@ -169,7 +179,11 @@ pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [boo
         hit[axis] = m != d[axis];
         bb = bb.shifted(axis, m);
     }
-    body.pos = [(bb.min[0] + bb.max[0]) / 2.0, bb.min[1], (bb.min[2] + bb.max[2]) / 2.0];
+    body.pos = [
+        (bb.min[0] + bb.max[0]) / 2.0,
+        bb.min[1],
+        (bb.min[2] + bb.max[2]) / 2.0,
+    ];
     body.on_ground = hit[1] && d[1] < 0.0;
     for (v, h) in body.vel.iter_mut().zip(hit) {
         if h {
@@ -215,7 +229,11 @@ pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
     } else {
         AIR_ACCEL
     };
-    let hdrag = if body.on_ground { slip * AIR_DRAG } else { AIR_DRAG };
+    let hdrag = if body.on_ground {
+        slip * AIR_DRAG
+    } else {
+        AIR_DRAG
+    };
 
     // moveRelative: normalise only inputs longer than 1 (diagonals), then rotate by yaw.
     let len2 = forward * forward + strafe * strafe;
@@ -274,7 +292,11 @@ pub fn raycast(
             return Some(Hit { pos: cell, normal });
         }
         let a = if t_max[0] < t_max[1] {
-            if t_max[0] < t_max[2] { 0 } else { 2 }
+            if t_max[0] < t_max[2] {
+                0
+            } else {
+                2
+            }
         } else if t_max[1] < t_max[2] {
             1
         } else {

@@ -62,7 +62,13 @@ impl Player {
 
     /// The block under the crosshair within reach.
     pub fn target(&self, world: &mut World) -> Option<Hit> {
-        physics::raycast(world, self.eye(), self.body.look_dir(), REACH, Block::is_targetable)
+        physics::raycast(
+            world,
+            self.eye(),
+            self.body.look_dir(),
+            REACH,
+            Block::is_targetable,
+        )
     }
 
     /// Applies the parts of an action that come before movement: hotbar, inventory toggle,
@@ -96,7 +102,13 @@ impl Player {
     }
 
     /// One tick of holding (or not) attack on blocks.
-    pub fn mine(&mut self, world: &mut World, attack: bool, hit: Option<Hit>, events: &mut Vec<Event>) {
+    pub fn mine(
+        &mut self,
+        world: &mut World,
+        attack: bool,
+        hit: Option<Hit>,
+        events: &mut Vec<Event>,
+    ) {
         let (true, Some(hit)) = (attack, hit) else {
             self.mining = None;
             return;
@@ -109,7 +121,12 @@ impl Player {
         };
         let m = match &mut self.mining {
             Some(m) if m.pos == hit.pos && m.item == held => m,
-            slot => slot.insert(Mining { pos: hit.pos, item: held, progress: 0.0, ticks: 0 }),
+            slot => slot.insert(Mining {
+                pos: hit.pos,
+                item: held,
+                progress: 0.0,
+                ticks: 0,
+            }),
         };
         m.progress += dpt;
         m.ticks += 1;
@@ -149,18 +166,26 @@ impl Player {
         if hit.normal == [0; 3] {
             return;
         }
-        let p = [hit.pos[0] + hit.normal[0], hit.pos[1] + hit.normal[1], hit.pos[2] + hit.normal[2]];
+        let p = [
+            hit.pos[0] + hit.normal[0],
+            hit.pos[1] + hit.normal[1],
+            hit.pos[2] + hit.normal[2],
+        ];
         if !world.get(p[0], p[1], p[2]).is_replaceable() {
             return;
         }
         let cell = Aabb::block(p[0], p[1], p[2]);
-        if b.is_solid() && (cell.intersects(&self.body.aabb()) || blockers.iter().any(|m| cell.intersects(m))) {
+        if b.is_solid()
+            && (cell.intersects(&self.body.aabb()) || blockers.iter().any(|m| cell.intersects(m)))
+        {
             return;
         }
         if world.set(p[0], p[1], p[2], b) {
             self.inventory.take_one_selected();
             self.use_cooldown = USE_DELAY;
-            events.push(Event::UseItem { item: Item::Block(b) });
+            events.push(Event::UseItem {
+                item: Item::Block(b),
+            });
         }
     }
 

@@ -8,6 +8,27 @@
 use crate::block::Block;
 use crate::worldgen::{Biome, WorldGen};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// Chunk keys are two small integers; SipHash is needless overhead on the per-block path.
+#[derive(Default, Clone, Copy)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        crate::rng::splitmix64(self.0)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = self.0.rotate_left(8) ^ b as u64;
+        }
+    }
+    fn write_i32(&mut self, i: i32) {
+        self.0 = self.0.rotate_left(32) ^ i as u32 as u64;
+    }
+}
+
+type ChunkMap = HashMap<(i32, i32), Chunk, BuildHasherDefault<KeyHasher>>;
 
 pub const CHUNK: i32 = 16;
 pub const HEIGHT: i32 = 128;
@@ -21,7 +42,9 @@ pub struct Chunk {
 
 impl Chunk {
     pub fn empty() -> Self {
-        Chunk { blocks: vec![Block::Air as u8; CHUNK_VOLUME] }
+        Chunk {
+            blocks: vec![Block::Air as u8; CHUNK_VOLUME],
+        }
     }
     #[inline]
     pub fn index(lx: i32, y: i32, lz: i32) -> usize {
@@ -41,17 +64,24 @@ impl Chunk {
 #[derive(Clone, Debug)]
 pub struct World {
     gen: WorldGen,
-    chunks: HashMap<(i32, i32), Chunk>,
+    chunks: ChunkMap,
 }
 
 #[inline]
 fn split(x: i32, z: i32) -> ((i32, i32), i32, i32) {
-    ((x.div_euclid(CHUNK), z.div_euclid(CHUNK)), x.rem_euclid(CHUNK), z.rem_euclid(CHUNK))
+    (
+        (x.div_euclid(CHUNK), z.div_euclid(CHUNK)),
+        x.rem_euclid(CHUNK),
+        z.rem_euclid(CHUNK),
+    )
 }
 
 impl World {
     pub fn new(gen: WorldGen) -> Self {
-        World { gen, chunks: HashMap::new() }
+        World {
+            gen,
+            chunks: ChunkMap::default(),
+        }
     }
 
     pub fn generator(&self) -> &WorldGen {
@@ -60,7 +90,14 @@ impl World {
 
     fn chunk_mut(&mut self, key: (i32, i32)) -> &mut Chunk {
         let gen = &self.gen;
-        self.chunks.entry(key).or_insert_with(|| gen.generate_chunk(key.0, key.1))
+        self.chunks
+            .entry(key)
+            .or_insert_with(|| gen.generate_chunk(key.0, key.1))
+    }
+
+    /// The chunk at chunk coordinates `(cx, cz)`, generating it if needed.
+    pub fn chunk(&mut self, cx: i32, cz: i32) -> &Chunk {
+        self.chunk_mut((cx, cz))
     }
 
     /// The block at a world position, generating its chunk if needed.
@@ -104,7 +141,10 @@ impl World {
     pub fn top_y(&mut self, x: i32, z: i32) -> i32 {
         let (key, lx, lz) = split(x, z);
         let c = self.chunk_mut(key);
-        (0..HEIGHT).rev().find(|&y| c.get(lx, y, lz) != Block::Air).unwrap_or(-1)
+        (0..HEIGHT)
+            .rev()
+            .find(|&y| c.get(lx, y, lz) != Block::Air)
+            .unwrap_or(-1)
     }
 
     /// Number of generated chunks.

@@ -37,8 +37,13 @@ pub enum Biome {
 }
 
 impl Biome {
-    pub const ALL: [Biome; 5] =
-        [Biome::Forest, Biome::Plains, Biome::Desert, Biome::Savanna, Biome::Mountains];
+    pub const ALL: [Biome; 5] = [
+        Biome::Forest,
+        Biome::Plains,
+        Biome::Desert,
+        Biome::Savanna,
+        Biome::Mountains,
+    ];
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -106,10 +111,16 @@ pub struct Column {
 
 impl WorldGen {
     pub fn new(seed: u64) -> Self {
-        WorldGen { seed, kind: GenKind::Default }
+        WorldGen {
+            seed,
+            kind: GenKind::Default,
+        }
     }
     pub fn flat() -> Self {
-        WorldGen { seed: 0, kind: GenKind::Flat }
+        WorldGen {
+            seed: 0,
+            kind: GenKind::Flat,
+        }
     }
 
     fn fields(&self, x: i32, z: i32) -> (f64, f64) {
@@ -140,7 +151,11 @@ impl WorldGen {
     /// Terrain height and top block of a column.
     pub fn column(&self, x: i32, z: i32) -> Column {
         if self.kind == GenKind::Flat {
-            return Column { height: FLAT_SURFACE, biome: Biome::Plains, top: Block::Grass };
+            return Column {
+                height: FLAT_SURFACE,
+                biome: Biome::Plains,
+                top: Block::Grass,
+            };
         }
         let (fx, fz) = (x as f64, z as f64);
         let (m, _) = self.fields(x, z);
@@ -166,40 +181,51 @@ impl WorldGen {
     pub fn generate_chunk(&self, cx: i32, cz: i32) -> Chunk {
         let mut c = Chunk::empty();
         let (x0, z0) = (cx * CHUNK, cz * CHUNK);
-        for lz in 0..CHUNK {
-            for lx in 0..CHUNK {
-                self.fill_column(&mut c, x0 + lx, z0 + lz, lx, lz);
-            }
-        }
         if self.kind == GenKind::Flat {
+            for lz in 0..CHUNK {
+                for lx in 0..CHUNK {
+                    for (y, b) in [Block::Bedrock, Block::Dirt, Block::Dirt, Block::Grass]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        c.set(lx, y as i32, lz, b);
+                    }
+                }
+            }
             return c;
         }
-        // Trees whose canopy (radius 2) reaches into this chunk, so trunks near a border still
-        // get their leaves on the other side.
-        for z in z0 - 2..z0 + CHUNK + 2 {
-            for x in x0 - 2..x0 + CHUNK + 2 {
-                if let Some((col, trunk)) = self.tree_at(x, z) {
-                    self.place_tree(&mut c, x0, z0, x, z, col.height, trunk);
+        // Columns of this chunk plus a 2-block margin: trees rooted there can reach in with
+        // their canopy (radius 2). Computed once; the noise is most of the cost.
+        const M: i32 = 2;
+        const W: i32 = CHUNK + 2 * M;
+        let cols: Vec<Column> = (0..W * W)
+            .map(|i| self.column(x0 - M + i % W, z0 - M + i / W))
+            .collect();
+        let col = |x: i32, z: i32| cols[((z - z0 + M) * W + (x - x0 + M)) as usize];
+        for lz in 0..CHUNK {
+            for lx in 0..CHUNK {
+                self.fill_column(&mut c, col(x0 + lx, z0 + lz), x0 + lx, z0 + lz, lx, lz);
+            }
+        }
+        for z in z0 - M..z0 + CHUNK + M {
+            for x in x0 - M..x0 + CHUNK + M {
+                let cl = col(x, z);
+                if let Some(trunk) = self.tree_at(cl, x, z) {
+                    self.place_tree(&mut c, x0, z0, x, z, cl.height, trunk);
                 }
             }
         }
         for lz in 0..CHUNK {
             for lx in 0..CHUNK {
-                self.place_plant(&mut c, x0 + lx, z0 + lz, lx, lz);
+                self.place_plant(&mut c, col(x0 + lx, z0 + lz), x0 + lx, z0 + lz, lx, lz);
             }
         }
         c
     }
 
-    fn fill_column(&self, c: &mut Chunk, x: i32, z: i32, lx: i32, lz: i32) {
-        let col = self.column(x, z);
+    #[allow(clippy::too_many_arguments)]
+    fn fill_column(&self, c: &mut Chunk, col: Column, x: i32, z: i32, lx: i32, lz: i32) {
         c.set(lx, 0, lz, Block::Bedrock);
-        if self.kind == GenKind::Flat {
-            c.set(lx, 1, lz, Block::Dirt);
-            c.set(lx, 2, lz, Block::Dirt);
-            c.set(lx, 3, lz, Block::Grass);
-            return;
-        }
         let h = col.height;
         let filler = match col.top {
             Block::Sand => Block::Sand,
@@ -236,10 +262,9 @@ impl WorldGen {
         }
     }
 
-    /// A tree rooted at column `(x, z)`: its column and trunk height.
-    fn tree_at(&self, x: i32, z: i32) -> Option<(Column, i32)> {
+    /// The trunk height of a tree rooted at column `(x, z)`, if one grows there.
+    fn tree_at(&self, col: Column, x: i32, z: i32) -> Option<i32> {
         let h = hash3(self.seed ^ S_TREE, x as i64, 0, z as i64);
-        let col = self.column(x, z);
         let density = match col.biome {
             Biome::Forest => 0.05,
             Biome::Plains => 0.004,
@@ -247,7 +272,7 @@ impl WorldGen {
             _ => 0.0,
         };
         let fits = col.top == Block::Grass && col.height + 9 < HEIGHT;
-        (fits && unit_f64(h) < density).then(|| (col, 4 + (h % 3) as i32))
+        (fits && unit_f64(h) < density).then(|| 4 + (h % 3) as i32)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -280,8 +305,8 @@ impl WorldGen {
         }
     }
 
-    fn place_plant(&self, c: &mut Chunk, x: i32, z: i32, lx: i32, lz: i32) {
-        let col = self.column(x, z);
+    #[allow(clippy::too_many_arguments)]
+    fn place_plant(&self, c: &mut Chunk, col: Column, x: i32, z: i32, lx: i32, lz: i32) {
         let y = col.height + 1;
         if y + 3 >= HEIGHT || c.get(lx, y, lz) != Block::Air {
             return;
@@ -302,7 +327,11 @@ impl WorldGen {
                     _ => 0.002,
                 };
                 if u < p {
-                    let f = if h & 8 == 0 { Block::Dandelion } else { Block::Poppy };
+                    let f = if h & 8 == 0 {
+                        Block::Dandelion
+                    } else {
+                        Block::Poppy
+                    };
                     c.set(lx, y, lz, f);
                 }
             }

@@ -16,10 +16,17 @@ fn facing_stone() -> voxel_sim::Env {
 
 /// Holds attack until the block breaks; returns the tick (1-based) and its events.
 fn mine_until_break(env: &mut voxel_sim::Env) -> (u32, Vec<Event>) {
-    let attack = Action { attack: true, ..Action::noop() };
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     for t in 1..=400 {
         let r = env.step(&attack);
-        if r.info.events.iter().any(|e| matches!(e, Event::MineBlock { .. })) {
+        if r.info
+            .events
+            .iter()
+            .any(|e| matches!(e, Event::MineBlock { .. }))
+        {
             return (t, r.info.events);
         }
         assert!(r.info.events.is_empty(), "tick {t}: {:?}", r.info.events);
@@ -38,12 +45,21 @@ fn stone_with_a_wooden_pickaxe_takes_23_ticks_and_drops_cobblestone() {
     assert_eq!(
         events,
         vec![
-            Event::MineBlock { block: Block::Stone, count: 1 },
-            Event::Pickup { item: Item::Block(Block::Cobblestone), count: 1 }
+            Event::MineBlock {
+                block: Block::Stone,
+                count: 1
+            },
+            Event::Pickup {
+                item: Item::Block(Block::Cobblestone),
+                count: 1
+            }
         ]
     );
     assert_eq!(env.world.get(0, 5, 2), Block::Air);
-    assert_eq!(env.player.inventory.count(Item::Block(Block::Cobblestone)), 1);
+    assert_eq!(
+        env.player.inventory.count(Item::Block(Block::Cobblestone)),
+        1
+    );
 }
 
 #[test]
@@ -51,7 +67,13 @@ fn stone_by_hand_takes_150_ticks_and_drops_nothing() {
     let mut env = facing_stone();
     let (t, events) = mine_until_break(&mut env);
     assert_eq!(t, 150);
-    assert_eq!(events, vec![Event::MineBlock { block: Block::Stone, count: 1 }]);
+    assert_eq!(
+        events,
+        vec![Event::MineBlock {
+            block: Block::Stone,
+            count: 1
+        }]
+    );
     assert!(env.player.inventory.summary().is_empty());
 }
 
@@ -59,7 +81,10 @@ fn stone_by_hand_takes_150_ticks_and_drops_nothing() {
 fn releasing_attack_resets_progress() {
     let mut env = facing_stone();
     env.give(WOOD_PICK, 1);
-    let attack = Action { attack: true, ..Action::noop() };
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     for _ in 0..20 {
         env.step(&attack);
     }
@@ -72,7 +97,10 @@ fn releasing_attack_resets_progress() {
 fn bedrock_never_breaks() {
     let mut env = flat_env();
     env.setblock(0, 5, 2, Block::Bedrock);
-    let attack = Action { attack: true, ..Action::noop() };
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     for _ in 0..300 {
         assert!(env.step(&attack).info.events.is_empty());
     }
@@ -83,7 +111,10 @@ fn bedrock_never_breaks() {
 fn out_of_reach_is_not_mined() {
     let mut env = flat_env();
     env.setblock(0, 5, 6, Block::Dirt); // 5.5 blocks away > 4.5 reach
-    let attack = Action { attack: true, ..Action::noop() };
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     for _ in 0..40 {
         env.step(&attack);
     }
@@ -94,8 +125,16 @@ fn out_of_reach_is_not_mined() {
 fn use_places_against_the_targeted_face_but_not_into_the_player() {
     let mut env = facing_stone();
     env.give(Item::Block(Block::Dirt), 2);
-    let r = env.step(&Action { use_: true, ..Action::noop() });
-    assert_eq!(r.info.events, vec![Event::UseItem { item: Item::Block(Block::Dirt) }]);
+    let r = env.step(&Action {
+        use_: true,
+        ..Action::noop()
+    });
+    assert_eq!(
+        r.info.events,
+        vec![Event::UseItem {
+            item: Item::Block(Block::Dirt)
+        }]
+    );
     // The ray enters the stone through its north face (−z), so dirt goes to (0, 5, 1).
     assert_eq!(env.world.get(0, 5, 1), Block::Dirt);
     assert_eq!(env.player.inventory.count(Item::Block(Block::Dirt)), 1);
@@ -103,9 +142,19 @@ fn use_places_against_the_targeted_face_but_not_into_the_player() {
     // Looking straight down: the cell above the ground is the player's own feet.
     let mut env = flat_env();
     env.give(Item::Block(Block::Dirt), 1);
-    env.step(&Action { camera: [90.0, 0.0], ..Action::noop() });
+    env.step(&Action {
+        camera: [90.0, 0.0],
+        ..Action::noop()
+    });
     for _ in 0..10 {
-        assert!(env.step(&Action { use_: true, ..Action::noop() }).info.events.is_empty());
+        assert!(env
+            .step(&Action {
+                use_: true,
+                ..Action::noop()
+            })
+            .info
+            .events
+            .is_empty());
     }
     assert_eq!(env.world.get(0, 4, 0), Block::Air);
 }
@@ -115,7 +164,10 @@ fn hotbar_selects_the_tool() {
     let mut env = facing_stone();
     env.give(Item::Block(Block::Dirt), 1); // slot 0
     env.give(WOOD_PICK, 1); // slot 1
-    let mut pick = Action { attack: true, ..Action::noop() };
+    let mut pick = Action {
+        attack: true,
+        ..Action::noop()
+    };
     pick.hotbar[1] = true;
     env.step(&pick);
     assert_eq!(env.player.inventory.held(), Some(WOOD_PICK));
@@ -130,12 +182,20 @@ fn sheep_dies_in_two_wooden_sword_hits() {
     sheep.wander = false;
     env.mobs.push(sheep);
     env.give(Item::Tool(ToolKind::Sword, Tier::Wood), 1);
-    env.step(&Action { camera: [30.0, 0.0], ..Action::noop() });
-    let attack = Action { attack: true, ..Action::noop() };
+    env.step(&Action {
+        camera: [30.0, 0.0],
+        ..Action::noop()
+    });
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     let mut killed_at = None;
     for t in 1..=40 {
         let r = env.step(&attack);
-        if r.info.events.contains(&Event::KillEntity { mob: MobKind::Sheep }) {
+        if r.info.events.contains(&Event::KillEntity {
+            mob: MobKind::Sheep,
+        }) {
             killed_at = Some(t);
             break;
         }
@@ -154,10 +214,18 @@ fn sheep_takes_eight_hits_by_hand() {
     let mut sheep = Mob::new(MobKind::Sheep, [0.5, 4.0, 2.0]);
     sheep.wander = false;
     env.mobs.push(sheep);
-    env.step(&Action { camera: [30.0, 0.0], ..Action::noop() });
-    let attack = Action { attack: true, ..Action::noop() };
+    env.step(&Action {
+        camera: [30.0, 0.0],
+        ..Action::noop()
+    });
+    let attack = Action {
+        attack: true,
+        ..Action::noop()
+    };
     let kill = (1..=100).find(|_| {
-        env.step(&attack).info.events.contains(&Event::KillEntity { mob: MobKind::Sheep })
+        env.step(&attack).info.events.contains(&Event::KillEntity {
+            mob: MobKind::Sheep,
+        })
     });
     assert_eq!(kill, Some(1 + 7 * 5));
 }

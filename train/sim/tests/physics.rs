@@ -4,7 +4,11 @@ use common::{distance, flat_env};
 use voxel_sim::{Action, Block};
 
 fn within(got: f64, want: f64, rel: f64) {
-    assert!((got - want).abs() <= want * rel, "got {got}, want {want} ±{}%", rel * 100.0);
+    assert!(
+        (got - want).abs() <= want * rel,
+        "got {got}, want {want} ±{}%",
+        rel * 100.0
+    );
 }
 
 #[test]
@@ -15,13 +19,19 @@ fn walking_covers_4_317_blocks_per_second() {
 
 #[test]
 fn sprinting_covers_5_612_blocks_per_second() {
-    let a = Action { sprint: true, ..Action::forward() };
+    let a = Action {
+        sprint: true,
+        ..Action::forward()
+    };
     within(distance(a, 40, 20), 5.612, 0.02);
 }
 
 #[test]
 fn sneaking_covers_1_295_blocks_per_second() {
-    let a = Action { sneak: true, ..Action::forward() };
+    let a = Action {
+        sneak: true,
+        ..Action::forward()
+    };
     within(distance(a, 40, 20), 1.295, 0.02);
 }
 
@@ -40,7 +50,10 @@ fn yaw_zero_walks_south_and_yaw_90_walks_west() {
     let p = env.player.body.pos;
     assert!(p[2] > 1.0 && (p[0] - 0.5).abs() < 1e-9, "{p:?}");
     let mut env = flat_env();
-    let turn = Action { camera: [0.0, 90.0], ..Action::noop() };
+    let turn = Action {
+        camera: [0.0, 90.0],
+        ..Action::noop()
+    };
     env.step(&turn);
     for _ in 0..10 {
         env.step(&Action::forward());
@@ -53,7 +66,10 @@ fn yaw_zero_walks_south_and_yaw_90_walks_west() {
 fn standing_jump_peaks_at_1_25_blocks() {
     let mut env = flat_env();
     let y0 = env.player.body.pos[1];
-    env.step(&Action { jump: true, ..Action::noop() });
+    env.step(&Action {
+        jump: true,
+        ..Action::noop()
+    });
     let mut peak: f64 = 0.0;
     for _ in 0..30 {
         env.step(&Action::noop());
@@ -79,7 +95,10 @@ fn walking_into_a_wall_stops_at_the_wall() {
     // Still free to slide sideways along it.
     let x0 = env.player.body.pos[0];
     for _ in 0..10 {
-        env.step(&Action { left: true, ..Action::forward() });
+        env.step(&Action {
+            left: true,
+            ..Action::forward()
+        });
     }
     assert!(env.player.body.pos[0] > x0 + 0.5);
 }
@@ -94,8 +113,16 @@ fn falling_lands_on_the_ground() {
         ticks += 1;
         assert!(ticks < 200, "never landed");
     }
-    assert!((env.player.body.pos[1] - 4.0).abs() < 1e-9, "{:?}", env.player.body.pos);
-    assert_eq!(env.player.body.vel[1], -0.08 * 0.98, "gravity applied after the landing tick");
+    assert!(
+        (env.player.body.pos[1] - 4.0).abs() < 1e-9,
+        "{:?}",
+        env.player.body.pos
+    );
+    assert_eq!(
+        env.player.body.vel[1],
+        -0.08 * 0.98,
+        "gravity applied after the landing tick"
+    );
     // ~36 blocks falls in ~ 3 s (terminal velocity 3.92 blocks/tick).
     assert!((30..80).contains(&ticks), "{ticks}");
 }
@@ -104,7 +131,10 @@ fn falling_lands_on_the_ground() {
 fn ceiling_stops_a_jump() {
     let mut env = flat_env();
     env.setblock(0, 6, 0, Block::Stone); // two-block gap: head at 5.8, ceiling at 6
-    env.step(&Action { jump: true, ..Action::noop() });
+    env.step(&Action {
+        jump: true,
+        ..Action::noop()
+    });
     for _ in 0..20 {
         env.step(&Action::noop());
         assert!(env.player.body.pos[1] + 1.8 <= 6.0 + 1e-9);
@@ -114,8 +144,14 @@ fn ceiling_stops_a_jump() {
 #[test]
 fn pitch_is_clamped() {
     let mut env = flat_env();
-    env.step(&Action { camera: [200.0, 0.0], ..Action::noop() });
+    env.step(&Action {
+        camera: [200.0, 0.0],
+        ..Action::noop()
+    });
     assert_eq!(env.player.body.pitch, 90.0);
-    env.step(&Action { camera: [-500.0, 0.0], ..Action::noop() });
+    env.step(&Action {
+        camera: [-500.0, 0.0],
+        ..Action::noop()
+    });
     assert_eq!(env.player.body.pitch, -90.0);
 }

@@ -23,8 +23,9 @@
 //! +z (south), increasing clockwise seen from above (90 faces −x, west); pitch in degrees,
 //! positive looks down, clamped to ±90.
 //!
-//! Not modelled: water/lava physics (liquids are passable air), sneak edge protection,
-//! auto step-up, ladders, fall damage.
+//! Liquids use the 1.8 rules (see [`LIQUID_ACCEL`]); sneaking on the ground backs off from
+//! edges like 1.16 `maybeBackOffFromEdge`. Not modelled: 1.13 sprint-swimming, auto step-up,
+//! ladders, fall damage, the sneaking eye height.
 
 use crate::world::World;
 
@@ -44,6 +45,13 @@ pub const GRAVITY: f64 = 0.08;
 pub const VERTICAL_DRAG: f64 = 0.98;
 pub const JUMP_VELOCITY: f64 = 0.42;
 pub const SPRINT_JUMP_BOOST: f64 = 0.2;
+/// In a liquid (1.8 `EntityLivingBase.moveEntityWithHeading`): accel 0.02, drag 0.8 (water)
+/// or 0.5 (lava) on all axes, gravity 0.02; jump adds 0.04 per tick instead of jumping.
+pub const LIQUID_ACCEL: f64 = 0.02;
+pub const WATER_DRAG: f64 = 0.8;
+pub const LAVA_DRAG: f64 = 0.5;
+pub const LIQUID_GRAVITY: f64 = 0.02;
+pub const LIQUID_SWIM_UP: f64 = 0.04;
 /// Velocities below this are zeroed at the start of a tick (1.13+ `aiStep`).
 pub const MIN_VELOCITY: f64 = 0.003;
 /// Slack for float drift when testing contact between boxes.
@@ -154,12 +162,8 @@ pub struct MoveInput {
 /// z). Sets `on_ground` and zeroes the velocity on blocked axes. Returns which axes were hit.
 pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [bool; 3] {
     let mut bb = body.aabb();
-    let lo: Vec<i32> = (0..3)
-        .map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1)
-        .collect();
-    let hi: Vec<i32> = (0..3)
-        .map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1)
-        .collect();
+    let lo = [0, 1, 2].map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1);
+    let hi = [0, 1, 2].map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1);
     let mut boxes = Vec::new();
     for y in lo[1]..=hi[1] {
         for z in lo[2]..=hi[2] {
@@ -206,8 +210,11 @@ pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
     let sprinting = input.sprint && input.forward > 0.0 && !input.sneak;
     let yaw = body.yaw.to_radians();
     let (sin, cos) = yaw.sin_cos();
+    let liquid = liquid_drag(world, &body.aabb());
 
-    if input.jump && body.on_ground {
+    if input.jump && liquid.is_some() {
+        body.vel[1] += LIQUID_SWIM_UP;
+    } else if input.jump && body.on_ground {
         body.vel[1] = JUMP_VELOCITY;
         if sprinting {
             body.vel[0] -= sin * SPRINT_JUMP_BOOST;
@@ -221,18 +228,15 @@ pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
         body.pos[2].floor() as i32,
     );
     let slip = below.slipperiness();
-    let accel = if body.on_ground {
+    let accel = if liquid.is_some() {
+        LIQUID_ACCEL
+    } else if body.on_ground {
         let speed = body.speed * if sprinting { SPRINT_MULTIPLIER } else { 1.0 };
         speed * (GROUND_FRICTION_CONSTANT / (slip * slip * slip))
     } else if sprinting {
         SPRINT_AIR_ACCEL
     } else {
         AIR_ACCEL
-    };
-    let hdrag = if body.on_ground {
-        slip * AIR_DRAG
-    } else {
-        AIR_DRAG
     };
 
     // moveRelative: normalise only inputs longer than 1 (diagonals), then rotate by yaw.
@@ -244,12 +248,103 @@ pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
         body.vel[2] += f * cos + s * sin;
     }
 
-    let v = body.vel;
-    move_and_collide(world, body, v);
+    let mut d = body.vel;
+    if input.sneak && body.on_ground {
+        back_off_from_edge(world, &body.aabb(), &mut d);
+    }
+    let hit = move_and_collide(world, body, d);
 
-    body.vel[1] = (body.vel[1] - GRAVITY) * VERTICAL_DRAG;
-    body.vel[0] *= hdrag;
-    body.vel[2] *= hdrag;
+    if let Some(drag) = liquid {
+        body.vel = body.vel.map(|v| v * drag);
+        body.vel[1] -= LIQUID_GRAVITY;
+        // Climb out over a ledge when swimming into it (1.8 `isOffsetPositionInLiquid`): the
+        // intended move, lifted by 0.6, would be free.
+        let bb = body.aabb();
+        let lifted = Aabb {
+            min: [bb.min[0] + d[0], bb.min[1] + 0.6, bb.min[2] + d[2]],
+            max: [bb.max[0] + d[0], bb.max[1] + 0.6, bb.max[2] + d[2]],
+        };
+        if (hit[0] || hit[2]) && !collides(world, &lifted) {
+            body.vel[1] = 0.3;
+        }
+    } else {
+        let hdrag = if body.on_ground {
+            slip * AIR_DRAG
+        } else {
+            AIR_DRAG
+        };
+        body.vel[1] = (body.vel[1] - GRAVITY) * VERTICAL_DRAG;
+        body.vel[0] *= hdrag;
+        body.vel[2] *= hdrag;
+    }
+}
+
+/// Whether any solid block box intersects `bb`.
+pub fn collides(world: &mut World, bb: &Aabb) -> bool {
+    let lo = [0, 1, 2].map(|a| (bb.min[a] + EPS).floor() as i32);
+    let hi = [0, 1, 2].map(|a| (bb.max[a] - EPS).floor() as i32);
+    for y in lo[1]..=hi[1] {
+        for z in lo[2]..=hi[2] {
+            for x in lo[0]..=hi[0] {
+                if world.get(x, y, z).is_solid() {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
+/// The drag of the liquid the box is in (water 0.8, lava 0.5), if any.
+fn liquid_drag(world: &mut World, bb: &Aabb) -> Option<f64> {
+    // Minecraft deflates the box by 0.001 before the test so resting on a surface is "out".
+    let lo = [0, 1, 2].map(|a| (bb.min[a] + 0.001).floor() as i32);
+    let hi = [0, 1, 2].map(|a| (bb.max[a] - 0.001).floor() as i32);
+    let mut drag = None;
+    for y in lo[1]..=hi[1] {
+        for z in lo[2]..=hi[2] {
+            for x in lo[0]..=hi[0] {
+                match world.get(x, y, z) {
+                    crate::block::Block::Water => return Some(WATER_DRAG),
+                    crate::block::Block::Lava => drag = Some(LAVA_DRAG),
+                    _ => {}
+                }
+            }
+        }
+    }
+    drag
+}
+
+/// Sneaking keeps the player on the block edge (1.16 `Entity.maybeBackOffFromEdge`): the
+/// horizontal move shrinks in 0.05 steps while the moved box, dropped by the step height 0.6,
+/// would stand on nothing.
+fn back_off_from_edge(world: &mut World, bb: &Aabb, d: &mut [f64; 3]) {
+    const STEP: f64 = 0.05;
+    const DROP: f64 = 0.6;
+    let shrink = |v: &mut f64| {
+        if v.abs() < STEP {
+            *v = 0.0;
+        } else {
+            *v -= STEP * v.signum();
+        }
+    };
+    let mut free = |dx: f64, dz: f64| {
+        let moved = Aabb {
+            min: [bb.min[0] + dx, bb.min[1] - DROP, bb.min[2] + dz],
+            max: [bb.max[0] + dx, bb.max[1] - DROP, bb.max[2] + dz],
+        };
+        !collides(world, &moved)
+    };
+    while d[0] != 0.0 && free(d[0], 0.0) {
+        shrink(&mut d[0]);
+    }
+    while d[2] != 0.0 && free(0.0, d[2]) {
+        shrink(&mut d[2]);
+    }
+    while d[0] != 0.0 && d[2] != 0.0 && free(d[0], d[2]) {
+        shrink(&mut d[0]);
+        shrink(&mut d[2]);
+    }
 }
 
 /// A voxel hit by [`raycast`]: the cell and the face normal it was entered through.

@@ -155,3 +155,48 @@ fn pitch_is_clamped() {
     });
     assert_eq!(env.player.body.pitch, -90.0);
 }
+
+#[test]
+fn sneaking_stops_at_the_edge_walking_falls_off() {
+    for sneak in [true, false] {
+        let mut env = flat_env();
+        env.fill([-5, 1, 3], [5, 3, 12], Block::Air); // a pit starting at z = 3
+        for _ in 0..80 {
+            env.step(&Action {
+                sneak,
+                ..Action::forward()
+            });
+        }
+        let p = env.player.body.pos;
+        if sneak {
+            assert!(
+                (p[1] - 4.0).abs() < 1e-9 && env.player.body.on_ground,
+                "{p:?}"
+            );
+            // Still supported: the back of the box overlaps the last ground block.
+            assert!(p[2] - 0.3 < 3.0 && p[2] - 0.3 > 2.8, "{p:?}");
+        } else {
+            assert!(p[1] < 2.0, "should have fallen in: {p:?}");
+        }
+    }
+}
+
+#[test]
+fn water_slows_falling_and_jump_swims_up() {
+    let mut env = flat_env();
+    env.fill([-4, 4, -4], [4, 30, 4], Block::Water);
+    env.teleport(0.5, 20.0, 0.5, 0.0, 0.0);
+    for _ in 0..40 {
+        env.step(&Action::noop());
+        assert!(env.player.body.vel[1] > -0.11, "{:?}", env.player.body.vel);
+    }
+    let y0 = env.player.body.pos[1];
+    assert!(y0 < 20.0 && y0 > 10.0, "{y0}");
+    for _ in 0..40 {
+        env.step(&Action {
+            jump: true,
+            ..Action::noop()
+        });
+    }
+    assert!(env.player.body.pos[1] > y0 + 1.0);
+}

@@ -228,7 +228,9 @@ impl Env {
             });
             match self.targeted_mob(block_dist) {
                 Some(i) if a.attack => {
-                    self.player.mining = None;
+                    // Clears block progress and keeps the press/hold state current.
+                    self.player
+                        .mine(&mut self.world, false, None, &mut self.events);
                     self.hit_mob(i);
                 }
                 _ => self
@@ -239,6 +241,10 @@ impl Env {
             self.player
                 .use_item(&mut self.world, a.use_, hit, &boxes, &mut self.events);
             self.player.drop_item(a.drop, &mut self.events);
+        }
+        if !active {
+            self.player
+                .mine(&mut self.world, false, None, &mut self.events);
         }
         let input = if active {
             Player::move_input(a)

@@ -4,8 +4,12 @@
 //! Mining (Minecraft Wiki "Breaking"): while attack is held on the same block with the same
 //! item, damage per tick from [`crate::item::damage_per_tick`] accumulates; the block breaks
 //! on the tick the sum reaches 1. Changing target or item, or releasing attack, resets it.
-//! Not modelled: the 5-tick delay between consecutive breaks, tool durability, item entities
-//! (drops go straight into the inventory, as an instant pickup).
+//! After a non-instant break, holding attack waits [`DESTROY_DELAY`] ticks before the next
+//! block starts (`MultiPlayerGameMode.destroyDelay`); a fresh press skips the wait. The client's
+//! extra "start" tick that adds no damage is folded in, so a block takes exactly
+//! `ceil(1 / damage_per_tick)` ticks of holding, as in the wiki's break-time tables.
+//! Not modelled: tool durability, item entities (drops go straight into the inventory, as an
+//! instant pickup).
 //!
 //! Placing: `use` puts the selected block in the cell in front of the targeted face when that
 //! cell is air or liquid and a solid block there would not overlap the player; at most once
@@ -22,6 +26,8 @@ use crate::Action;
 pub const REACH: f64 = 4.5;
 /// Ticks between placements while use is held.
 pub const USE_DELAY: u32 = 4;
+/// Ticks between consecutive breaks while attack stays held.
+pub const DESTROY_DELAY: u32 = 5;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mining {
@@ -39,7 +45,9 @@ pub struct Player {
     pub use_cooldown: u32,
     pub attack_cooldown: u32,
     pub gui_open: bool,
+    pub destroy_delay: u32,
     prev_inventory_key: bool,
+    prev_attack: bool,
 }
 
 impl Player {
@@ -51,7 +59,9 @@ impl Player {
             use_cooldown: 0,
             attack_cooldown: 0,
             gui_open: false,
+            destroy_delay: 0,
             prev_inventory_key: false,
+            prev_attack: false,
         }
     }
 
@@ -109,10 +119,20 @@ impl Player {
         hit: Option<Hit>,
         events: &mut Vec<Event>,
     ) {
+        let fresh_press = attack && !self.prev_attack;
+        self.prev_attack = attack;
+        if fresh_press {
+            self.destroy_delay = 0;
+        }
         let (true, Some(hit)) = (attack, hit) else {
             self.mining = None;
             return;
         };
+        if self.destroy_delay > 0 {
+            self.destroy_delay -= 1;
+            self.mining = None;
+            return;
+        }
         let held = self.inventory.held();
         let block = world.get(hit.pos[0], hit.pos[1], hit.pos[2]);
         let Some(dpt) = damage_per_tick(block, held, self.body.on_ground) else {
@@ -133,6 +153,9 @@ impl Player {
         // The epsilon makes k·(1/k) sums reach 1 on tick k despite rounding.
         if m.progress + 1e-9 < 1.0 {
             return;
+        }
+        if m.ticks > 1 {
+            self.destroy_delay = DESTROY_DELAY;
         }
         self.mining = None;
         world.set(hit.pos[0], hit.pos[1], hit.pos[2], Block::Air);

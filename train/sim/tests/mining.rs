@@ -229,3 +229,20 @@ fn sheep_takes_eight_hits_by_hand() {
     });
     assert_eq!(kill, Some(1 + 7 * 5));
 }
+
+#[test]
+fn holding_attack_waits_five_ticks_before_the_next_block() {
+    let mut env = facing_stone();
+    env.setblock(0, 5, 3, Block::Stone); // right behind the first one
+    env.give(WOOD_PICK, 1);
+    let (first, _) = mine_until_break(&mut env);
+    let (second, _) = mine_until_break(&mut env);
+    assert_eq!((first, second), (23, 5 + 23));
+    // A fresh press skips the delay.
+    env.setblock(0, 5, 2, Block::Stone);
+    env.setblock(0, 5, 3, Block::Stone);
+    mine_until_break(&mut env);
+    env.step(&Action::noop());
+    let (t, _) = mine_until_break(&mut env);
+    assert_eq!(t, 23);
+}

@@ -29,11 +29,28 @@ pub const SWORD_ATTACK_TICKS: u32 = 13;
 /// Something that happened during a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Event {
-    MineBlock { block: Block, count: u32 },
-    Pickup { item: Item, count: u32 },
-    UseItem { item: Item },
-    Drop { item: Item, count: u32 },
-    KillEntity { mob: MobKind },
+    MineBlock {
+        block: Block,
+        count: u32,
+    },
+    Pickup {
+        item: Item,
+        count: u32,
+    },
+    UseItem {
+        item: Item,
+    },
+    Drop {
+        item: Item,
+        count: u32,
+    },
+    KillEntity {
+        mob: MobKind,
+    },
+    /// The held tool wore out and vanished.
+    BreakItem {
+        item: Item,
+    },
 }
 
 /// Player pose: feet position and view angles in degrees (see [`crate::physics`]).
@@ -273,6 +290,13 @@ impl Env {
             _ => (1.0, HAND_ATTACK_TICKS),
         };
         self.player.attack_cooldown = period;
+        let uses = match self.player.inventory.held() {
+            Some(Item::Tool(ToolKind::Sword, _)) => 1,
+            _ => 2,
+        };
+        if let Some(item) = self.player.inventory.wear_selected(uses) {
+            self.events.push(Event::BreakItem { item });
+        }
         let m = &mut self.mobs[i];
         m.health -= damage;
         if m.is_dead() {

@@ -5,6 +5,8 @@
 //! block's preferred tool, else 1; damage per tick = `speed / hardness / 30` when the block can
 //! be harvested with what is held, else `/ 100`; the block breaks on the tick the summed
 //! damage reaches 1, so it takes `ceil(hardness * divisor / speed)` ticks (×5 while airborne).
+//!
+//! Tools wear by one use per block broken (two for swords) and vanish at their durability.
 
 use crate::block::{Block, ToolKind};
 use std::collections::BTreeMap;
@@ -69,6 +71,22 @@ impl Item {
             _ => 64,
         }
     }
+
+    /// Uses before it breaks (Minecraft Wiki "Durability"): wood 59, stone 131, iron 250,
+    /// gold 32, diamond 1561, bow 384; `None` for items that do not wear.
+    pub fn max_durability(self) -> Option<u32> {
+        match self {
+            Item::Tool(_, t) => Some(match t {
+                Tier::Wood => 59,
+                Tier::Stone => 131,
+                Tier::Iron => 250,
+                Tier::Gold => 32,
+                Tier::Diamond => 1561,
+            }),
+            Item::Bow => Some(384),
+            _ => None,
+        }
+    }
 }
 
 /// Whether breaking `block` while holding `held` drops its item.
@@ -130,6 +148,8 @@ pub fn break_ticks(block: Block, held: Option<Item>) -> Option<u32> {
 pub struct Stack {
     pub item: Item,
     pub count: u32,
+    /// Uses spent, for items with a durability.
+    pub damage: u32,
 }
 
 pub const HOTBAR_SLOTS: usize = 9;
@@ -175,7 +195,11 @@ impl Inventory {
             }
             if slot.is_none() {
                 let n = left.min(max);
-                *slot = Some(Stack { item, count: n });
+                *slot = Some(Stack {
+                    item,
+                    count: n,
+                    damage: 0,
+                });
                 left -= n;
             }
         }
@@ -230,6 +254,21 @@ impl Inventory {
         if s.count == 0 {
             *slot = None;
         }
+        Some(item)
+    }
+
+    /// Wears the selected item by `uses` (a tool breaking a block: 1, a sword: 2; hitting a
+    /// mob: sword 1, other tools 2). Returns the item if it broke and vanished.
+    pub fn wear_selected(&mut self, uses: u32) -> Option<Item> {
+        let slot = &mut self.slots[self.selected];
+        let s = slot.as_mut()?;
+        let max = s.item.max_durability()?;
+        s.damage += uses;
+        if s.damage < max {
+            return None;
+        }
+        let item = s.item;
+        *slot = None;
         Some(item)
     }
 
@@ -291,5 +330,20 @@ mod tests {
         assert_eq!(inv.count(Item::Block(Block::Dirt)), 50);
         inv.clear();
         assert!(inv.summary().is_empty());
+    }
+
+    #[test]
+    fn a_wooden_pickaxe_breaks_after_59_uses() {
+        let mut inv = Inventory::default();
+        inv.add(WOOD_PICK, 1);
+        inv.add(Item::Block(Block::Dirt), 1);
+        for _ in 0..58 {
+            assert_eq!(inv.wear_selected(1), None);
+        }
+        assert_eq!(inv.wear_selected(1), Some(WOOD_PICK));
+        assert_eq!(inv.held(), None);
+        inv.selected = 1;
+        assert_eq!(inv.wear_selected(1), None);
+        assert_eq!(inv.count(Item::Block(Block::Dirt)), 1);
     }
 }

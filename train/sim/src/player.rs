@@ -8,7 +8,8 @@
 //! block starts (`MultiPlayerGameMode.destroyDelay`); a fresh press skips the wait. The client's
 //! extra "start" tick that adds no damage is folded in, so a block takes exactly
 //! `ceil(1 / damage_per_tick)` ticks of holding, as in the wiki's break-time tables.
-//! Not modelled: tool durability, item entities (drops go straight into the inventory, as an
+//! Tools wear on every non-instant break (see [`crate::item::Inventory::wear_selected`]).
+//! Not modelled: item entities (drops go straight into the inventory, as an
 //! instant pickup).
 //!
 //! Placing: `use` puts the selected block in the cell in front of the targeted face when that
@@ -160,6 +161,16 @@ impl Player {
         self.mining = None;
         world.set(hit.pos[0], hit.pos[1], hit.pos[2], Block::Air);
         events.push(Event::MineBlock { block, count: 1 });
+        if block.hardness() != Some(0.0) {
+            let uses = if matches!(held, Some(Item::Tool(crate::block::ToolKind::Sword, _))) {
+                2
+            } else {
+                1
+            };
+            if let Some(item) = self.inventory.wear_selected(uses) {
+                events.push(Event::BreakItem { item });
+            }
+        }
         if can_harvest(block, held) {
             if let Some((item, n)) = block.drop() {
                 let got = self.inventory.add(item, n);

@@ -246,3 +246,20 @@ fn holding_attack_waits_five_ticks_before_the_next_block() {
     let (t, _) = mine_until_break(&mut env);
     assert_eq!(t, 23);
 }
+
+#[test]
+fn wooden_pickaxe_wears_out_after_59_blocks() {
+    let mut env = facing_stone();
+    env.give(WOOD_PICK, 1);
+    for n in 1..=59 {
+        env.setblock(0, 5, 2, Block::Stone);
+        let (_, events) = mine_until_break(&mut env);
+        let broke = events.contains(&Event::BreakItem { item: WOOD_PICK });
+        assert_eq!(broke, n == 59, "block {n}: {events:?}");
+    }
+    assert_eq!(env.player.inventory.count(WOOD_PICK), 0);
+    assert_eq!(
+        env.player.inventory.count(Item::Block(Block::Cobblestone)),
+        59
+    );
+}

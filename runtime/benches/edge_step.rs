@@ -66,9 +66,12 @@ fn main() {
         let (mut tv, mut ts, mut tt) = (Vec::new(), Vec::new(), Vec::new());
         let mut actions = Vec::new();
         for t in 0..steps.max(late) {
-            let f = frame(s * s * 3, t);
+            // Past the measured steps, fast-forward to LATE_T with the step graph alone (the
+            // memory only depends on it; the vision output of the last frame is reused).
             let t0 = Instant::now();
-            pol.vision(&f).unwrap();
+            if t < steps || t + 1 == late {
+                pol.vision(&frame(s * s * 3, t)).unwrap();
+            }
             let t1 = Instant::now();
             let out = pol.step().unwrap();
             let t2 = Instant::now();
@@ -88,10 +91,6 @@ fn main() {
             }
             let env = vpt::agent_to_env(&a);
             pol.set_prev_action(&env.binary_values(), env.camera);
-            if late > steps && t >= steps && t + 1 < late {
-                // Fast-forward to LATE_T: only the step graph matters for the memory.
-                continue;
-            }
         }
         println!(
             "edge_step preset={preset} precision={p:?} steps={steps} vision_ms={:.1} step_ms={:.1} step_ms_at_t1={:.1} tick_ms={:.1}",

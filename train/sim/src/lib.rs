@@ -3,8 +3,8 @@
 //!
 //! Layout: [`block`] (types and properties) → [`world`] (chunked storage) ← [`worldgen`]
 //! (terrain) → [`physics`] (AABB movement at 20 ticks/s) → [`player`] (pose, inventory,
-//! mining) → [`env`] (`Env`, `VecEnv`, commands). Rendering is a later addition behind
-//! [`env::Observer`].
+//! mining) → [`env`] (`Env`, `VecEnv`, commands); [`render`] draws RGB and instance ids
+//! through [`env::Observer`].
 //!
 //! Determinism: all randomness comes from [`rng`], seeded from the environment seed; no
 //! wall-clock, no thread-dependent state. Same seed and same actions give the same state.
@@ -17,6 +17,7 @@ pub mod item;
 pub mod mob;
 pub mod physics;
 pub mod player;
+pub mod render;
 pub mod rng;
 pub mod world;
 pub mod worldgen;

@@ -9,6 +9,7 @@ use crate::block::Block;
 use crate::worldgen::{Biome, WorldGen};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Chunk keys are two small integers; SipHash is needless overhead on the per-block path.
 #[derive(Default, Clone, Copy)]
@@ -29,6 +30,12 @@ impl Hasher for KeyHasher {
 }
 
 type ChunkMap = HashMap<(i32, i32), Chunk, BuildHasherDefault<KeyHasher>>;
+type StampMap = HashMap<(i32, i32), u64, BuildHasherDefault<KeyHasher>>;
+
+/// Edit stamps are unique across every world in the process, so a cache keyed by
+/// `(chunk, stamp)` (the renderer's meshes) can never confuse two worlds' edits; the stamps
+/// only ever compare for equality, so they do not make any output depend on thread timing.
+static NEXT_STAMP: AtomicU64 = AtomicU64::new(1);
 
 pub const CHUNK: i32 = 16;
 pub const HEIGHT: i32 = 128;
@@ -65,6 +72,9 @@ impl Chunk {
 pub struct World {
     gen: WorldGen,
     chunks: ChunkMap,
+    /// Stamp of the last edit per chunk; chunks never edited are absent (stamp 0) and hold
+    /// exactly what the generator makes.
+    stamps: StampMap,
 }
 
 #[inline]
@@ -81,6 +91,7 @@ impl World {
         World {
             gen,
             chunks: ChunkMap::default(),
+            stamps: StampMap::default(),
         }
     }
 
@@ -122,6 +133,16 @@ impl World {
         self.chunks.get(&key).map(|c| c.get(lx, y, lz))
     }
 
+    /// The chunk at chunk coordinates `(cx, cz)` if it is generated (`&self`, no generation).
+    pub fn loaded_chunk(&self, cx: i32, cz: i32) -> Option<&Chunk> {
+        self.chunks.get(&(cx, cz))
+    }
+
+    /// Changes whenever a block of the chunk is set; 0 while the chunk is as generated.
+    pub fn chunk_stamp(&self, cx: i32, cz: i32) -> u64 {
+        self.stamps.get(&(cx, cz)).copied().unwrap_or(0)
+    }
+
     /// Sets a block (`/setblock`); writes outside `0..HEIGHT` are ignored and return false.
     pub fn set(&mut self, x: i32, y: i32, z: i32, b: Block) -> bool {
         if !(0..HEIGHT).contains(&y) {
@@ -129,6 +150,8 @@ impl World {
         }
         let (key, lx, lz) = split(x, z);
         self.chunk_mut(key).set(lx, y, lz, b);
+        self.stamps
+            .insert(key, NEXT_STAMP.fetch_add(1, Ordering::Relaxed));
         true
     }
 

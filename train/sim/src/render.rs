@@ -1,0 +1,817 @@
+//! Headless CPU renderer: RGB and a per-pixel instance-ID buffer from one pass, drawn
+//! directly at the target size.
+//!
+//! # Projection
+//!
+//! View basis from the camera angles (see [`crate::physics`]: yaw 0 faces +z, yaw 90 faces
+//! −x, positive pitch looks down):
+//!
+//! ```text
+//! forward f = (−sin yaw · cos pitch, −sin pitch, cos yaw · cos pitch)
+//! right   r = (−cos yaw, 0, −sin yaw)          (facing +z, +x is on the left, as in Minecraft)
+//! up      u = r × f
+//! view    (vx, vy, vz) = ((p − eye)·r, (p − eye)·u, (p − eye)·f)
+//! ndc     x = vx / (vz · tan(hfov/2)),  y = vy / (vz · tan(vfov/2))
+//! pixel   px = (ndc_x + 1)/2 · W,  py = (1 − ndc_y)/2 · H     (pixel (i, j) has centre i+½, j+½)
+//! ```
+//!
+//! `vfov` is 70°. The horizontal extent comes from [`Camera::aspect`], which need not be
+//! `W/H`: `tan(hfov/2) = tan(35°) · aspect`. [`Camera::minerl`] uses aspect 16/9 at any pixel
+//! size, so a 224×224 frame shows exactly what a 640×360 frame resized to 224×224 shows
+//! (hfov = 2·atan(tan 35° · 16/9) ≈ 102.1°), rendered at 224×224 without the resize.
+//! The eye is the feet position plus [`EYE_HEIGHT`].
+//!
+//! # Method
+//!
+//! A face rasterizer with exact per-pixel ray–plane depth:
+//!
+//! - Per chunk, a list of the block faces that touch a transparent neighbour (air, water,
+//!   leaves, flowers…) is built once and cached with the edit stamps of the chunk and its four
+//!   neighbours ([`World::chunk_stamp`]); an edit invalidates only those meshes. Chunks the
+//!   world has not generated yet are generated into a private cache from the world's
+//!   generator (identical content, since unedited chunks are a pure function of the seed).
+//! - Each frame: chunks within [`Renderer::render_distance`] (a disc), front to back, frustum
+//!   culled by their box; faces back-face culled; each face's bounding rectangle on screen
+//!   (after clipping to the near plane) is scanned, and a pixel takes the face if the pixel's
+//!   ray meets the face's plane inside the face rectangle, nearer than the z-buffer. Faces
+//!   that share an edge share the exact float bound, and bounds are inclusive, so no cracks.
+//! - A second pass shades each pixel once from the winning face: a per-block colour, a
+//!   per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat lighting), a
+//!   16×16 texel noise and linear fog to the horizon colour from 60% to 100% of the render
+//!   distance (view depth). Mobs are coloured boxes (their AABBs).
+//!
+//! # Pixel ids
+//!
+//! See [`PixelId`]: `0` sky, bit 31 set for entities (low bits: index into `mobs`), else a
+//! block packed as `type | y << 5 | (x & 511) << 12 | (z & 511) << 21`.
+//!
+//! Output is deterministic: only `f32` arithmetic in a fixed order, no threads, no clock.
+
+use crate::block::Block;
+use crate::mob::{Mob, MobKind};
+use crate::physics::{Aabb, Body, EYE_HEIGHT};
+use crate::player::Player;
+use crate::world::{Chunk, World, CHUNK, HEIGHT};
+use crate::worldgen::WorldGen;
+use std::collections::HashMap;
+
+/// Near plane in view depth (Minecraft's is 0.05).
+pub const NEAR: f32 = 0.05;
+const NO_FACE: u32 = u32::MAX;
+const ENTITY_BIT: u32 = 1 << 31;
+
+/// Pinhole camera: output size, vertical field of view and horizontal extent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub width: usize,
+    pub height: usize,
+    pub vfov_deg: f64,
+    /// `tan(hfov/2) / tan(vfov/2)`; the width/height of the frame this one stands for.
+    pub aspect: f64,
+}
+
+impl Camera {
+    /// Square pixels: aspect `width / height`, 70° vertical field of view.
+    pub fn new(width: usize, height: usize) -> Self {
+        Camera {
+            width,
+            height,
+            vfov_deg: 70.0,
+            aspect: width as f64 / height as f64,
+        }
+    }
+    /// The MineRL/VPT view (640×360, 70° vertical) drawn at `width × height`: for 224×224
+    /// the same picture as resizing the 640×360 frame.
+    pub fn minerl(width: usize, height: usize) -> Self {
+        Camera {
+            aspect: 16.0 / 9.0,
+            ..Camera::new(width, height)
+        }
+    }
+    /// `(tan(hfov/2), tan(vfov/2))`.
+    pub fn tan_half(&self) -> (f64, f64) {
+        let tv = (self.vfov_deg.to_radians() / 2.0).tan();
+        (tv * self.aspect, tv)
+    }
+    /// Continuous pixel coordinates of a world point, or `None` behind the near plane.
+    pub fn project(&self, view: &View, p: [f64; 3]) -> Option<[f64; 2]> {
+        let (r, u, f) = view.basis();
+        let d = [p[0] - view.eye[0], p[1] - view.eye[1], p[2] - view.eye[2]];
+        let (vx, vy, vz) = (dot(d, r), dot(d, u), dot(d, f));
+        if vz < NEAR as f64 {
+            return None;
+        }
+        let (th, tv) = self.tan_half();
+        let (nx, ny) = (vx / (vz * th), vy / (vz * tv));
+        Some([
+            (nx + 1.0) / 2.0 * self.width as f64,
+            (1.0 - ny) / 2.0 * self.height as f64,
+        ])
+    }
+}
+
+/// Where the camera is and where it looks (degrees, [`crate::physics`] convention).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    pub eye: [f64; 3],
+    pub yaw: f64,
+    pub pitch: f64,
+}
+
+impl View {
+    /// The view from a body's eyes (feet + [`EYE_HEIGHT`]).
+    pub fn of_body(b: &Body) -> View {
+        View {
+            eye: [b.pos[0], b.pos[1] + EYE_HEIGHT, b.pos[2]],
+            yaw: b.yaw,
+            pitch: b.pitch,
+        }
+    }
+    /// `(right, up, forward)` unit vectors.
+    pub fn basis(&self) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        let (sy, cy) = self.yaw.to_radians().sin_cos();
+        let (sp, cp) = self.pitch.to_radians().sin_cos();
+        let f = [-sy * cp, -sp, cy * cp];
+        let r = [-cy, 0.0, -sy];
+        let u = [
+            r[1] * f[2] - r[2] * f[1],
+            r[2] * f[0] - r[0] * f[2],
+            r[0] * f[1] - r[1] * f[0],
+        ];
+        (r, u, f)
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// What a pixel shows, decoded from its `u32` id.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelId {
+    Sky,
+    /// A block; `x` and `z` are the world coordinates modulo 512 (ids are unique within any
+    /// 512×512 window, far beyond the render distance).
+    Block {
+        block: Block,
+        x: u32,
+        y: u32,
+        z: u32,
+    },
+    /// Index into the `mobs` slice given to the renderer.
+    Entity(u32),
+}
+
+/// The id of block `b` at `(x, y, z)`: never 0, bit 31 clear.
+#[inline]
+pub fn block_id(b: Block, x: i32, y: i32, z: i32) -> u32 {
+    (b as u32) | ((y as u32 & 127) << 5) | ((x as u32 & 511) << 12) | ((z as u32 & 511) << 21)
+}
+
+/// The id of `mobs[index]`.
+#[inline]
+pub fn entity_id(index: usize) -> u32 {
+    ENTITY_BIT | index as u32
+}
+
+impl PixelId {
+    pub fn decode(id: u32) -> PixelId {
+        if id == 0 {
+            PixelId::Sky
+        } else if id & ENTITY_BIT != 0 {
+            PixelId::Entity(id & !ENTITY_BIT)
+        } else {
+            PixelId::Block {
+                block: Block::from_u8((id & 31) as u8),
+                y: (id >> 5) & 127,
+                x: (id >> 12) & 511,
+                z: (id >> 21) & 511,
+            }
+        }
+    }
+}
+
+/// One cached block face: block position, direction (`axis * 2 + positive`), block type.
+#[derive(Clone, Copy, Debug)]
+struct MeshFace {
+    pos: [i32; 3],
+    dir: u8,
+    block: Block,
+}
+
+#[derive(Debug)]
+struct Mesh {
+    /// Stamps of the chunk and its −x, +x, −z, +z neighbours when built.
+    stamps: [u64; 5],
+    faces: Vec<MeshFace>,
+    y_range: (i32, i32),
+}
+
+/// A face ready to draw, coordinates relative to the eye.
+#[derive(Clone, Copy, Debug)]
+struct DrawFace {
+    axis: u8,
+    dir: u8,
+    /// Texel origin along u and v (the box's min corner), for the noise pattern.
+    origin: [f32; 2],
+    colour: [f32; 3],
+    seed: u32,
+    id: u32,
+}
+
+/// Blocks drawn as a small box instead of a full cube (never cull a neighbour).
+fn inset(b: Block) -> Option<([f64; 3], [f64; 3])> {
+    match b {
+        Block::Torch => Some(([0.4375, 0.0, 0.4375], [0.5625, 0.625, 0.5625])),
+        Block::Dandelion | Block::Poppy => Some(([0.3125, 0.0, 0.3125], [0.6875, 0.625, 0.6875])),
+        _ => None,
+    }
+}
+
+/// `(top, side)` colours.
+fn block_colours(b: Block) -> ([u8; 3], [u8; 3]) {
+    let one = |c| (c, c);
+    match b {
+        Block::Air => one([0, 0, 0]),
+        Block::Stone => one([125, 125, 125]),
+        Block::Dirt => one([134, 96, 67]),
+        Block::Grass => ([106, 170, 64], [120, 110, 62]),
+        Block::Sand => one([219, 207, 163]),
+        Block::Gravel => one([136, 126, 126]),
+        Block::Water => one([52, 88, 200]),
+        Block::Bedrock => one([60, 60, 60]),
+        Block::Log => ([176, 144, 90], [102, 81, 50]),
+        Block::Leaves => one([58, 122, 38]),
+        Block::Planks => one([162, 131, 79]),
+        Block::CoalOre => one([95, 95, 95]),
+        Block::IronOre => one([150, 136, 124]),
+        Block::GoldOre => one([160, 150, 100]),
+        Block::DiamondOre => one([110, 150, 150]),
+        Block::DiamondBlock => one([98, 219, 214]),
+        Block::CraftingTable => ([160, 110, 70], [130, 90, 55]),
+        Block::Furnace => one([110, 110, 110]),
+        Block::Anvil => one([68, 68, 68]),
+        Block::Chest => one([165, 115, 45]),
+        Block::Torch => one([255, 210, 90]),
+        Block::Dandelion => one([240, 220, 40]),
+        Block::Poppy => one([200, 30, 30]),
+        Block::Cactus => one([80, 124, 40]),
+        Block::Snow => one([245, 250, 250]),
+        Block::Cobblestone => one([110, 110, 110]),
+        Block::Lava => one([220, 100, 20]),
+    }
+}
+
+fn mob_colour(k: MobKind) -> [u8; 3] {
+    match k {
+        MobKind::Sheep => [230, 230, 230],
+        MobKind::Cow => [85, 60, 40],
+        MobKind::Pig => [240, 160, 160],
+        MobKind::Chicken => [250, 250, 235],
+    }
+}
+
+/// Flat shading per direction `axis * 2 + positive`: −x, +x, −y (bottom), +y (top), −z, +z.
+const SHADE: [f32; 6] = [0.6, 0.6, 0.5, 1.0, 0.8, 0.8];
+
+#[inline]
+fn mix32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^ (x >> 16)
+}
+
+/// Neighbour offsets per direction.
+const DIRS: [[i32; 3]; 6] = [
+    [-1, 0, 0],
+    [1, 0, 0],
+    [0, -1, 0],
+    [0, 1, 0],
+    [0, 0, -1],
+    [0, 0, 1],
+];
+
+/// The renderer: camera, settings, mesh caches and per-frame scratch buffers. Reuse one per
+/// env; after the first frames it does not allocate unless the view moves to new chunks.
+#[derive(Debug)]
+pub struct Renderer {
+    pub camera: Camera,
+    /// Radius in chunks of the disc of chunks drawn; fog reaches the sky colour at its edge.
+    pub render_distance: i32,
+    gen: Option<WorldGen>,
+    meshes: HashMap<(i32, i32), Mesh>,
+    generated: HashMap<(i32, i32), Chunk>,
+    dir: [Vec<f32>; 3],
+    inv: [Vec<f32>; 3],
+    depth: Vec<f32>,
+    face_of: Vec<u32>,
+    faces: Vec<DrawFace>,
+    /// Frame buffers filled by the [`crate::env::Observer`] implementation.
+    pub rgb: Vec<u8>,
+    pub ids: Vec<u32>,
+}
+
+impl Renderer {
+    pub fn new(camera: Camera) -> Self {
+        let n = camera.width * camera.height;
+        Renderer {
+            camera,
+            render_distance: 4,
+            gen: None,
+            meshes: HashMap::new(),
+            generated: HashMap::new(),
+            dir: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            inv: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            depth: vec![0.0; n],
+            face_of: vec![0; n],
+            faces: Vec::new(),
+            rgb: vec![0; 3 * n],
+            ids: vec![0; n],
+        }
+    }
+
+    /// Number of cached chunk meshes (for tests of the cache).
+    pub fn cached_meshes(&self) -> usize {
+        self.meshes.len()
+    }
+
+    /// Renders `world` and `mobs` seen from `view` into `rgb` (`W·H·3`, row-major, top row
+    /// first) and `ids` (`W·H`, see [`PixelId`]).
+    pub fn render(
+        &mut self,
+        world: &World,
+        view: &View,
+        mobs: &[Mob],
+        rgb: &mut [u8],
+        ids: &mut [u32],
+    ) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        let n = w * h;
+        assert_eq!(rgb.len(), 3 * n, "rgb buffer is W·H·3");
+        assert_eq!(ids.len(), n, "id buffer is W·H");
+        if self.depth.len() != n {
+            *self = Renderer {
+                render_distance: self.render_distance,
+                ..Renderer::new(self.camera)
+            };
+        }
+        if self.gen != Some(*world.generator()) {
+            self.gen = Some(*world.generator());
+            self.meshes.clear();
+            self.generated.clear();
+        }
+        self.setup_rays(view);
+        self.depth.fill(f32::INFINITY);
+        self.face_of.fill(NO_FACE);
+        self.faces.clear();
+
+        let (r, u, f) = view.basis();
+        let basis = [
+            r.map(|x| x as f32),
+            u.map(|x| x as f32),
+            f.map(|x| x as f32),
+        ];
+        let (th, tv) = self.camera.tan_half();
+        let (th, tv) = (th as f32, tv as f32);
+        let eye = view.eye;
+        let ecx = (eye[0].floor() as i32).div_euclid(CHUNK);
+        let ecz = (eye[2].floor() as i32).div_euclid(CHUNK);
+        let rd = self.render_distance;
+
+        // Chunks in the disc, nearest first so the z-buffer rejects most hidden faces early.
+        let mut order: Vec<(i32, i32, i32)> =
+            Vec::with_capacity(((2 * rd + 1) * (2 * rd + 1)) as usize);
+        for dz in -rd..=rd {
+            for dx in -rd..=rd {
+                let d2 = dx * dx + dz * dz;
+                if d2 <= rd * rd + rd {
+                    order.push((d2, ecx + dx, ecz + dz));
+                }
+            }
+        }
+        order.sort_unstable();
+
+        for &(_, cx, cz) in &order {
+            self.ensure_mesh(world, cx, cz);
+            // Taken out of the map while drawing so `draw_face` may borrow `self` mutably.
+            let mesh = self.meshes.remove(&(cx, cz)).expect("mesh just ensured");
+            self.draw_mesh(&mesh, eye, cx, cz, &basis, th, tv);
+            self.meshes.insert((cx, cz), mesh);
+        }
+
+        for (i, m) in mobs.iter().enumerate() {
+            let b: Aabb = m.body.aabb();
+            let c = mob_colour(m.kind);
+            for dir in 0..6u8 {
+                let seed = mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32);
+                self.draw_face(
+                    eye,
+                    b.min,
+                    b.max,
+                    dir,
+                    c,
+                    seed,
+                    entity_id(i),
+                    &basis,
+                    th,
+                    tv,
+                );
+            }
+        }
+
+        self.shade(rgb, ids);
+
+        // Forget chunks well outside the view distance so the caches stay bounded.
+        let keep = rd + 2;
+        let near = |&(cx, cz): &(i32, i32)| (cx - ecx).abs() <= keep && (cz - ecz).abs() <= keep;
+        if self.meshes.len() > ((2 * keep + 1) * (2 * keep + 1)) as usize {
+            self.meshes.retain(|k, _| near(k));
+        }
+        if self.generated.len() > ((2 * keep + 3) * (2 * keep + 3)) as usize {
+            self.generated.retain(|k, _| near(k));
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn draw_mesh(
+        &mut self,
+        mesh: &Mesh,
+        eye: [f64; 3],
+        cx: i32,
+        cz: i32,
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        {
+            if mesh.faces.is_empty() {
+                return;
+            }
+            let lo = [
+                (cx * CHUNK) as f64 - eye[0],
+                mesh.y_range.0 as f64 - eye[1],
+                (cz * CHUNK) as f64 - eye[2],
+            ];
+            let hi = [
+                lo[0] + CHUNK as f64,
+                (mesh.y_range.1 + 1) as f64 - eye[1],
+                lo[2] + CHUNK as f64,
+            ];
+            if box_outside_frustum(lo, hi, basis, th, tv) {
+                return;
+            }
+            for mf in &mesh.faces {
+                let (bmin, bmax) = match inset(mf.block) {
+                    Some((a, b)) => (
+                        [0, 1, 2].map(|i| mf.pos[i] as f64 + a[i]),
+                        [0, 1, 2].map(|i| mf.pos[i] as f64 + b[i]),
+                    ),
+                    None => (mf.pos.map(|c| c as f64), mf.pos.map(|c| (c + 1) as f64)),
+                };
+                let (top, side) = block_colours(mf.block);
+                let c = if mf.dir == 3 { top } else { side };
+                let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
+                let seed = mix32(
+                    (mf.pos[0] as u32).wrapping_mul(73_856_093)
+                        ^ (mf.pos[1] as u32).wrapping_mul(19_349_663)
+                        ^ (mf.pos[2] as u32).wrapping_mul(83_492_791)
+                        ^ mf.dir as u32,
+                );
+                self.draw_face(eye, bmin, bmax, mf.dir, c, seed, id, basis, th, tv);
+            }
+        }
+    }
+
+    /// Per-pixel ray directions `d` with `d · forward = 1`, so the ray parameter `t` of a hit
+    /// is its view depth; and their reciprocals for the ray–plane divisions.
+    fn setup_rays(&mut self, view: &View) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        let (r, u, f) = view.basis();
+        let (th, tv) = self.camera.tan_half();
+        for j in 0..h {
+            let ny = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
+            for i in 0..w {
+                let nx = 2.0 * (i as f64 + 0.5) / w as f64 - 1.0;
+                let p = j * w + i;
+                for a in 0..3 {
+                    let d = (f[a] + nx * th * r[a] + ny * tv * u[a]) as f32;
+                    self.dir[a][p] = d;
+                    self.inv[a][p] = 1.0 / d;
+                }
+            }
+        }
+    }
+
+    fn chunk_ref<'a>(
+        world: &'a World,
+        generated: &'a HashMap<(i32, i32), Chunk>,
+        key: (i32, i32),
+    ) -> &'a Chunk {
+        world
+            .loaded_chunk(key.0, key.1)
+            .unwrap_or_else(|| &generated[&key])
+    }
+
+    fn ensure_mesh(&mut self, world: &World, cx: i32, cz: i32) {
+        let keys = [
+            (cx, cz),
+            (cx - 1, cz),
+            (cx + 1, cz),
+            (cx, cz - 1),
+            (cx, cz + 1),
+        ];
+        let stamps = keys.map(|k| world.chunk_stamp(k.0, k.1));
+        if self
+            .meshes
+            .get(&(cx, cz))
+            .is_some_and(|m| m.stamps == stamps)
+        {
+            return;
+        }
+        let gen = *world.generator();
+        for k in keys {
+            if world.loaded_chunk(k.0, k.1).is_none() {
+                self.generated
+                    .entry(k)
+                    .or_insert_with(|| gen.generate_chunk(k.0, k.1));
+            }
+        }
+        let chunks = keys.map(|k| Self::chunk_ref(world, &self.generated, k));
+        let mut mesh = self.meshes.remove(&(cx, cz)).unwrap_or(Mesh {
+            stamps,
+            faces: Vec::new(),
+            y_range: (0, 0),
+        });
+        mesh.stamps = stamps;
+        build_mesh(cx, cz, &chunks, &mut mesh);
+        self.meshes.insert((cx, cz), mesh);
+    }
+
+    /// Draws one face of the box `[bmin, bmax]` (world coordinates) into the z-buffer.
+    #[allow(clippy::too_many_arguments)]
+    fn draw_face(
+        &mut self,
+        eye: [f64; 3],
+        bmin: [f64; 3],
+        bmax: [f64; 3],
+        dir: u8,
+        colour: [u8; 3],
+        seed: u32,
+        id: u32,
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let axis = (dir / 2) as usize;
+        let positive = dir & 1 == 1;
+        let plane_w = if positive { bmax[axis] } else { bmin[axis] };
+        // Back-face culling: the eye must be on the outer side of the face's plane.
+        if positive != (eye[axis] > plane_w) || eye[axis] == plane_w {
+            return;
+        }
+        let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
+        let rel = |a: usize, x: f64| (x - eye[a]) as f32;
+        let plane = rel(axis, plane_w);
+        let u = [rel(ua, bmin[ua]), rel(ua, bmax[ua])];
+        let v = [rel(va, bmin[va]), rel(va, bmax[va])];
+
+        // Screen rectangle of the face, clipped to the near plane.
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        let mut corners = [[0.0f32; 3]; 4];
+        for (k, c) in corners.iter_mut().enumerate() {
+            let mut p = [0.0f32; 3];
+            p[axis] = plane;
+            // Corners in order round the rectangle: (u0,v0) (u1,v0) (u1,v1) (u0,v1).
+            p[ua] = u[(k ^ (k >> 1)) & 1];
+            p[va] = v[k >> 1];
+            *c = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
+        }
+        let (mut x0, mut x1, mut y0, mut y1) =
+            (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
+        let mut add = |c: [f32; 3]| {
+            let sx = (c[0] / (c[2] * th) + 1.0) * 0.5 * w;
+            let sy = (1.0 - c[1] / (c[2] * tv)) * 0.5 * h;
+            x0 = x0.min(sx);
+            x1 = x1.max(sx);
+            y0 = y0.min(sy);
+            y1 = y1.max(sy);
+        };
+        let mut any = false;
+        for k in 0..4 {
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            if a[2] >= NEAR {
+                add(a);
+                any = true;
+            }
+            if (a[2] >= NEAR) != (b[2] >= NEAR) {
+                let s = (NEAR - a[2]) / (b[2] - a[2]);
+                add([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), NEAR]);
+            }
+        }
+        if !any {
+            return;
+        }
+        let px0 = (x0.floor() - 1.0).clamp(0.0, w) as usize;
+        let px1 = (x1.ceil() + 1.0).clamp(0.0, w) as usize;
+        let py0 = (y0.floor() - 1.0).clamp(0.0, h) as usize;
+        let py1 = (y1.ceil() + 1.0).clamp(0.0, h) as usize;
+        if px0 >= px1 || py0 >= py1 {
+            return;
+        }
+
+        let k = self.faces.len() as u32;
+        let wu = self.camera.width;
+        let (inv, du, dv) = (&self.inv[axis], &self.dir[ua], &self.dir[va]);
+        let mut hit = false;
+        for py in py0..py1 {
+            let row = py * wu;
+            let (inv, du, dv) = (&inv[row..row + wu], &du[row..row + wu], &dv[row..row + wu]);
+            let (depth, face_of) = (
+                &mut self.depth[row..row + wu],
+                &mut self.face_of[row..row + wu],
+            );
+            for px in px0..px1 {
+                let t = plane * inv[px];
+                if t > NEAR && t < depth[px] {
+                    let hu = t * du[px];
+                    let hv = t * dv[px];
+                    if hu >= u[0] && hu <= u[1] && hv >= v[0] && hv <= v[1] {
+                        depth[px] = t;
+                        face_of[px] = k;
+                        hit = true;
+                    }
+                }
+            }
+        }
+        if hit {
+            self.faces.push(DrawFace {
+                axis: axis as u8,
+                dir,
+                origin: [u[0], v[0]],
+                colour: colour.map(|c| c as f32),
+                seed,
+                id,
+            });
+        }
+    }
+
+    /// Colours every pixel once from the face that won its depth test, or the sky.
+    fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
+        const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
+        let fog_end = (self.render_distance * CHUNK) as f32;
+        let fog_start = 0.6 * fog_end;
+        for j in 0..h {
+            // Sky colour by the elevation of the row's centre ray.
+            let p = j * w + w / 2;
+            let (dx, dy, dz) = (self.dir[0][p], self.dir[1][p], self.dir[2][p]);
+            let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
+            let sky = [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e);
+            for i in 0..w {
+                let p = j * w + i;
+                let k = self.face_of[p];
+                let out = &mut rgb[3 * p..3 * p + 3];
+                if k == NO_FACE {
+                    ids[p] = 0;
+                    for c in 0..3 {
+                        out[c] = sky[c] as u8;
+                    }
+                    continue;
+                }
+                let fc = &self.faces[k as usize];
+                ids[p] = fc.id;
+                let t = self.depth[p];
+                let a = fc.axis as usize;
+                let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
+                let tu = ((t * self.dir[ua][p] - fc.origin[0]) * 16.0) as i32 & 15;
+                let tv = ((t * self.dir[va][p] - fc.origin[1]) * 16.0) as i32 & 15;
+                let noise = (mix32(fc.seed ^ ((tu | tv << 4) as u32).wrapping_mul(0x9e37_79b9))
+                    & 255) as f32;
+                let s = SHADE[fc.dir as usize] * (0.9 + noise * (0.2 / 255.0));
+                let fog = ((t - fog_start) / (fog_end - fog_start)).clamp(0.0, 1.0);
+                for c in 0..3 {
+                    let lit = (fc.colour[c] * s).min(255.0);
+                    out[c] = (lit + (HORIZON[c] - lit) * fog) as u8;
+                }
+            }
+        }
+    }
+}
+
+/// Whether the eye-relative box `[lo, hi]` lies wholly outside one frustum plane.
+fn box_outside_frustum(
+    lo: [f64; 3],
+    hi: [f64; 3],
+    basis: &[[f32; 3]; 3],
+    th: f32,
+    tv: f32,
+) -> bool {
+    let mut out = [true; 5];
+    for k in 0..8 {
+        let p = [
+            if k & 1 == 0 { lo[0] } else { hi[0] } as f32,
+            if k & 2 == 0 { lo[1] } else { hi[1] } as f32,
+            if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
+        ];
+        let v = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
+        let inside = [
+            v[2] >= NEAR,
+            v[0] <= v[2] * th,
+            -v[0] <= v[2] * th,
+            v[1] <= v[2] * tv,
+            -v[1] <= v[2] * tv,
+        ];
+        for (o, i) in out.iter_mut().zip(inside) {
+            *o &= !i;
+        }
+    }
+    out.iter().any(|&o| o)
+}
+
+/// Faces of chunk `(cx, cz)` that touch a transparent neighbour. `chunks` is the chunk and
+/// its −x, +x, −z, +z neighbours.
+fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
+    mesh.faces.clear();
+    let c = chunks[0];
+    let top = (0..HEIGHT)
+        .rev()
+        .find(|&y| {
+            let s = Chunk::index(0, y, 0);
+            c.blocks[s..s + (CHUNK * CHUNK) as usize]
+                .iter()
+                .any(|&b| b != 0)
+        })
+        .unwrap_or(-1);
+    let at = |lx: i32, y: i32, lz: i32| -> Block {
+        if y < 0 {
+            return Block::Bedrock;
+        }
+        if y >= HEIGHT {
+            return Block::Air;
+        }
+        let (k, lx, lz) = if lx < 0 {
+            (1, lx + CHUNK, lz)
+        } else if lx >= CHUNK {
+            (2, lx - CHUNK, lz)
+        } else if lz < 0 {
+            (3, lx, lz + CHUNK)
+        } else if lz >= CHUNK {
+            (4, lx, lz - CHUNK)
+        } else {
+            (0, lx, lz)
+        };
+        chunks[k].get(lx, y, lz)
+    };
+    let (mut ylo, mut yhi) = (HEIGHT, -1);
+    for y in 0..=top {
+        for lz in 0..CHUNK {
+            for lx in 0..CHUNK {
+                let b = c.get(lx, y, lz);
+                if b == Block::Air {
+                    continue;
+                }
+                let pos = [cx * CHUNK + lx, y, cz * CHUNK + lz];
+                let always = inset(b).is_some();
+                let before = mesh.faces.len();
+                for (dir, d) in DIRS.iter().enumerate() {
+                    let nb = at(lx + d[0], y + d[1], lz + d[2]);
+                    if always || (nb.is_transparent() && nb != b) {
+                        mesh.faces.push(MeshFace {
+                            pos,
+                            dir: dir as u8,
+                            block: b,
+                        });
+                    }
+                }
+                if mesh.faces.len() > before {
+                    ylo = ylo.min(y);
+                    yhi = yhi.max(y);
+                }
+            }
+        }
+    }
+    mesh.y_range = (ylo, yhi);
+}
+
+impl crate::env::Observer for Renderer {
+    type Obs = ();
+    /// Renders the player's view into [`Renderer::rgb`] and [`Renderer::ids`].
+    fn observe(&mut self, world: &World, player: &Player, mobs: &[Mob]) {
+        let (mut rgb, mut ids) = (std::mem::take(&mut self.rgb), std::mem::take(&mut self.ids));
+        let n = self.camera.width * self.camera.height;
+        rgb.resize(3 * n, 0);
+        ids.resize(n, 0);
+        self.render(
+            world,
+            &View::of_body(&player.body),
+            mobs,
+            &mut rgb,
+            &mut ids,
+        );
+        self.rgb = rgb;
+        self.ids = ids;
+    }
+}

@@ -1,0 +1,261 @@
+//! Renderer checks: projection and ids against the reference formula, determinism with a cold
+//! and a warm mesh cache, sky ids, mob ids.
+use voxel_sim::block::Block;
+use voxel_sim::mob::{Mob, MobKind};
+use voxel_sim::physics::Body;
+use voxel_sim::render::{block_id, entity_id, Camera, PixelId, Renderer, View};
+use voxel_sim::rng::Rng;
+use voxel_sim::{Action, Env, EnvConfig, World, WorldGen};
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The reference projection, written independently of the renderer: forward from the physics
+/// look vector, right = forward × world-up, up = right × forward; 70° vertical perspective
+/// with the horizontal extent of a 16:9 frame; NDC → pixels with y flipped.
+fn reference_xy(
+    eye: [f64; 3],
+    yaw: f64,
+    pitch: f64,
+    p: [f64; 3],
+    w: usize,
+    h: usize,
+) -> Option<(f64, f64)> {
+    let body = Body {
+        yaw,
+        pitch,
+        ..Body::player([0.0; 3])
+    };
+    let f = body.look_dir();
+    let r = cross(f, [0.0, 1.0, 0.0]);
+    let rn = dot(r, r).sqrt();
+    let r = r.map(|x| x / rn);
+    let u = cross(r, f);
+    let d = [p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]];
+    let (vx, vy, vz) = (dot(d, r), dot(d, u), dot(d, f));
+    if vz <= 0.1 {
+        return None;
+    }
+    let tv = 35f64.to_radians().tan();
+    let th = tv * 16.0 / 9.0;
+    let (nx, ny) = (vx / (vz * th), vy / (vz * tv));
+    let px = (nx + 1.0) / 2.0 * w as f64;
+    let py = (1.0 - ny) / 2.0 * h as f64;
+    Some((px, py))
+}
+
+/// The pixel containing the projection of `p`, if it is in the frame.
+fn reference_pixel(
+    eye: [f64; 3],
+    yaw: f64,
+    pitch: f64,
+    p: [f64; 3],
+    w: usize,
+    h: usize,
+) -> Option<(usize, usize)> {
+    let (px, py) = reference_xy(eye, yaw, pitch, p, w, h)?;
+    if px < 0.0 || py < 0.0 || px >= w as f64 || py >= h as f64 {
+        return None;
+    }
+    Some((px as usize, py as usize))
+}
+
+fn frame(r: &mut Renderer, world: &World, view: &View, mobs: &[Mob]) -> (Vec<u8>, Vec<u32>) {
+    let n = r.camera.width * r.camera.height;
+    let (mut rgb, mut ids) = (vec![0u8; 3 * n], vec![0u32; n]);
+    r.render(world, view, mobs, &mut rgb, &mut ids);
+    (rgb, ids)
+}
+
+#[test]
+fn block_centres_project_to_their_block_id() {
+    // Superflat ground lies far below the camera (y ≤ 3, eye at 80), so each placed block is
+    // the only thing near the line of sight. One renderer throughout: every placement and
+    // removal must invalidate the cached mesh.
+    let mut world = World::new(WorldGen::flat());
+    let (w, h) = (224, 224);
+    let mut r = Renderer::new(Camera::minerl(w, h));
+    let mut rng = Rng::new(7);
+    let mut tested = 0;
+    while tested < 50 {
+        let eye = [rng.range_f64(-40.0, 40.0), 80.0, rng.range_f64(-40.0, 40.0)];
+        let (yaw, pitch) = (rng.range_f64(-180.0, 180.0), rng.range_f64(-60.0, 60.0));
+        let view = View { eye, yaw, pitch };
+        // A point at distance 3–20 along a ray inside the view.
+        let dist = rng.range_f64(3.0, 20.0);
+        let (nx, ny) = (rng.range_f64(-0.8, 0.8), rng.range_f64(-0.8, 0.8));
+        let (rt, up, fw) = view.basis();
+        let tv = 35f64.to_radians().tan();
+        let th = tv * 16.0 / 9.0;
+        let d = [0, 1, 2].map(|a| fw[a] + nx * th * rt[a] + ny * tv * up[a]);
+        let dn = dot(d, d).sqrt();
+        let b = [0, 1, 2].map(|a| (eye[a] + dist * d[a] / dn).floor() as i32);
+        let centre = b.map(|c| c as f64 + 0.5);
+        let Some((px, py)) = reference_pixel(eye, yaw, pitch, centre, w, h) else {
+            continue;
+        };
+        let kind = [Block::Stone, Block::Log, Block::DiamondBlock, Block::Sand][tested % 4];
+        world.set(b[0], b[1], b[2], kind);
+        let (_, ids) = frame(&mut r, &world, &view, &[]);
+        assert_eq!(
+            PixelId::decode(ids[py * w + px]),
+            PixelId::decode(block_id(kind, b[0], b[1], b[2])),
+            "case {tested}: block {b:?} at pixel ({px}, {py}), dist {dist:.1}, yaw {yaw:.1} pitch {pitch:.1}"
+        );
+        // Every pixel with the id lies inside the projected box of the block's corners.
+        let corners: Vec<(f64, f64)> = (0..8)
+            .map(|k| {
+                let c = [0, 1, 2].map(|a| (b[a] + ((k >> a) & 1)) as f64);
+                reference_xy(eye, yaw, pitch, c, w, h).expect("corner in front")
+            })
+            .collect();
+        let (x0, x1) = corners
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, z), c| (a.min(c.0), z.max(c.0)));
+        let (y0, y1) = corners
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, z), c| (a.min(c.1), z.max(c.1)));
+        let id = block_id(kind, b[0], b[1], b[2]);
+        for (p, _) in ids.iter().enumerate().filter(|(_, &i)| i == id) {
+            let (x, y) = ((p % w) as f64 + 0.5, (p / w) as f64 + 0.5);
+            assert!(
+                x >= x0 - 1.0 && x <= x1 + 1.0 && y >= y0 - 1.0 && y <= y1 + 1.0,
+                "case {tested}: pixel ({x}, {y}) outside the block's box [{x0:.1}, {x1:.1}]×[{y0:.1}, {y1:.1}]"
+            );
+        }
+        world.set(b[0], b[1], b[2], Block::Air);
+        let (_, ids) = frame(&mut r, &world, &view, &[]);
+        assert_ne!(
+            ids[py * w + px],
+            block_id(kind, b[0], b[1], b[2]),
+            "removed block still drawn"
+        );
+        tested += 1;
+    }
+}
+
+fn frame_hash(rgb: &[u8], ids: &[u32]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in rgb.iter().chain(
+        ids.iter()
+            .flat_map(|i| i.to_le_bytes())
+            .collect::<Vec<_>>()
+            .iter(),
+    ) {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+#[test]
+fn same_seed_and_actions_give_identical_frames() {
+    let config = EnvConfig {
+        mobs: 12,
+        ..EnvConfig::default()
+    };
+    let (mut a, mut b) = (Env::new(5, config), Env::new(5, config));
+    let cam = Camera::minerl(48, 48);
+    // `ra` follows every step; `rb` renders only every 10th, so its mesh cache is rebuilt
+    // from different states; the frames must still agree.
+    let (mut ra, mut rb) = (Renderer::new(cam), Renderer::new(cam));
+    let mut rng = Rng::new(11);
+    let mut distinct = std::collections::BTreeSet::new();
+    for step in 0..300 {
+        let act = Action {
+            forward: rng.below(4) != 0,
+            jump: rng.below(8) == 0,
+            attack: rng.below(3) == 0,
+            camera: [
+                rng.range_f64(-5.0, 5.0) as f32,
+                rng.range_f64(-15.0, 15.0) as f32,
+            ],
+            ..Action::noop()
+        };
+        a.step(&act);
+        b.step(&act);
+        let (rgb_a, ids_a) = frame(&mut ra, &a.world, &View::of_body(&a.player.body), &a.mobs);
+        let ha = frame_hash(&rgb_a, &ids_a);
+        distinct.insert(ha);
+        if step % 10 == 0 {
+            let (rgb_b, ids_b) = frame(&mut rb, &b.world, &View::of_body(&b.player.body), &b.mobs);
+            assert_eq!(ha, frame_hash(&rgb_b, &ids_b), "step {step}");
+        }
+    }
+    assert!(
+        distinct.len() > 100,
+        "frames barely change: {}",
+        distinct.len()
+    );
+}
+
+#[test]
+fn sky_pixels_have_id_zero() {
+    let world = World::new(WorldGen::flat());
+    let mut r = Renderer::new(Camera::minerl(64, 64));
+    let eye = [0.5, 5.62, 0.5];
+    let (rgb, ids) = frame(
+        &mut r,
+        &world,
+        &View {
+            eye,
+            yaw: 30.0,
+            pitch: -90.0,
+        },
+        &[],
+    );
+    assert!(ids.iter().all(|&i| i == 0));
+    assert!(rgb.chunks(3).all(|c| c[2] > c[0]), "sky is blue");
+    // Looking down the ground fills the frame: no sky id at all.
+    let (_, ids) = frame(
+        &mut r,
+        &world,
+        &View {
+            eye,
+            yaw: 30.0,
+            pitch: 90.0,
+        },
+        &[],
+    );
+    assert!(ids.iter().all(|&i| matches!(
+        PixelId::decode(i),
+        PixelId::Block {
+            block: Block::Grass,
+            ..
+        }
+    )));
+}
+
+#[test]
+fn mob_in_front_shows_its_entity_id() {
+    let world = World::new(WorldGen::flat());
+    let mut r = Renderer::new(Camera::minerl(64, 64));
+    let mut far = Mob::new(MobKind::Pig, [0.5, 4.0, -6.0]);
+    far.wander = false;
+    let mut cow = Mob::new(MobKind::Cow, [0.5, 4.0, 4.5]);
+    cow.wander = false;
+    let mobs = [far, cow];
+    // Eye at cow height, looking +z at the cow; the pig is behind the camera.
+    let view = View {
+        eye: [0.5, 4.8, 0.5],
+        yaw: 0.0,
+        pitch: 0.0,
+    };
+    let (_, ids) = frame(&mut r, &world, &view, &mobs);
+    let centre = ids[32 * 64 + 32];
+    assert_eq!(centre, entity_id(1));
+    assert_eq!(PixelId::decode(centre), PixelId::Entity(1));
+    assert!(!ids.contains(&entity_id(0)), "mob behind the camera drawn");
+    // Turned round, the pig is in view and the cow is not.
+    let (_, ids) = frame(&mut r, &world, &View { yaw: 180.0, ..view }, &mobs);
+    assert_eq!(ids[32 * 64 + 32], entity_id(0));
+    assert!(!ids.contains(&entity_id(1)));
+}

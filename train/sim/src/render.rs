@@ -308,6 +308,8 @@ pub struct Renderer {
     depth: Vec<f32>,
     face_of: Vec<u32>,
     faces: Vec<DrawFace>,
+    /// Chunks of the current frame, `(distance², cx, cz)`.
+    order: Vec<(i32, i32, i32)>,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
     pub rgb: Vec<u8>,
     pub ids: Vec<u32>,
@@ -327,6 +329,7 @@ impl Renderer {
             depth: vec![0.0; n],
             face_of: vec![0; n],
             faces: Vec::new(),
+            order: Vec::new(),
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -381,8 +384,8 @@ impl Renderer {
         let rd = self.render_distance;
 
         // Chunks in the disc, nearest first so the z-buffer rejects most hidden faces early.
-        let mut order: Vec<(i32, i32, i32)> =
-            Vec::with_capacity(((2 * rd + 1) * (2 * rd + 1)) as usize);
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
         for dz in -rd..=rd {
             for dx in -rd..=rd {
                 let d2 = dx * dx + dz * dz;
@@ -400,6 +403,7 @@ impl Renderer {
             self.draw_mesh(&mesh, eye, cx, cz, &basis, th, tv);
             self.meshes.insert((cx, cz), mesh);
         }
+        self.order = order;
 
         for (i, m) in mobs.iter().enumerate() {
             let b: Aabb = m.body.aabb();

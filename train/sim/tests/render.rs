@@ -259,3 +259,25 @@ fn mob_in_front_shows_its_entity_id() {
     assert_eq!(ids[32 * 64 + 32], entity_id(0));
     assert!(!ids.contains(&entity_id(1)));
 }
+
+#[test]
+fn edit_at_a_chunk_border_updates_the_neighbour_mesh() {
+    // Two stone blocks either side of the x = 16 chunk border; the eye looks +x at them.
+    // Removing the near one (chunk 0) exposes the far one's −x face, which lives in chunk
+    // 1's mesh: that mesh must be rebuilt although chunk 1 itself was not edited.
+    let mut world = World::new(WorldGen::flat());
+    world.set(15, 10, 5, Block::Stone);
+    world.set(16, 10, 5, Block::Cobblestone);
+    let mut r = Renderer::new(Camera::minerl(64, 64));
+    let view = View {
+        eye: [10.5, 10.5, 5.5],
+        yaw: -90.0,
+        pitch: 0.0,
+    };
+    let (_, ids) = frame(&mut r, &world, &view, &[]);
+    assert_eq!(ids[32 * 64 + 32], block_id(Block::Stone, 15, 10, 5));
+    world.set(15, 10, 5, Block::Air);
+    let (_, ids) = frame(&mut r, &world, &view, &[]);
+    assert_eq!(ids[32 * 64 + 32], block_id(Block::Cobblestone, 16, 10, 5));
+    assert!(r.cached_meshes() > 0);
+}

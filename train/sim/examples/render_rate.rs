@@ -1,8 +1,9 @@
 //! Env steps per second on one core with a 224×224 RGB + instance-id frame per step:
 //! `cargo run -p voxel-sim --release --example render_rate`.
 use std::time::Instant;
-use voxel_sim::render::{Camera, Renderer};
-use voxel_sim::{Action, Env, EnvConfig};
+use voxel_sim::render::{Camera, Renderer, View};
+use voxel_sim::worldgen::SEA_LEVEL;
+use voxel_sim::{Action, Biome, Env, EnvConfig};
 
 fn main() {
     let mut env = Env::new(
@@ -33,7 +34,7 @@ fn main() {
                 };
             }
             env.step(&act);
-            let view = voxel_sim::render::View::of_body(&env.player.body);
+            let view = View::of_body(&env.player.body);
             r.render(&env.world, &view, &env.mobs, &mut rgb, &mut ids);
         }
     };
@@ -48,4 +49,34 @@ fn main() {
         r.render_distance,
         steps as f64 / dt
     );
+
+    // Render alone, turning on the spot at a dry column of each biome (meshes warm after
+    // the first turn): the spread between biomes shows the cost of face count.
+    for biome in Biome::ALL {
+        let found = (0..200)
+            .flat_map(|i| (0..200).map(move |j| (i * 16 - 1600, j * 16 - 1600)))
+            .find(|&(x, z)| {
+                env.world.biome_at(x, z) == biome && env.world.top_y(x, z) > SEA_LEVEL + 1
+            });
+        let Some((x, z)) = found else { continue };
+        let y = env.world.top_y(x, z) as f64 + 1.0;
+        env.teleport(x as f64 + 0.5, y, z as f64 + 0.5, 0.0, 5.0);
+        let frames = 360;
+        let mut view = View::of_body(&env.player.body);
+        for _ in 0..frames / 4 {
+            view.yaw += 4.0;
+            r.render(&env.world, &view, &env.mobs, &mut rgb, &mut ids);
+        }
+        let t = Instant::now();
+        for _ in 0..frames {
+            view.yaw += 1.0;
+            r.render(&env.world, &view, &env.mobs, &mut rgb, &mut ids);
+        }
+        let dt = t.elapsed().as_secs_f64();
+        println!(
+            "  render only, {biome:?}: {:.0} frames/s ({:.2} ms/frame)",
+            frames as f64 / dt,
+            1e3 * dt / frames as f64
+        );
+    }
 }

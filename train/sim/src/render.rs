@@ -197,6 +197,8 @@ struct MeshFace {
     pos: [i32; 3],
     dir: u8,
     block: Block,
+    /// Drawn as an [`inset`] box, not a full cube.
+    small: bool,
 }
 
 #[derive(Debug)]
@@ -409,19 +411,16 @@ impl Renderer {
             let b: Aabb = m.body.aabb();
             let c = mob_colour(m.kind);
             for dir in 0..6u8 {
-                let seed = mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32);
-                self.draw_face(
-                    eye,
-                    b.min,
-                    b.max,
-                    dir,
-                    c,
-                    seed,
-                    entity_id(i),
-                    &basis,
-                    th,
-                    tv,
-                );
+                if let Some(origin) = self.draw_face(eye, b.min, b.max, dir, &basis, th, tv) {
+                    self.faces.push(DrawFace {
+                        axis: dir / 2,
+                        dir,
+                        origin,
+                        colour: c.map(|c| c as f32),
+                        seed: mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32),
+                        id: entity_id(i),
+                    });
+                }
             }
         }
 
@@ -467,6 +466,13 @@ impl Renderer {
                 return;
             }
             for mf in &mesh.faces {
+                // Cheap back-face test on the integer cell first (exact for full cubes; the
+                // few inset boxes are tested again in `draw_face`).
+                let a = (mf.dir / 2) as usize;
+                let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
+                if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
+                    continue;
+                }
                 let (bmin, bmax) = match inset(mf.block) {
                     Some((a, b)) => (
                         [0, 1, 2].map(|i| mf.pos[i] as f64 + a[i]),
@@ -474,16 +480,26 @@ impl Renderer {
                     ),
                     None => (mf.pos.map(|c| c as f64), mf.pos.map(|c| (c + 1) as f64)),
                 };
+                let Some(origin) = self.draw_face(eye, bmin, bmax, mf.dir, basis, th, tv) else {
+                    continue;
+                };
+                // Only faces that won a pixel get their shading data.
                 let (top, side) = block_colours(mf.block);
                 let c = if mf.dir == 3 { top } else { side };
-                let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
                 let seed = mix32(
                     (mf.pos[0] as u32).wrapping_mul(73_856_093)
                         ^ (mf.pos[1] as u32).wrapping_mul(19_349_663)
                         ^ (mf.pos[2] as u32).wrapping_mul(83_492_791)
                         ^ mf.dir as u32,
                 );
-                self.draw_face(eye, bmin, bmax, mf.dir, c, seed, id, basis, th, tv);
+                self.faces.push(DrawFace {
+                    axis: mf.dir / 2,
+                    dir: mf.dir,
+                    origin,
+                    colour: c.map(|c| c as f32),
+                    seed,
+                    id: block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]),
+                });
             }
         }
     }
@@ -553,7 +569,9 @@ impl Renderer {
         self.meshes.insert((cx, cz), mesh);
     }
 
-    /// Draws one face of the box `[bmin, bmax]` (world coordinates) into the z-buffer.
+    /// Draws one face of the box `[bmin, bmax]` (world coordinates) into the z-buffer as
+    /// face number `self.faces.len()`. Returns its texel origin if it won any pixel; the
+    /// caller then pushes its [`DrawFace`].
     #[allow(clippy::too_many_arguments)]
     fn draw_face(
         &mut self,
@@ -561,19 +579,16 @@ impl Renderer {
         bmin: [f64; 3],
         bmax: [f64; 3],
         dir: u8,
-        colour: [u8; 3],
-        seed: u32,
-        id: u32,
         basis: &[[f32; 3]; 3],
         th: f32,
         tv: f32,
-    ) {
+    ) -> Option<[f32; 2]> {
         let axis = (dir / 2) as usize;
         let positive = dir & 1 == 1;
         let plane_w = if positive { bmax[axis] } else { bmin[axis] };
         // Back-face culling: the eye must be on the outer side of the face's plane.
         if positive != (eye[axis] > plane_w) || eye[axis] == plane_w {
-            return;
+            return None;
         }
         let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
         let rel = |a: usize, x: f64| (x - eye[a]) as f32;
@@ -581,48 +596,65 @@ impl Renderer {
         let u = [rel(ua, bmin[ua]), rel(ua, bmax[ua])];
         let v = [rel(va, bmin[va]), rel(va, bmax[va])];
 
-        // Screen rectangle of the face, clipped to the near plane.
+        // Screen rectangle of the face, clipped to the near plane. Corners in view space: the
+        // images of the world axes are the columns of `basis`.
         let (w, h) = (self.camera.width as f32, self.camera.height as f32);
-        let mut corners = [[0.0f32; 3]; 4];
-        for (k, c) in corners.iter_mut().enumerate() {
-            let mut p = [0.0f32; 3];
-            p[axis] = plane;
-            // Corners in order round the rectangle: (u0,v0) (u1,v0) (u1,v1) (u0,v1).
-            p[ua] = u[(k ^ (k >> 1)) & 1];
-            p[va] = v[k >> 1];
-            *c = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
-        }
+        let col = |a: usize| [basis[0][a], basis[1][a], basis[2][a]];
+        let (ba, bu, bv) = (col(axis), col(ua), col(va));
+        let c0 = [0, 1, 2].map(|i| plane * ba[i] + u[0] * bu[i] + v[0] * bv[i]);
+        let eu = [0, 1, 2].map(|i| (u[1] - u[0]) * bu[i]);
+        let ev = [0, 1, 2].map(|i| (v[1] - v[0]) * bv[i]);
+        // Round the rectangle: (u0,v0) (u1,v0) (u1,v1) (u0,v1).
+        let corners = [
+            c0,
+            [c0[0] + eu[0], c0[1] + eu[1], c0[2] + eu[2]],
+            [
+                c0[0] + eu[0] + ev[0],
+                c0[1] + eu[1] + ev[1],
+                c0[2] + eu[2] + ev[2],
+            ],
+            [c0[0] + ev[0], c0[1] + ev[1], c0[2] + ev[2]],
+        ];
+        let (kx, ky) = (0.5 * w / th, 0.5 * h / tv);
         let (mut x0, mut x1, mut y0, mut y1) =
             (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
         let mut add = |c: [f32; 3]| {
-            let sx = (c[0] / (c[2] * th) + 1.0) * 0.5 * w;
-            let sy = (1.0 - c[1] / (c[2] * tv)) * 0.5 * h;
+            let iz = 1.0 / c[2];
+            let sx = 0.5 * w + c[0] * iz * kx;
+            let sy = 0.5 * h - c[1] * iz * ky;
             x0 = x0.min(sx);
             x1 = x1.max(sx);
             y0 = y0.min(sy);
             y1 = y1.max(sy);
         };
-        let mut any = false;
-        for k in 0..4 {
-            let (a, b) = (corners[k], corners[(k + 1) % 4]);
-            if a[2] >= NEAR {
-                add(a);
-                any = true;
+        if corners.iter().all(|c| c[2] >= NEAR) {
+            corners.iter().for_each(|&c| add(c));
+        } else {
+            let mut any = false;
+            for k in 0..4 {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                if a[2] >= NEAR {
+                    add(a);
+                    any = true;
+                }
+                if (a[2] >= NEAR) != (b[2] >= NEAR) {
+                    let s = (NEAR - a[2]) / (b[2] - a[2]);
+                    add([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), NEAR]);
+                }
             }
-            if (a[2] >= NEAR) != (b[2] >= NEAR) {
-                let s = (NEAR - a[2]) / (b[2] - a[2]);
-                add([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), NEAR]);
+            if !any {
+                return None;
             }
         }
-        if !any {
-            return;
-        }
-        let px0 = (x0.floor() - 1.0).clamp(0.0, w) as usize;
-        let px1 = (x1.ceil() + 1.0).clamp(0.0, w) as usize;
-        let py0 = (y0.floor() - 1.0).clamp(0.0, h) as usize;
-        let py1 = (y1.ceil() + 1.0).clamp(0.0, h) as usize;
+        // Pixels whose centre (i + ½) lies in the rectangle, with a margin far above the
+        // float error of the corner projection; the per-pixel test below is the exact one.
+        const EPS: f32 = 0.01;
+        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
+        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
+        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
+        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
         if px0 >= px1 || py0 >= py1 {
-            return;
+            return None;
         }
 
         let k = self.faces.len() as u32;
@@ -649,16 +681,7 @@ impl Renderer {
                 }
             }
         }
-        if hit {
-            self.faces.push(DrawFace {
-                axis: axis as u8,
-                dir,
-                origin: [u[0], v[0]],
-                colour: colour.map(|c| c as f32),
-                seed,
-                id,
-            });
-        }
+        hit.then_some([u[0], v[0]])
     }
 
     /// Colours every pixel once from the face that won its depth test, or the sky.
@@ -703,6 +726,20 @@ impl Renderer {
             }
         }
     }
+}
+
+/// `ceil(x)` clamped to `[0, hi]` (no libm call: `f32::ceil` is not inlined without SSE4.1).
+#[inline]
+fn ceil_to_index(x: f32, hi: f32) -> usize {
+    let x = x.clamp(0.0, hi);
+    let i = x as usize;
+    i + ((i as f32) < x) as usize
+}
+
+/// `floor(x)` clamped to `[0, hi]`.
+#[inline]
+fn floor_to_index(x: f32, hi: f32) -> usize {
+    x.clamp(0.0, hi) as usize
 }
 
 /// Whether the eye-relative box `[lo, hi]` lies wholly outside one frustum plane.
@@ -787,6 +824,7 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
                             pos,
                             dir: dir as u8,
                             block: b,
+                            small: always,
                         });
                     }
                 }

@@ -213,13 +213,46 @@ struct Mesh {
 #[derive(Clone, Copy, Debug)]
 struct DrawFace {
     axis: u8,
-    dir: u8,
     /// Texel origin along u and v (the box's min corner), for the noise pattern.
     origin: [f32; 2],
-    colour: [f32; 3],
+    /// Shaded colour at noise 0 and its gain per noise step (see [`DrawFace::new`]).
+    base: [f32; 3],
+    gain: [f32; 3],
     seed: u32,
     id: u32,
 }
+
+impl DrawFace {
+    fn new(dir: u8, origin: [f32; 2], colour: [u8; 3], seed: u32, id: u32) -> Self {
+        // Flat shade × texel brightness in [0.9, 1.1) (noise byte / 255 · 0.2 + 0.9).
+        let s = SHADE[dir as usize];
+        DrawFace {
+            axis: dir / 2,
+            origin,
+            base: colour.map(|c| c as f32 * s * 0.9),
+            gain: colour.map(|c| c as f32 * s * (0.2 / 255.0)),
+            seed,
+            id,
+        }
+    }
+}
+
+/// 256 noise bytes for the texel pattern; a face picks its pattern by an offset from its
+/// seed (a table lookup costs less than hashing each texel).
+const NOISE: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut x = i as u32 ^ 0x9e37_79b9;
+        x ^= x >> 16;
+        x = x.wrapping_mul(0x7feb_352d);
+        x ^= x >> 15;
+        x = x.wrapping_mul(0x846c_a68b);
+        t[i] = (x ^ (x >> 16)) as u8;
+        i += 1;
+    }
+    t
+};
 
 /// Blocks drawn as a small box instead of a full cube (never cull a neighbour).
 fn inset(b: Block) -> Option<([f64; 3], [f64; 3])> {
@@ -310,6 +343,8 @@ pub struct Renderer {
     depth: Vec<f32>,
     face_of: Vec<u32>,
     faces: Vec<DrawFace>,
+    /// NDC x of each pixel column.
+    ndc_x: Vec<f32>,
     /// Chunks of the current frame, `(distance², cx, cz)`.
     order: Vec<(i32, i32, i32)>,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
@@ -332,6 +367,7 @@ impl Renderer {
             face_of: vec![0; n],
             faces: Vec::new(),
             order: Vec::new(),
+            ndc_x: Vec::new(),
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -412,14 +448,9 @@ impl Renderer {
             let c = mob_colour(m.kind);
             for dir in 0..6u8 {
                 if let Some(origin) = self.draw_face(eye, b.min, b.max, dir, &basis, th, tv) {
-                    self.faces.push(DrawFace {
-                        axis: dir / 2,
-                        dir,
-                        origin,
-                        colour: c.map(|c| c as f32),
-                        seed: mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32),
-                        id: entity_id(i),
-                    });
+                    let seed = mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32);
+                    self.faces
+                        .push(DrawFace::new(dir, origin, c, seed, entity_id(i)));
                 }
             }
         }
@@ -492,14 +523,8 @@ impl Renderer {
                         ^ (mf.pos[2] as u32).wrapping_mul(83_492_791)
                         ^ mf.dir as u32,
                 );
-                self.faces.push(DrawFace {
-                    axis: mf.dir / 2,
-                    dir: mf.dir,
-                    origin,
-                    colour: c.map(|c| c as f32),
-                    seed,
-                    id: block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]),
-                });
+                let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
+                self.faces.push(DrawFace::new(mf.dir, origin, c, seed, id));
             }
         }
     }
@@ -510,15 +535,20 @@ impl Renderer {
         let (w, h) = (self.camera.width, self.camera.height);
         let (r, u, f) = view.basis();
         let (th, tv) = self.camera.tan_half();
+        self.ndc_x.clear();
+        self.ndc_x
+            .extend((0..w).map(|i| (2.0 * (i as f64 + 0.5) / w as f64 - 1.0) as f32));
+        // Row by row and axis by axis so the inner loop is a plain vectorisable map.
         for j in 0..h {
             let ny = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
-            for i in 0..w {
-                let nx = 2.0 * (i as f64 + 0.5) / w as f64 - 1.0;
-                let p = j * w + i;
-                for a in 0..3 {
-                    let d = (f[a] + nx * th * r[a] + ny * tv * u[a]) as f32;
-                    self.dir[a][p] = d;
-                    self.inv[a][p] = 1.0 / d;
+            let row = j * w..(j + 1) * w;
+            for a in 0..3 {
+                let base = (f[a] + ny * tv * u[a]) as f32;
+                let k = (th * r[a]) as f32;
+                let (d, inv) = (&mut self.dir[a][row.clone()], &mut self.inv[a][row.clone()]);
+                for ((d, inv), &nx) in d.iter_mut().zip(inv.iter_mut()).zip(&self.ndc_x) {
+                    *d = base + nx * k;
+                    *inv = 1.0 / *d;
                 }
             }
         }
@@ -691,36 +721,40 @@ impl Renderer {
         const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
         let fog_end = (self.render_distance * CHUNK) as f32;
         let fog_start = 0.6 * fog_end;
+        let fog_k = 1.0 / (fog_end - fog_start);
         for j in 0..h {
+            let row = j * w..(j + 1) * w;
+            let dirs = [
+                &self.dir[0][row.clone()],
+                &self.dir[1][row.clone()],
+                &self.dir[2][row.clone()],
+            ];
             // Sky colour by the elevation of the row's centre ray.
-            let p = j * w + w / 2;
-            let (dx, dy, dz) = (self.dir[0][p], self.dir[1][p], self.dir[2][p]);
+            let (dx, dy, dz) = (dirs[0][w / 2], dirs[1][w / 2], dirs[2][w / 2]);
             let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
-            let sky = [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e);
-            for i in 0..w {
-                let p = j * w + i;
-                let k = self.face_of[p];
-                let out = &mut rgb[3 * p..3 * p + 3];
+            let sky = [0, 1, 2].map(|c| (HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e) as u8);
+            let pixels = rgb[3 * row.start..3 * row.end]
+                .chunks_exact_mut(3)
+                .zip(&mut ids[row.clone()])
+                .zip(&self.face_of[row.clone()])
+                .zip(&self.depth[row.clone()]);
+            for (i, (((out, id), &k), &t)) in pixels.enumerate() {
                 if k == NO_FACE {
-                    ids[p] = 0;
-                    for c in 0..3 {
-                        out[c] = sky[c] as u8;
-                    }
+                    *id = 0;
+                    out.copy_from_slice(&sky);
                     continue;
                 }
                 let fc = &self.faces[k as usize];
-                ids[p] = fc.id;
-                let t = self.depth[p];
+                *id = fc.id;
                 let a = fc.axis as usize;
                 let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
-                let tu = ((t * self.dir[ua][p] - fc.origin[0]) * 16.0) as i32 & 15;
-                let tv = ((t * self.dir[va][p] - fc.origin[1]) * 16.0) as i32 & 15;
-                let noise = (mix32(fc.seed ^ ((tu | tv << 4) as u32).wrapping_mul(0x9e37_79b9))
-                    & 255) as f32;
-                let s = SHADE[fc.dir as usize] * (0.9 + noise * (0.2 / 255.0));
-                let fog = ((t - fog_start) / (fog_end - fog_start)).clamp(0.0, 1.0);
+                let tu = ((t * dirs[ua][i] - fc.origin[0]) * 16.0) as i32 & 15;
+                let tv = ((t * dirs[va][i] - fc.origin[1]) * 16.0) as i32 & 15;
+                let noise =
+                    NOISE[(fc.seed as usize).wrapping_add((tu | tv << 4) as usize) & 255] as f32;
+                let fog = ((t - fog_start) * fog_k).clamp(0.0, 1.0);
                 for c in 0..3 {
-                    let lit = (fc.colour[c] * s).min(255.0);
+                    let lit = (fc.base[c] + fc.gain[c] * noise).min(255.0);
                     out[c] = (lit + (HORIZON[c] - lit) * fog) as u8;
                 }
             }

@@ -30,15 +30,16 @@
 //!   neighbours ([`World::chunk_stamp`]); an edit invalidates only those meshes. Chunks the
 //!   world has not generated yet are generated into a private cache from the world's
 //!   generator (identical content, since unedited chunks are a pure function of the seed).
-//! - Each frame: chunks within [`Renderer::render_distance`] (a disc), front to back, frustum
+//! - Each frame: chunks that come within [`Renderer::far`] of the eye, front to back, frustum
 //!   culled by their box; faces back-face culled; each face's bounding rectangle on screen
 //!   (after clipping to the near plane) is scanned, and a pixel takes the face if the pixel's
 //!   ray meets the face's plane inside the face rectangle, nearer than the z-buffer. Faces
 //!   that share an edge share the exact float bound, and bounds are inclusive, so no cracks.
 //! - A second pass shades each pixel once from the winning face: a per-block colour, a
 //!   per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat lighting), a
-//!   16×16 texel noise and linear fog to the horizon colour from 60% to 100% of the render
-//!   distance (view depth). Mobs are coloured boxes (their AABBs).
+//!   16×16 texel noise and linear fog to the sky colour from 60% to 100% of the view
+//!   distance (Euclidean). Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
+//!   agree. Mobs are coloured boxes (their AABBs).
 //!
 //! # Pixel ids
 //!
@@ -333,7 +334,7 @@ const DIRS: [[i32; 3]; 6] = [
 #[derive(Debug)]
 pub struct Renderer {
     pub camera: Camera,
-    /// Radius in chunks of the disc of chunks drawn; fog reaches the sky colour at its edge.
+    /// View distance in chunks ([`Renderer::far`] = 16 blocks each).
     pub render_distance: i32,
     gen: Option<WorldGen>,
     meshes: HashMap<(i32, i32), Mesh>,
@@ -343,6 +344,9 @@ pub struct Renderer {
     depth: Vec<f32>,
     face_of: Vec<u32>,
     faces: Vec<DrawFace>,
+    /// Length of each pixel's ray direction and its reciprocal (distance = t · len).
+    len: Vec<f32>,
+    inv_len: Vec<f32>,
     /// NDC x of each pixel column.
     ndc_x: Vec<f32>,
     /// Chunks of the current frame, `(distance², cx, cz)`.
@@ -368,9 +372,17 @@ impl Renderer {
             faces: Vec::new(),
             order: Vec::new(),
             ndc_x: Vec::new(),
+            len: vec![0.0; n],
+            inv_len: vec![0.0; n],
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
+    }
+
+    /// View distance in blocks: nothing farther is drawn (sky, id 0), and fog reaches the
+    /// sky colour there.
+    pub fn far(&self) -> f32 {
+        (self.render_distance * CHUNK) as f32
     }
 
     /// Number of cached chunk meshes (for tests of the cache).
@@ -404,7 +416,11 @@ impl Renderer {
             self.generated.clear();
         }
         self.setup_rays(view);
-        self.depth.fill(f32::INFINITY);
+        // The far limit is a sphere of `far()` blocks: in ray-parameter units far / |d|.
+        let far = self.far();
+        for (d, &il) in self.depth.iter_mut().zip(&self.inv_len) {
+            *d = far * il;
+        }
         self.face_of.fill(NO_FACE);
         self.faces.clear();
 
@@ -424,11 +440,19 @@ impl Renderer {
         // Chunks in the disc, nearest first so the z-buffer rejects most hidden faces early.
         let mut order = std::mem::take(&mut self.order);
         order.clear();
-        for dz in -rd..=rd {
-            for dx in -rd..=rd {
-                let d2 = dx * dx + dz * dz;
-                if d2 <= rd * rd + rd {
-                    order.push((d2, ecx + dx, ecz + dz));
+        // Every chunk whose column footprint comes within `far` of the eye, keyed by that
+        // distance (squared, in 1/256 blocks², to sort as integers).
+        for dz in -rd - 1..=rd + 1 {
+            for dx in -rd - 1..=rd + 1 {
+                let (cx, cz) = (ecx + dx, ecz + dz);
+                let gap = |e: f64, c: i32| {
+                    let (lo, hi) = ((c * CHUNK) as f64, ((c + 1) * CHUNK) as f64);
+                    (lo - e).max(e - hi).max(0.0)
+                };
+                let (gx, gz) = (gap(eye[0], cx), gap(eye[2], cz));
+                let d2 = gx * gx + gz * gz;
+                if d2 <= (far * far) as f64 {
+                    order.push(((d2 * 256.0) as i32, cx, cz));
                 }
             }
         }
@@ -551,6 +575,12 @@ impl Renderer {
                     *inv = 1.0 / *d;
                 }
             }
+        }
+        let [dx, dy, dz] = &self.dir;
+        let lens = self.len.iter_mut().zip(self.inv_len.iter_mut());
+        for (((l, il), x), (y, z)) in lens.zip(dx).zip(dy.iter().zip(dz)) {
+            *l = (x * x + y * y + z * z).sqrt();
+            *il = 1.0 / *l;
         }
     }
 
@@ -719,7 +749,7 @@ impl Renderer {
         let (w, h) = (self.camera.width, self.camera.height);
         const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
         const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
-        let fog_end = (self.render_distance * CHUNK) as f32;
+        let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
         for j in 0..h {
@@ -732,7 +762,9 @@ impl Renderer {
             // Sky colour by the elevation of the row's centre ray.
             let (dx, dy, dz) = (dirs[0][w / 2], dirs[1][w / 2], dirs[2][w / 2]);
             let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
-            let sky = [0, 1, 2].map(|c| (HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e) as u8);
+            let sky_f = [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e);
+            let sky = sky_f.map(|c| c as u8);
+            let lens = &self.len[row.clone()];
             let pixels = rgb[3 * row.start..3 * row.end]
                 .chunks_exact_mut(3)
                 .zip(&mut ids[row.clone()])
@@ -752,10 +784,10 @@ impl Renderer {
                 let tv = ((t * dirs[va][i] - fc.origin[1]) * 16.0) as i32 & 15;
                 let noise =
                     NOISE[(fc.seed as usize).wrapping_add((tu | tv << 4) as usize) & 255] as f32;
-                let fog = ((t - fog_start) * fog_k).clamp(0.0, 1.0);
+                let fog = ((t * lens[i] - fog_start) * fog_k).clamp(0.0, 1.0);
                 for c in 0..3 {
                     let lit = (fc.base[c] + fc.gain[c] * noise).min(255.0);
-                    out[c] = (lit + (HORIZON[c] - lit) * fog) as u8;
+                    out[c] = (lit + (sky_f[c] - lit) * fog) as u8;
                 }
             }
         }

@@ -281,3 +281,49 @@ fn edit_at_a_chunk_border_updates_the_neighbour_mesh() {
     assert_eq!(ids[32 * 64 + 32], block_id(Block::Cobblestone, 16, 10, 5));
     assert!(r.cached_meshes() > 0);
 }
+
+#[test]
+fn nothing_beyond_the_view_distance_and_observer_matches_render() {
+    let mut world = World::new(WorldGen::flat());
+    let mut r = Renderer::new(Camera::minerl(64, 64));
+    let far = r.far() as i32;
+    // 3×3 walls, so each covers pixel centres even that far away.
+    for (dx, dy) in (-1..=1).flat_map(|a| (-1..=1).map(move |b| (a, b))) {
+        world.set(dx, 40 + dy, far - 4, Block::Stone);
+        world.set(10 + dx, 40 + dy, far + 4, Block::Stone);
+    }
+    let look = |x: f64| View {
+        eye: [x, 40.5, 0.5],
+        yaw: 0.0,
+        pitch: 0.0,
+    };
+    let (_, ids) = frame(&mut r, &world, &look(0.5), &[]);
+    assert!(
+        matches!(PixelId::decode(ids[32 * 64 + 32]), PixelId::Block { block: Block::Stone, z, .. } if z as i32 == far - 4),
+        "{:?}",
+        PixelId::decode(ids[32 * 64 + 32])
+    );
+    let (_, ids) = frame(&mut r, &world, &look(10.5), &[]);
+    assert_eq!(ids[32 * 64 + 32], 0, "block beyond the view distance drawn");
+
+    let mut env = Env::new(
+        2,
+        EnvConfig {
+            mobs: 4,
+            ..EnvConfig::default()
+        },
+    );
+    env.step(&Action {
+        camera: [10.0, 30.0],
+        ..Action::noop()
+    });
+    let mut obs = Renderer::new(Camera::minerl(64, 64));
+    env.observe(&mut obs);
+    let (rgb, ids) = frame(
+        &mut r,
+        &env.world,
+        &View::of_body(&env.player.body),
+        &env.mobs,
+    );
+    assert_eq!((obs.rgb, obs.ids), (rgb, ids));
+}

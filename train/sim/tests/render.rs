@@ -102,6 +102,9 @@ fn block_centres_project_to_their_block_id() {
         let Some((px, py)) = reference_pixel(eye, yaw, pitch, centre, w, h) else {
             continue;
         };
+        let ours = r.camera.project(&view, centre).expect("in front");
+        let theirs = reference_xy(eye, yaw, pitch, centre, w, h).expect("in front");
+        assert!((ours[0] - theirs.0).abs() < 1e-6 && (ours[1] - theirs.1).abs() < 1e-6);
         let kind = [Block::Stone, Block::Log, Block::DiamondBlock, Block::Sand][tested % 4];
         world.set(b[0], b[1], b[2], kind);
         let (_, ids) = frame(&mut r, &world, &view, &[]);

@@ -188,46 +188,6 @@ impl<'w> Emitter<'w> {
         }
     }
 
-    /// `x · Wᵀ` for a raw (out, in) float matrix that is not a checkpoint key (e.g. the 1×1
-    /// conv of `updim_*` reshaped), stored under `name`.
-    pub fn linear_raw(
-        &mut self,
-        x: &str,
-        name: &str,
-        out: usize,
-        inp: usize,
-        data: &[f32],
-    ) -> String {
-        let w = if self.precision == Precision::F16 {
-            let raw = data
-                .iter()
-                .flat_map(|&x| f16_bits(x).to_le_bytes())
-                .collect();
-            self.initializers.push(TensorProto::from_raw(
-                name,
-                &[out as i64, inp as i64],
-                DataType::Float16,
-                2,
-                raw,
-            ));
-            self.op(
-                "Cast",
-                &[name],
-                vec![AttributeProto::int("to", DataType::Float as i64)],
-            )
-        } else {
-            self.initializers
-                .push(TensorProto::from_f32(name, &[out as i64, inp as i64], data));
-            name.to_string()
-        };
-        let wt = self.op(
-            "Transpose",
-            &[&w],
-            vec![AttributeProto::ints("perm", &[1, 0])],
-        );
-        self.op("MatMul", &[x, &wt], vec![])
-    }
-
     /// Per-output-channel symmetric int8 weights + DynamicQuantizeMatMul.
     fn int8_matmul(&mut self, x: &str, w_key: &str) -> String {
         let (shape, data) = self.weights.get(w_key);

@@ -448,3 +448,52 @@ pub fn step_graph(
     let keys = e.weight_keys();
     (finish(e, "rocket2_step"), keys)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The three graphs together reference every checkpoint key the forward pass reads, under
+    /// its checkpoint name, in every precision; only the training-time tensors stay out.
+    #[test]
+    fn graphs_reference_exactly_the_inference_keys() {
+        let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+        let weights = Weights::r2fix(&cfg);
+        let not_at_inference = [
+            "dropout_embedding",
+            "value_head.normalizer.running_mean",
+            "value_head.normalizer.running_mean_sq",
+            "value_head.normalizer.debiasing_term",
+        ];
+        let want: Vec<String> = cfg
+            .state_dict_spec()
+            .into_iter()
+            .map(|(k, _)| k)
+            .filter(|k| !not_at_inference.contains(&k.as_str()))
+            .collect();
+        let mut want = want;
+        want.sort();
+        for p in [Precision::F32, Precision::F16, Precision::Int8] {
+            let mut got: Vec<String> = [vision_graph, goal_graph, step_graph]
+                .iter()
+                .flat_map(|build| {
+                    let (model, keys) = build(&cfg, &weights, p);
+                    let names: std::collections::HashSet<String> = model
+                        .graph
+                        .unwrap()
+                        .initializer
+                        .into_iter()
+                        .map(|t| t.name)
+                        .collect();
+                    for k in &keys {
+                        assert!(names.contains(k), "{p:?}: key {k} is not an initializer");
+                    }
+                    keys
+                })
+                .collect();
+            got.sort();
+            got.dedup();
+            assert_eq!(got, want, "{p:?}");
+        }
+    }
+}

@@ -41,6 +41,21 @@ fn write_inputs(dir: &Path, frames: usize) {
     .unwrap();
 }
 
+/// A temp dir holding `model/`: the cpu-small preset exported with the fixture weights.
+fn exported_small_model() -> tempfile::TempDir {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
+    export_policy(
+        &cfg,
+        &Weights::r2fix(&cfg),
+        Precision::F32,
+        &tmp.path().join("model"),
+        "r2fix",
+    )
+    .unwrap();
+    tmp
+}
+
 fn edge_run(
     dir: &Path,
     camera: &str,
@@ -71,17 +86,8 @@ fn edge_run(
 
 #[test]
 fn edge_run_drives_the_mock_car_over_a_pty_with_exactly_the_mapped_commands_and_replays() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = exported_small_model();
     let dir = tmp.path();
-    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        &dir.join("model"),
-        "r2fix",
-    )
-    .unwrap();
     let n = 6;
     write_inputs(dir, n);
     let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
@@ -198,17 +204,8 @@ fn edge_run_fails(
 
 #[test]
 fn edge_run_bad_inputs_give_clear_errors() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = exported_small_model();
     let dir = tmp.path();
-    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        &dir.join("model"),
-        "r2fix",
-    )
-    .unwrap();
     write_inputs(dir, 2);
     let mask = dir.join("mask.png");
     let mask_args = [std::ffi::OsStr::new("--goal-mask"), mask.as_os_str()];
@@ -263,17 +260,8 @@ fn edge_run_bad_inputs_give_clear_errors() {
 
 #[test]
 fn overrun_ticks_drop_the_action_and_stop_the_car() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = exported_small_model();
     let dir = tmp.path();
-    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        &dir.join("model"),
-        "r2fix",
-    )
-    .unwrap();
     write_inputs(dir, 4);
     let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
     let tty = format!("serial:{}", server.tty_path().unwrap());
@@ -313,17 +301,8 @@ fn overrun_ticks_drop_the_action_and_stop_the_car() {
 
 #[test]
 fn ctrl_c_stops_the_car_and_closes_the_recording() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = exported_small_model();
     let dir = tmp.path();
-    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        &dir.join("model"),
-        "r2fix",
-    )
-    .unwrap();
     write_inputs(dir, 1);
     let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
     let rec = dir.join("int.mcap");

@@ -182,7 +182,7 @@ impl Env {
             });
         self.teleport(spawn[0], spawn[1], spawn[2], 0.0, 0.0);
         for i in 0..self.config.mobs {
-            let kind = MobKind::ALL[i % MobKind::ALL.len()];
+            let kind = MobKind::PASSIVE[i % MobKind::PASSIVE.len()];
             if let Some(p) = self
                 .world
                 .spreadplayers(spawn[0], spawn[2], 16.0, &mut self.rng)

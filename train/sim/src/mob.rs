@@ -1,4 +1,4 @@
-//! Passive mobs: boxes with health that wander with seeded randomness and use the same
+//! Mobs: boxes with health that wander with seeded randomness and use the same
 //! physics as the player.
 //!
 //! Values from the Minecraft Wiki (Java Edition): health sheep 8, cow 10, pig 10, chicken 4;
@@ -17,16 +17,85 @@ pub enum MobKind {
     Cow,
     Pig,
     Chicken,
+    Llama,
+    Cat,
+    Horse,
+    Wolf,
+    Rabbit,
+    Zombie,
+    Skeleton,
+    Spider,
 }
 
 impl MobKind {
-    pub const ALL: [MobKind; 4] = [MobKind::Sheep, MobKind::Cow, MobKind::Pig, MobKind::Chicken];
+    pub const ALL: [MobKind; 12] = [
+        MobKind::Sheep,
+        MobKind::Cow,
+        MobKind::Pig,
+        MobKind::Chicken,
+        MobKind::Llama,
+        MobKind::Cat,
+        MobKind::Horse,
+        MobKind::Wolf,
+        MobKind::Rabbit,
+        MobKind::Zombie,
+        MobKind::Skeleton,
+        MobKind::Spider,
+    ];
+    /// The animals of the paper's task generator (they wander, never attack).
+    pub const PASSIVE: [MobKind; 9] = [
+        MobKind::Sheep,
+        MobKind::Cow,
+        MobKind::Pig,
+        MobKind::Chicken,
+        MobKind::Llama,
+        MobKind::Cat,
+        MobKind::Horse,
+        MobKind::Wolf,
+        MobKind::Rabbit,
+    ];
+    /// Monsters that chase and attack the player.
+    pub const HOSTILE: [MobKind; 3] = [MobKind::Zombie, MobKind::Skeleton, MobKind::Spider];
 
+    pub fn is_hostile(self) -> bool {
+        matches!(self, MobKind::Zombie | MobKind::Skeleton | MobKind::Spider)
+    }
+
+    /// The name `/summon` takes (Minecraft's entity id without `minecraft:`).
+    pub fn name(self) -> &'static str {
+        match self {
+            MobKind::Sheep => "sheep",
+            MobKind::Cow => "cow",
+            MobKind::Pig => "pig",
+            MobKind::Chicken => "chicken",
+            MobKind::Llama => "llama",
+            MobKind::Cat => "cat",
+            MobKind::Horse => "horse",
+            MobKind::Wolf => "wolf",
+            MobKind::Rabbit => "rabbit",
+            MobKind::Zombie => "zombie",
+            MobKind::Skeleton => "skeleton",
+            MobKind::Spider => "spider",
+        }
+    }
+
+    /// Inverse of [`MobKind::name`] (also accepts a `minecraft:` prefix).
+    pub fn from_name(name: &str) -> Option<MobKind> {
+        let name = name.strip_prefix("minecraft:").unwrap_or(name);
+        MobKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Maximum health in half-hearts (Java Edition 1.16; llama and horse, whose health is
+    /// random in 15–30, use the middle, 22).
     pub fn max_health(self) -> f32 {
         match self {
-            MobKind::Sheep => 8.0,
-            MobKind::Cow | MobKind::Pig => 10.0,
+            MobKind::Sheep | MobKind::Wolf => 8.0,
+            MobKind::Cow | MobKind::Pig | MobKind::Cat => 10.0,
             MobKind::Chicken => 4.0,
+            MobKind::Llama | MobKind::Horse => 22.0,
+            MobKind::Rabbit => 3.0,
+            MobKind::Zombie | MobKind::Skeleton => 20.0,
+            MobKind::Spider => 16.0,
         }
     }
     /// `(width, height)` of the box.
@@ -36,13 +105,25 @@ impl MobKind {
             MobKind::Cow => (0.9, 1.4),
             MobKind::Pig => (0.9, 0.9),
             MobKind::Chicken => (0.4, 0.7),
+            MobKind::Llama => (0.9, 1.87),
+            MobKind::Cat => (0.6, 0.7),
+            MobKind::Horse => (1.3965, 1.6),
+            MobKind::Wolf => (0.6, 0.85),
+            MobKind::Rabbit => (0.4, 0.5),
+            MobKind::Zombie => (0.6, 1.95),
+            MobKind::Skeleton => (0.6, 1.99),
+            MobKind::Spider => (1.4, 0.9),
         }
     }
+    /// The movement-speed attribute (horse: the middle of its random 0.1125–0.3375).
     pub fn speed(self) -> f64 {
         match self {
-            MobKind::Sheep => 0.23,
+            MobKind::Sheep | MobKind::Zombie => 0.23,
             MobKind::Cow => 0.2,
-            MobKind::Pig | MobKind::Chicken => 0.25,
+            MobKind::Pig | MobKind::Chicken | MobKind::Skeleton => 0.25,
+            MobKind::Llama => 0.175,
+            MobKind::Horse => 0.225,
+            MobKind::Cat | MobKind::Wolf | MobKind::Rabbit | MobKind::Spider => 0.3,
         }
     }
 }

@@ -58,7 +58,7 @@ use std::collections::HashMap;
 
 /// Near plane in view depth (Minecraft's is 0.05).
 pub const NEAR: f32 = 0.05;
-const NO_FACE: u32 = u32::MAX;
+pub(crate) const NO_FACE: u32 = u32::MAX;
 const ENTITY_BIT: u32 = 1 << 31;
 
 /// Pinhole camera: output size, vertical field of view and horizontal extent.
@@ -212,7 +212,7 @@ struct Mesh {
 
 /// A face ready to draw, coordinates relative to the eye.
 #[derive(Clone, Copy, Debug)]
-struct DrawFace {
+pub(crate) struct DrawFace {
     axis: u8,
     /// Texel origin along u and v (the box's min corner), for the noise pattern.
     origin: [f32; 2],
@@ -224,7 +224,7 @@ struct DrawFace {
 }
 
 impl DrawFace {
-    fn new(dir: u8, origin: [f32; 2], colour: [u8; 3], seed: u32, id: u32) -> Self {
+    pub(crate) fn new(dir: u8, origin: [f32; 2], colour: [u8; 3], seed: u32, id: u32) -> Self {
         // Flat shade × texel brightness in [0.9, 1.1) (noise byte / 255 · 0.2 + 0.9).
         let s = SHADE[dir as usize];
         DrawFace {
@@ -304,6 +304,14 @@ fn mob_colour(k: MobKind) -> [u8; 3] {
         MobKind::Cow => [85, 60, 40],
         MobKind::Pig => [240, 160, 160],
         MobKind::Chicken => [250, 250, 235],
+        MobKind::Llama => [225, 205, 160],
+        MobKind::Cat => [200, 140, 60],
+        MobKind::Horse => [140, 90, 50],
+        MobKind::Wolf => [210, 205, 200],
+        MobKind::Rabbit => [160, 125, 90],
+        MobKind::Zombie => [70, 130, 80],
+        MobKind::Skeleton => [200, 200, 200],
+        MobKind::Spider => [50, 40, 35],
     }
 }
 
@@ -311,7 +319,7 @@ fn mob_colour(k: MobKind) -> [u8; 3] {
 const SHADE: [f32; 6] = [0.6, 0.6, 0.5, 1.0, 0.8, 0.8];
 
 #[inline]
-fn mix32(mut x: u32) -> u32 {
+pub(crate) fn mix32(mut x: u32) -> u32 {
     x ^= x >> 16;
     x = x.wrapping_mul(0x7feb_352d);
     x ^= x >> 15;
@@ -339,14 +347,14 @@ pub struct Renderer {
     gen: Option<WorldGen>,
     meshes: HashMap<(i32, i32), Mesh>,
     generated: HashMap<(i32, i32), Chunk>,
-    dir: [Vec<f32>; 3],
+    pub(crate) dir: [Vec<f32>; 3],
     inv: [Vec<f32>; 3],
-    depth: Vec<f32>,
-    face_of: Vec<u32>,
-    faces: Vec<DrawFace>,
+    pub(crate) depth: Vec<f32>,
+    pub(crate) face_of: Vec<u32>,
+    pub(crate) faces: Vec<DrawFace>,
     /// Length of each pixel's ray direction and its reciprocal (distance = t · len).
-    len: Vec<f32>,
-    inv_len: Vec<f32>,
+    pub(crate) len: Vec<f32>,
+    pub(crate) inv_len: Vec<f32>,
     /// NDC x of each pixel column.
     ndc_x: Vec<f32>,
     /// Chunks of the current frame, `(distance², cx, cz)`.
@@ -400,38 +408,13 @@ impl Renderer {
         rgb: &mut [u8],
         ids: &mut [u32],
     ) {
-        let (w, h) = (self.camera.width, self.camera.height);
-        let n = w * h;
-        assert_eq!(rgb.len(), 3 * n, "rgb buffer is W·H·3");
-        assert_eq!(ids.len(), n, "id buffer is W·H");
-        if self.depth.len() != n {
-            *self = Renderer {
-                render_distance: self.render_distance,
-                ..Renderer::new(self.camera)
-            };
-        }
+        let (basis, th, tv) = self.begin_frame(view, rgb, ids);
         if self.gen != Some(*world.generator()) {
             self.gen = Some(*world.generator());
             self.meshes.clear();
             self.generated.clear();
         }
-        self.setup_rays(view);
-        // The far limit is a sphere of `far()` blocks: in ray-parameter units far / |d|.
         let far = self.far();
-        for (d, &il) in self.depth.iter_mut().zip(&self.inv_len) {
-            *d = far * il;
-        }
-        self.face_of.fill(NO_FACE);
-        self.faces.clear();
-
-        let (r, u, f) = view.basis();
-        let basis = [
-            r.map(|x| x as f32),
-            u.map(|x| x as f32),
-            f.map(|x| x as f32),
-        ];
-        let (th, tv) = self.camera.tan_half();
-        let (th, tv) = (th as f32, tv as f32);
         let eye = view.eye;
         let ecx = (eye[0].floor() as i32).div_euclid(CHUNK);
         let ecz = (eye[2].floor() as i32).div_euclid(CHUNK);
@@ -490,6 +473,44 @@ impl Renderer {
         if self.generated.len() > ((2 * keep + 3) * (2 * keep + 3)) as usize {
             self.generated.retain(|k, _| near(k));
         }
+    }
+
+    /// Starts a frame: checks the buffer sizes, resizes the scratch buffers to the camera,
+    /// sets up the per-pixel rays for `view`, clears the z-buffer to [`Renderer::far`] and the
+    /// face list. Returns the view basis (rows right, up, forward) and `tan` of the half
+    /// fields of view, as the face drawing takes them.
+    pub(crate) fn begin_frame(
+        &mut self,
+        view: &View,
+        rgb: &[u8],
+        ids: &[u32],
+    ) -> ([[f32; 3]; 3], f32, f32) {
+        let (w, h) = (self.camera.width, self.camera.height);
+        let n = w * h;
+        assert_eq!(rgb.len(), 3 * n, "rgb buffer is W·H·3");
+        assert_eq!(ids.len(), n, "id buffer is W·H");
+        if self.depth.len() != n {
+            *self = Renderer {
+                render_distance: self.render_distance,
+                ..Renderer::new(self.camera)
+            };
+        }
+        self.setup_rays(view);
+        // The far limit is a sphere of `far()` blocks: in ray-parameter units far / |d|.
+        let far = self.far();
+        for (d, &il) in self.depth.iter_mut().zip(&self.inv_len) {
+            *d = far * il;
+        }
+        self.face_of.fill(NO_FACE);
+        self.faces.clear();
+        let (r, u, f) = view.basis();
+        let basis = [
+            r.map(|x| x as f32),
+            u.map(|x| x as f32),
+            f.map(|x| x as f32),
+        ];
+        let (th, tv) = self.camera.tan_half();
+        (basis, th as f32, tv as f32)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -633,7 +654,7 @@ impl Renderer {
     /// face number `self.faces.len()`. Returns its texel origin if it won any pixel; the
     /// caller then pushes its [`DrawFace`].
     #[allow(clippy::too_many_arguments)]
-    fn draw_face(
+    pub(crate) fn draw_face(
         &mut self,
         eye: [f64; 3],
         bmin: [f64; 3],
@@ -745,7 +766,7 @@ impl Renderer {
     }
 
     /// Colours every pixel once from the face that won its depth test, or the sky.
-    fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
+    pub(crate) fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
         const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
         const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];

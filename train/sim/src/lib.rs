@@ -19,6 +19,7 @@ pub mod physics;
 pub mod player;
 pub mod render;
 pub mod rng;
+pub mod room;
 pub mod world;
 pub mod worldgen;
 

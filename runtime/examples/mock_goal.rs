@@ -1,47 +1,51 @@
-//! Writes the demo goal: the mock room seen from a goal viewpoint (as if the car were held up
-//! across the room, like the paper's top-down goal photos), and the ball's exact mask, from the
-//! same renderer the `mock` camera uses. Output: `configs/demo/goal.png`, `goal_mask.png`.
+//! Writes the demo goal: the mock camera's room (the simulator's car room) seen as the paper's
+//! goal photos are taken, the car held up in the air looking down at the ball, and the ball's
+//! exact mask from the renderer's instance ids. Output: `OUT_DIR/goal.png`, `goal_mask.png`.
 //!
-//! `cargo run -p runtime --example mock_goal [-- OUT_DIR]`
+//! `cargo run -p runtime --example mock_goal [-- OUT_DIR [easy|hard|open]]`
+//! (defaults: `configs/demo`, `easy`, the layout `--camera mock` shows).
 
 use runtime::camera::MockCamera;
 use std::path::PathBuf;
+use voxel_sim::room::Layout;
 
-fn main() {
-    let out = std::env::args()
-        .nth(1)
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let out = args
+        .next()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("configs/demo"));
-    std::fs::create_dir_all(&out).unwrap();
-    let mut cam = MockCamera::new(640, 360);
-    // From the far corner, looking back at the ball, camera tilted down.
-    let [bx, by, _] = cam.scene.ball;
-    let (gx, gy) = (bx + 1.2, by - 0.8);
-    let yaw = (by - gy).atan2(bx - gx);
-    cam.set_pose(gx, gy, yaw, (-10f32).to_radians());
-    let mut with_ball = Vec::new();
-    cam.render_into(&mut with_ball);
-    // The mask: the pixels that change when the ball is taken away.
-    cam.scene.ball = [100.0, 100.0, -100.0];
-    let mut without = Vec::new();
-    cam.render_into(&mut without);
-    let mask: Vec<u8> = with_ball
-        .chunks_exact(3)
-        .zip(without.chunks_exact(3))
-        .map(|(a, b)| if a != b { 255 } else { 0 })
+    let layout: Layout = args.next().as_deref().unwrap_or("easy").parse()?;
+    std::fs::create_dir_all(&out)?;
+    let (w, h) = (640, 360);
+    let mut cam = MockCamera::with_layout(w, h, layout);
+    // Held 1.2 m up, 0.6 m behind and 0.2 m left of the ball, looking down 55° at it.
+    cam.room_mut().camera_height = 1.2;
+    let b = cam.room().ball();
+    let (gx, gy) = (b[0] - 0.6, b[1] + 0.2);
+    let yaw = (b[1] - gy).atan2(b[0] - gx);
+    cam.set_pose(gx as f32, gy as f32, yaw as f32, (-55f32).to_radians());
+    let mut rgb = Vec::new();
+    cam.render_into(&mut rgb);
+    let ball = voxel_sim::render::entity_id(cam.room().ball_index());
+    let mask: Vec<u8> = cam
+        .ids()
+        .iter()
+        .map(|&id| if id == ball { 255 } else { 0 })
         .collect();
-    let on = mask.iter().filter(|&&m| m != 0).count();
-    assert!(on > 50, "the ball must be in the goal view ({on} pixels)");
-    image::RgbImage::from_raw(640, 360, with_ball)
-        .unwrap()
-        .save(out.join("goal.png"))
-        .unwrap();
-    image::GrayImage::from_raw(640, 360, mask)
-        .unwrap()
-        .save(out.join("goal_mask.png"))
-        .unwrap();
+    let on = cam.ball_pixels();
+    if on < 50 {
+        return Err(format!("the ball must be in the goal view ({on} pixels)").into());
+    }
+    image::RgbImage::from_raw(w, h, rgb)
+        .ok_or("rgb buffer size")?
+        .save(out.join("goal.png"))?;
+    image::GrayImage::from_raw(w, h, mask)
+        .ok_or("mask buffer size")?
+        .save(out.join("goal_mask.png"))?;
     println!(
-        "wrote {} and goal_mask.png ({on} target pixels)",
+        "wrote {} and goal_mask.png ({layout} layout, {on} target pixels)",
         out.join("goal.png").display()
     );
+    Ok(())
 }

@@ -5,7 +5,7 @@
 //! |-------------------|-----------------|---------------------------------------------------|
 //! | `dir:PATH`        | [`DirSource`]   | the `.png`/`.jpg`/`.jpeg` files of PATH, by name  |
 //! | `mcap:FILE`       | [`McapSource`]  | the `/camera` frames of a recording, in order     |
-//! | `mock`, `mock:N`  | [`MockCamera`]  | a synthetic room with a yellow ball (N frames)    |
+//! | `mock[:LAYOUT][:N]`| [`MockCamera`] | the simulator's car room (easy, hard, open), N frames |
 //! | `v4l2:/dev/videoN`| [`V4l2Camera`]  | a Linux V4L2 camera, MMAP streaming, YUYV/MJPEG   |
 //!
 //! A [`Frame`] is packed RGB u8 (HWC) and carries its capture time, so the loop can reject a
@@ -22,6 +22,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use image::{ColorType, DynamicImage, ImageDecoder, ImageReader};
 
 use crate::record::{Replay, ReplayError};
+use voxel_sim::render::Renderer;
+use voxel_sim::room::{car_camera, CarPose, Layout, Room};
 
 /// One camera image.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -170,8 +172,9 @@ pub fn decode_rgb_into<R: BufRead + Seek>(
 pub enum SourceSpec {
     Dir(PathBuf),
     Mcap(PathBuf),
-    /// `mock` (endless) or `mock:N` (N frames).
+    /// `mock` (endless, easy layout), `mock:N` (N frames), `mock:hard`, `mock:hard:N`…
     Mock {
+        layout: Layout,
         frames: Option<u64>,
     },
     V4l2(PathBuf),
@@ -186,7 +189,10 @@ impl FromStr for SourceSpec {
             reason: reason.into(),
         };
         if spec == "mock" {
-            return Ok(Self::Mock { frames: None });
+            return Ok(Self::Mock {
+                layout: Layout::Easy,
+                frames: None,
+            });
         }
         let Some((kind, rest)) = spec.split_once(':') else {
             return Err(bad(
@@ -204,10 +210,29 @@ impl FromStr for SourceSpec {
             "dir" => Ok(Self::Dir(path()?)),
             "mcap" => Ok(Self::Mcap(path()?)),
             "v4l2" => Ok(Self::V4l2(path()?)),
-            "mock" => rest
-                .parse()
-                .map(|n| Self::Mock { frames: Some(n) })
-                .map_err(|_| bad("mock:N needs a frame count N")),
+            "mock" => {
+                let (mut layout, mut frames) = (None, None);
+                for part in rest.split(':') {
+                    if let Ok(n) = part.parse::<u64>() {
+                        if frames.replace(n).is_some() {
+                            return Err(bad("mock takes one frame count"));
+                        }
+                    } else if let Ok(l) = part.parse::<Layout>() {
+                        if layout.replace(l).is_some() {
+                            return Err(bad("mock takes one layout"));
+                        }
+                    } else {
+                        return Err(bad(&format!(
+                            "mock:{rest}: {part:?} is neither a frame count nor a layout \
+                             (easy, hard, open); expected mock[:LAYOUT][:N]"
+                        )));
+                    }
+                }
+                Ok(Self::Mock {
+                    layout: layout.unwrap_or(Layout::Easy),
+                    frames,
+                })
+            }
             _ => Err(bad("unknown kind; expected dir, mcap, mock or v4l2")),
         }
     }
@@ -256,7 +281,8 @@ pub enum AnySource {
     Dir(DirSource),
     /// Boxed: the MCAP reader's state is large.
     Mcap(Box<McapSource>),
-    Mock(MockCamera),
+    /// Boxed: the renderer's scratch buffers are inline.
+    Mock(Box<MockCamera>),
     V4l2(V4l2Camera),
 }
 
@@ -264,7 +290,7 @@ impl AnySource {
     /// The mock camera, to move it with the simulated car.
     pub fn as_mock_mut(&mut self) -> Option<&mut MockCamera> {
         match self {
-            AnySource::Mock(m) => Some(m),
+            AnySource::Mock(m) => Some(&mut **m),
             _ => None,
         }
     }
@@ -288,10 +314,10 @@ pub fn open_source(spec: &str, opts: &SourceOptions) -> Result<AnySource, Camera
         SourceSpec::Mcap(file) => {
             AnySource::Mcap(Box::new(McapSource::open(&file, opts.replay_realtime)?))
         }
-        SourceSpec::Mock { frames } => {
-            let mut m = MockCamera::new(opts.width, opts.height);
+        SourceSpec::Mock { layout, frames } => {
+            let mut m = MockCamera::with_layout(opts.width, opts.height, layout);
             m.frame_limit = frames;
-            AnySource::Mock(m)
+            AnySource::Mock(Box::new(m))
         }
         SourceSpec::V4l2(device) => AnySource::V4l2(V4l2Camera::open(&device, opts)?),
     })
@@ -436,53 +462,30 @@ pub struct Pose {
     pub pitch: f32,
 }
 
-/// The mock world, in metres: x forward, y left, z up (the car's odometry frame).
-///
-/// ```text
-///            +x wall (blue)
-///     +-----------------------+
-///     |          (o) ball     |   floor: grey checkerboard, 0.5 m tiles
-///  +y |                       |   walls: one colour each, a dark band at 0.3 m
-/// wall|           ^ car       |   above the walls: pale sky
-///     +-----------------------+
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MockScene {
-    /// Ball centre.
-    pub ball: [f32; 3],
-    pub ball_radius: f32,
-    /// The walls stand at x = ±room_half and y = ±room_half.
-    pub room_half: f32,
-    pub wall_height: f32,
-    /// Camera height above the floor.
-    pub camera_height: f32,
-    /// Horizontal field of view, degrees.
-    pub hfov_deg: f32,
-}
-
-impl Default for MockScene {
-    fn default() -> Self {
-        Self {
-            ball: [2.0, 0.0, 0.12],
-            ball_radius: 0.12,
-            room_half: 4.0,
-            wall_height: 1.2,
-            camera_height: 0.15,
-            hfov_deg: 90.0,
+impl Pose {
+    fn car(&self) -> CarPose {
+        CarPose {
+            x: f64::from(self.x),
+            y: f64::from(self.y),
+            yaw: f64::from(self.yaw),
+            pitch: f64::from(self.pitch),
         }
     }
 }
 
-const YELLOW: [f32; 3] = [235.0, 200.0, 40.0];
-
-/// A deterministic synthetic camera: the image is a pure function of size, scene and pose,
-/// ray-cast per pixel (pinhole, square pixels, principal point at the centre). Stamps use the
-/// wall clock; everything else is reproducible.
-#[derive(Clone, Debug)]
+/// The mock camera: the simulator's car room ([`voxel_sim::room`]: floor, walls, furniture, a
+/// cardboard box and a yellow ball, in the car's odometry frame, metres) rendered by the
+/// simulator's rasterizer from the car's pose, with its 110° horizontal field of view and
+/// square pixels. The image is a pure function of size, layout, camera height and pose;
+/// stamps use the wall clock. Each frame also leaves its exact instance-id buffer in
+/// [`MockCamera::ids`], so tests know which pixels show the ball.
+#[derive(Debug)]
 pub struct MockCamera {
     width: u32,
     height: u32,
-    pub scene: MockScene,
+    room: Room,
+    renderer: Renderer,
+    ids: Vec<u32>,
     pose: Pose,
     seq: u64,
     /// End the stream after this many frames (`mock:N`).
@@ -490,11 +493,18 @@ pub struct MockCamera {
 }
 
 impl MockCamera {
+    /// The [`Layout::Easy`] room (the paper's first task) at `width × height`.
     pub fn new(width: u32, height: u32) -> Self {
+        Self::with_layout(width, height, Layout::Easy)
+    }
+
+    pub fn with_layout(width: u32, height: u32, layout: Layout) -> Self {
         Self {
             width,
             height,
-            scene: MockScene::default(),
+            room: Room::new(layout),
+            renderer: Renderer::new(car_camera(width as usize, height as usize)),
+            ids: vec![0; width as usize * height as usize],
             pose: Pose::default(),
             seq: 0,
             frame_limit: None,
@@ -514,131 +524,58 @@ impl MockCamera {
         self.pose
     }
 
+    pub fn room(&self) -> &Room {
+        &self.room
+    }
+
+    /// The scene, to move the ball or set the camera height.
+    pub fn room_mut(&mut self) -> &mut Room {
+        &mut self.room
+    }
+
     /// Put the ball on the floor at `(x, y)`.
     pub fn set_ball(&mut self, x: f32, y: f32) {
-        self.scene.ball = [x, y, self.scene.ball_radius];
+        self.room.set_ball(f64::from(x), f64::from(y));
     }
 
-    fn focal(&self) -> f32 {
-        (self.width as f32 / 2.0) / (self.scene.hfov_deg.to_radians() / 2.0).tan()
-    }
-
-    fn origin(&self) -> [f32; 3] {
-        [self.pose.x, self.pose.y, self.scene.camera_height]
-    }
-
-    /// Camera (forward, left, up) → world, by pitch then yaw.
-    fn to_world(&self, [f, l, u]: [f32; 3]) -> [f32; 3] {
-        let (sp, cp) = self.pose.pitch.sin_cos();
-        let (sy, cy) = self.pose.yaw.sin_cos();
-        let (f, u) = (f * cp - u * sp, f * sp + u * cp);
-        [f * cy - l * sy, f * sy + l * cy, u]
-    }
-
-    /// Where a world point appears, `(column, row)` in pixels (pixel centres at `i + 0.5`),
-    /// or `None` behind the camera.
+    /// Where a room point appears, `(column, row)` in pixels (pixel centres at `i + 0.5`), or
+    /// `None` behind the camera.
     pub fn project(&self, p: [f32; 3]) -> Option<(f32, f32)> {
-        let o = self.origin();
-        let r = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
-        let (sy, cy) = self.pose.yaw.sin_cos();
-        let (f, l) = (r[0] * cy + r[1] * sy, -r[0] * sy + r[1] * cy);
-        let (sp, cp) = self.pose.pitch.sin_cos();
-        let (f, u) = (f * cp + r[2] * sp, -f * sp + r[2] * cp);
-        if f <= 1e-6 {
-            return None;
-        }
-        let k = self.focal() / f;
-        Some((
-            self.width as f32 / 2.0 - k * l,
-            self.height as f32 / 2.0 - k * u,
-        ))
+        self.room
+            .project(&self.renderer.camera, &self.pose.car(), p.map(f64::from))
+            .map(|[x, y]| (x as f32, y as f32))
     }
 
     /// Where the ball centre appears (see [`Self::project`]).
     pub fn ball_pixel(&self) -> Option<(f32, f32)> {
-        self.project(self.scene.ball)
+        self.project(self.room.ball().map(|c| c as f32))
+    }
+
+    /// The instance ids of the last rendered frame (`height × width`; see
+    /// [`voxel_sim::room`]).
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// How many pixels of the last rendered frame show the ball.
+    pub fn ball_pixels(&self) -> usize {
+        self.room.ball_pixels(&self.ids)
+    }
+
+    /// The room's success rule at the current pose: within 0.5 m of the ball, ball in view.
+    pub fn success(&self) -> bool {
+        self.room.success(&self.renderer.camera, &self.pose.car())
     }
 
     /// Render the current pose into `rgb` (`height × width × 3`, resized as needed).
-    pub fn render_into(&self, rgb: &mut Vec<u8>) {
+    pub fn render_into(&mut self, rgb: &mut Vec<u8>) {
         let (w, h) = (self.width as usize, self.height as usize);
         rgb.resize(w * h * 3, 0);
-        let focal = self.focal();
-        let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
-        for (v, row) in rgb.chunks_exact_mut(w * 3).enumerate() {
-            let up = cy - (v as f32 + 0.5);
-            for (u, px) in row.chunks_exact_mut(3).enumerate() {
-                let left = cx - (u as f32 + 0.5);
-                let d = self.to_world([focal, left, up]);
-                let c = self.shade(d);
-                px.copy_from_slice(&[c[0] as u8, c[1] as u8, c[2] as u8]);
-            }
-        }
+        self.ids.resize(w * h, 0);
+        let pose = self.pose.car();
+        self.renderer
+            .render_room(&self.room, &pose, rgb, &mut self.ids);
     }
-
-    /// Colour seen along direction `d` (not normalised) from the camera.
-    fn shade(&self, d: [f32; 3]) -> [f32; 3] {
-        let s = &self.scene;
-        let o = self.origin();
-        // Room: nearest of the floor and the walls; beyond the wall top, sky.
-        let exit = |oi: f32, di: f32| {
-            if di.abs() < 1e-9 {
-                f32::INFINITY
-            } else {
-                (s.room_half.copysign(di) - oi) / di
-            }
-        };
-        let (tx, ty) = (exit(o[0], d[0]), exit(o[1], d[1]));
-        let t_wall = tx.min(ty);
-        let t_floor = if d[2] < 0.0 {
-            -o[2] / d[2]
-        } else {
-            f32::INFINITY
-        };
-        let (t_room, room) = if t_floor < t_wall {
-            let (x, y) = (o[0] + t_floor * d[0], o[1] + t_floor * d[1]);
-            let tile = ((x / 0.5).floor() + (y / 0.5).floor()) as i64 & 1;
-            (t_floor, if tile == 0 { [110.0; 3] } else { [150.0; 3] })
-        } else {
-            let z = o[2] + t_wall * d[2];
-            let colour = if z > s.wall_height {
-                [225.0, 235.0, 245.0]
-            } else {
-                let base = match (tx < ty, if tx < ty { d[0] } else { d[1] } > 0.0) {
-                    (true, true) => [120.0, 160.0, 220.0],   // +x: blue
-                    (true, false) => [200.0, 180.0, 150.0],  // -x: beige
-                    (false, true) => [140.0, 190.0, 140.0],  // +y: green
-                    (false, false) => [210.0, 160.0, 175.0], // -y: pink
-                };
-                let band = if (0.3..0.35).contains(&z) { 0.5 } else { 1.0 };
-                base.map(|c| c * band)
-            };
-            (t_wall, colour)
-        };
-        // Ball: nearest root of |o + t d - c|^2 = r^2.
-        let oc = [o[0] - s.ball[0], o[1] - s.ball[1], o[2] - s.ball[2]];
-        let a = dot(d, d);
-        let b = dot(oc, d);
-        let disc = b * b - a * (dot(oc, oc) - s.ball_radius * s.ball_radius);
-        if disc >= 0.0 {
-            let t = (-b - disc.sqrt()) / a;
-            if t > 0.0 && t < t_room {
-                let n = [
-                    (oc[0] + t * d[0]) / s.ball_radius,
-                    (oc[1] + t * d[1]) / s.ball_radius,
-                    (oc[2] + t * d[2]) / s.ball_radius,
-                ];
-                // Light from above and behind the camera: still clearly yellow when dark.
-                let light = (0.6 * n[2] - 0.8 * dot(n, d) / a.sqrt()).max(0.0);
-                return YELLOW.map(|c| c * (0.6 + 0.4 * light.min(1.0)));
-            }
-        }
-        room
-    }
-}
-
-fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 impl FrameSource for MockCamera {
@@ -1403,19 +1340,30 @@ mod tests {
             "mcap:run.mcap".parse::<SourceSpec>().unwrap(),
             SourceSpec::Mcap("run.mcap".into())
         );
-        assert_eq!(
-            "mock".parse::<SourceSpec>().unwrap(),
-            SourceSpec::Mock { frames: None }
-        );
-        assert_eq!(
-            "mock:5".parse::<SourceSpec>().unwrap(),
-            SourceSpec::Mock { frames: Some(5) }
-        );
+        let mock = |layout, frames| SourceSpec::Mock { layout, frames };
+        for (spec, want) in [
+            ("mock", mock(Layout::Easy, None)),
+            ("mock:5", mock(Layout::Easy, Some(5))),
+            ("mock:hard", mock(Layout::Hard, None)),
+            ("mock:open:7", mock(Layout::Open, Some(7))),
+            ("mock:7:hard", mock(Layout::Hard, Some(7))),
+        ] {
+            assert_eq!(spec.parse::<SourceSpec>().unwrap(), want, "{spec}");
+        }
         assert_eq!(
             "v4l2:/dev/video0".parse::<SourceSpec>().unwrap(),
             SourceSpec::V4l2("/dev/video0".into())
         );
-        for bad in ["", "webcam", "dir:", "usb:/dev/video0", "mock:many"] {
+        for bad in [
+            "",
+            "webcam",
+            "dir:",
+            "usb:/dev/video0",
+            "mock:many",
+            "mock:hard:easy",
+            "mock:3:4",
+            "mock:",
+        ] {
             assert!(
                 matches!(bad.parse::<SourceSpec>(), Err(CameraError::BadSpec { .. })),
                 "{bad}"

@@ -85,6 +85,23 @@ pub struct RunSummary {
     pub end: EndReason,
     pub record: Option<PathBuf>,
     pub mean_tick_ms: f64,
+    /// With `--camera mock` and `--bridge mock`: the room's success rule (within 0.5 m of the
+    /// ball, ball in view) at the car's final pose.
+    pub room_success: Option<bool>,
+}
+
+/// Points the mock camera where the mock car is: its odometry pose and camera pitch. Called
+/// before every capture, this closes the loop: what the policy commands moves the car, which
+/// moves the view.
+pub fn follow_mock_car(cam: &mut camera::MockCamera, mock: &MockCarServer) {
+    let car = mock.car();
+    let p = car.pose();
+    cam.set_pose(
+        p.x as f32,
+        p.y as f32,
+        p.yaw as f32,
+        (car.camera_pitch_deg() as f32).to_radians(),
+    );
 }
 
 /// A running edge loop.
@@ -144,8 +161,12 @@ impl EdgeRun {
             Some(p) => CarConfig::from_file(p)?,
             None => CarConfig::embedded_default(),
         };
-        let source = camera::open_source(&opts.camera, &SourceOptions::default())
+        let mut source = camera::open_source(&opts.camera, &SourceOptions::default())
             .with_context(|| format!("opening --camera {}", opts.camera))?;
+        if let Some(cam) = source.as_mock_mut() {
+            // The simulated camera sits where the car config says the real one does.
+            cam.room_mut().camera_height = car_cfg.geometry.camera_height_m;
+        }
         let (transport, mock) = open_endpoint(&opts.bridge, &car_cfg)
             .with_context(|| format!("opening --bridge {:?}", opts.bridge))?;
         let link = CarLink::connect_with_cancel(transport, car_cfg, shutdown.clone())
@@ -238,14 +259,7 @@ impl EdgeRun {
 
         // Capture. The mock camera sees the mock car's pose (closed loop).
         if let (Some(mock), Some(cam)) = (&self.mock, self.source.as_mock_mut()) {
-            let car = mock.car();
-            let p = car.pose();
-            cam.set_pose(
-                p.x as f32,
-                p.y as f32,
-                p.yaw as f32,
-                (car.camera_pitch_deg() as f32).to_radians(),
-            );
+            follow_mock_car(cam, mock);
         }
         let got = match self.source.next_frame_into(&mut self.frame) {
             Ok(got) => got,
@@ -377,7 +391,14 @@ impl EdgeRun {
     }
 
     /// Stop the car, close the recording.
-    pub fn finish(self, end: EndReason) -> Result<RunSummary> {
+    pub fn finish(mut self, end: EndReason) -> Result<RunSummary> {
+        let room_success = match (&self.mock, self.source.as_mock_mut()) {
+            (Some(mock), Some(cam)) => {
+                follow_mock_car(cam, mock);
+                Some(cam.success())
+            }
+            _ => None,
+        };
         let EdgeRun {
             link,
             recorder,
@@ -403,6 +424,7 @@ impl EdgeRun {
             actions,
             end,
             record,
+            room_success,
             mean_tick_ms: if steps > 0 {
                 tick_ms_sum / steps as f64
             } else {

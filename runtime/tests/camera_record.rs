@@ -16,6 +16,7 @@ use runtime::record::{
     EnvActionRecord, PolicyStep, RecordError, Recorder, RecorderOptions, Replay, ReplayEvent,
     RunMeta, StageTimings, TelemetryRecord, Visibility,
 };
+use voxel_sim::room::Layout as RoomLayout;
 
 // ---------------------------------------------------------------------------------------------
 // Allocation counting, per thread, so parallel tests do not disturb each other.
@@ -118,13 +119,16 @@ fn dir_source_errors_name_the_directory_or_file() {
 // ---------------------------------------------------------------------------------------------
 // mock
 
-/// Centroid `(column, row)` of the clearly yellow pixels, and how many there are.
-fn yellow_centroid(f: &Frame) -> Option<(f32, f32, usize)> {
+/// Centroid `(column, row)` of the ball's pixels in the last frame (from the exact id
+/// buffer), and how many there are.
+fn ball_centroid(cam: &MockCamera) -> Option<(f32, f32, usize)> {
+    let ball = voxel_sim::render::entity_id(cam.room().ball_index());
+    let w = cam.size().0 as usize;
     let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
-    for (i, p) in f.rgb.chunks_exact(3).enumerate() {
-        if p[0] > 100 && p[1] > 80 && p[2] < 70 {
-            sx += (i % f.width as usize) as f32 + 0.5;
-            sy += (i / f.width as usize) as f32 + 0.5;
+    for (i, &id) in cam.ids().iter().enumerate() {
+        if id == ball {
+            sx += (i % w) as f32 + 0.5;
+            sy += (i / w) as f32 + 0.5;
             n += 1;
         }
     }
@@ -135,10 +139,14 @@ fn mock_frame(cam: &mut MockCamera) -> Frame {
     cam.next_frame().unwrap().unwrap()
 }
 
+fn open_room(w: u32, h: u32) -> MockCamera {
+    MockCamera::with_layout(w, h, RoomLayout::Open)
+}
+
 #[test]
 fn mock_camera_is_deterministic_and_has_structure() {
-    let mut a = MockCamera::new(160, 90);
-    let mut b = MockCamera::new(160, 90);
+    let mut a = open_room(160, 90);
+    let mut b = open_room(160, 90);
     a.set_pose(0.3, -0.2, 0.1, 0.05);
     b.set_pose(0.3, -0.2, 0.1, 0.05);
     let (fa, fb) = (mock_frame(&mut a), mock_frame(&mut b));
@@ -146,26 +154,33 @@ fn mock_camera_is_deterministic_and_has_structure() {
     assert_eq!(mock_frame(&mut a).rgb, fa.rgb, "same pose, same image");
     assert_eq!((fa.width, fa.height, fa.seq), (160, 90, 0));
 
-    // Floor tiles, walls, the band, sky and the ball: many distinct colours.
+    // Floor planks, walls, furniture and the ball, textured: many distinct colours.
     let mut colours: Vec<[u8; 3]> = fa.rgb.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
     colours.sort();
     colours.dedup();
-    assert!(colours.len() > 8, "{} colours", colours.len());
-    let (cx, cy, n) = yellow_centroid(&fa).expect("the ball is in view");
-    assert!(n > 20);
+    assert!(colours.len() > 100, "{} colours", colours.len());
+    let (cx, cy, n) = ball_centroid(&a).expect("the ball is in view");
+    assert!(n > 5, "{n} ball pixels");
     let (px, py) = a.ball_pixel().unwrap();
     assert!(
-        (cx - px).abs() < 1.5 && (cy - py).abs() < 1.5,
+        (cx - px).abs() < 1.0 && (cy - py).abs() < 1.0,
         "{cx},{cy} vs {px},{py}"
     );
+    // The ball's pixels are yellow.
+    let k = 3 * (py as usize * 160 + px as usize);
+    let p = &fa.rgb[k..k + 3];
+    assert!(p[0] > 150 && p[1] > 120 && p[2] < 60, "{p:?}");
 }
 
 /// Turning the camera left (counter-clockwise, +yaw) swings the world, and the ball, to the
 /// right of the image; turning right swings it left. Pitching up moves it down.
 #[test]
 fn mock_ball_moves_opposite_to_the_camera_turn() {
-    let mut cam = MockCamera::new(160, 90);
-    let centre = |cam: &mut MockCamera| yellow_centroid(&mock_frame(cam)).unwrap();
+    let mut cam = open_room(160, 90);
+    let centre = |cam: &mut MockCamera| {
+        mock_frame(cam);
+        ball_centroid(cam).unwrap()
+    };
     cam.set_pose(0.0, 0.0, 0.0, 0.0);
     let (x0, y0, _) = centre(&mut cam);
     assert!(
@@ -189,6 +204,22 @@ fn mock_ball_moves_opposite_to_the_camera_turn() {
     cam.set_ball(2.0, 0.8);
     let (x_ball_left, _, _) = centre(&mut cam);
     assert!(x_ball_left < x0 - 10.0);
+}
+
+/// The default `mock` room is the paper's easy layout: the ball starts out of view.
+#[test]
+fn default_mock_is_the_easy_room_with_the_ball_out_of_view() {
+    let mut src = open_source("mock", &SourceOptions::default()).unwrap();
+    let cam = src.as_mock_mut().unwrap();
+    assert_eq!(cam.room().layout, RoomLayout::Easy);
+    mock_frame(cam);
+    assert_eq!(cam.ball_pixels(), 0);
+    assert!(!cam.success());
+    cam.set_pose(0.0, 0.0, (-40f32).to_radians(), 0.0);
+    mock_frame(cam);
+    assert!(cam.ball_pixels() > 20, "{}", cam.ball_pixels());
+    let mut hard = open_source("mock:hard", &SourceOptions::default()).unwrap();
+    assert_eq!(hard.as_mock_mut().unwrap().room().layout, RoomLayout::Hard);
 }
 
 #[test]
@@ -509,7 +540,8 @@ fn jpeg_recording_replays_close_to_the_original() {
             .map(|(&a, &b)| f64::from(a.abs_diff(b)))
             .sum::<f64>()
             / got.rgb.len() as f64;
-        assert!(mad < 4.0, "mean abs difference {mad}");
+        // The room's texel noise (±10 % per 6 cm texel) is what JPEG loses most of.
+        assert!(mad < 6.0, "mean abs difference {mad}");
     }
 }
 

@@ -356,3 +356,56 @@ fn ctrl_c_stops_the_car_and_closes_the_recording() {
     let recording = read_recording(&rec).expect("the recording was finished, not left as .tmp");
     assert!(!recording.steps.is_empty());
 }
+
+/// `--camera mock --bridge mock`: the simulator's room seen from the mock car. The first
+/// frame is the room from the start pose at the car config's camera height; whenever the car
+/// moved between two ticks the view changed; the run reports the room's success rule.
+#[test]
+fn edge_run_closes_the_loop_with_the_mock_room_and_the_mock_car() {
+    let tmp = exported_small_model();
+    let dir = tmp.path();
+    write_inputs(dir, 0);
+    let rec = dir.join("loop.mcap");
+    let out = edge_run(dir, "mock:open", "mock", &rec, &["--max-steps", "5"]);
+    assert!(
+        out.status.success(),
+        "edge-run failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("room: not at the ball"), "{stdout}");
+
+    let recording = read_recording(&rec).unwrap();
+    assert_eq!(recording.frames.len(), 5);
+    let mut cam = runtime::camera::MockCamera::with_layout(640, 360, voxel_sim::room::Layout::Open);
+    cam.room_mut().camera_height = CarConfig::embedded_default().geometry.camera_height_m;
+    let mut first = Vec::new();
+    cam.render_into(&mut first);
+    assert_eq!(
+        recording.frames[0].rgb, first,
+        "frame 0: the room from the start pose"
+    );
+    let moved = |s: &runtime::record::PolicyStep| {
+        s.car_plan
+            .iter()
+            .any(|c| c.starts_with("Translate") || c.starts_with("Rotate"))
+    };
+    assert!(
+        recording.steps.iter().take(4).any(moved),
+        "the policy moved the car at least once: {:?}",
+        recording
+            .steps
+            .iter()
+            .map(|s| &s.car_plan)
+            .collect::<Vec<_>>()
+    );
+    for (k, s) in recording.steps.iter().enumerate().take(4) {
+        let moved = moved(s);
+        let changed = recording.frames[k].rgb != recording.frames[k + 1].rgb;
+        assert_eq!(
+            moved, changed,
+            "step {k} plan {:?}: the view changes exactly when the car moves",
+            s.car_plan
+        );
+    }
+}

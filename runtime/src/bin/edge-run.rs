@@ -12,7 +12,9 @@ use std::time::Duration;
 #[derive(Parser)]
 #[command(about = "Run the exported ROCKET policy on the car: camera → policy → action map → car")]
 struct Cli {
-    /// v4l2:/dev/videoN, dir:PATH (image sequence), mcap:FILE (replay) or mock
+    /// v4l2:/dev/videoN, dir:PATH (image sequence), mcap:FILE (replay), or mock[:LAYOUT][:N]
+    /// (the simulator's car room, LAYOUT easy, hard or open; with --bridge mock it follows the
+    /// mock car)
     #[arg(long)]
     camera: String,
     /// Goal view image (PNG/JPEG)
@@ -102,6 +104,16 @@ fn run() -> Result<()> {
     );
     for (i, a) in summary.actions.iter().enumerate() {
         println!("action {i}: buttons {} camera {}", a.buttons, a.camera);
+    }
+    if let Some(ok) = summary.room_success {
+        println!(
+            "room: {}",
+            if ok {
+                "success (within 0.5 m of the ball, ball in view)"
+            } else {
+                "not at the ball"
+            }
+        );
     }
     if let Some(p) = summary.record {
         println!("recorded {}", p.display());

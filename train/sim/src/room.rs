@@ -605,6 +605,8 @@ impl Renderer {
         let view = room.view(pose);
         let (basis, th, tv) = self.begin_frame(&view, rgb, ids);
         let eye = view.eye;
+        // At most six faces per box: after the first frame the face list never grows.
+        self.faces.reserve(6 * room.objects.len());
         for (i, o) in room.objects.iter().enumerate() {
             let Shape::Box { min, max } = o.shape else {
                 continue;

@@ -1,5 +1,11 @@
 //! Server-style commands: `/teleport`, `/setblock`, `/fill`, `/spreadplayers`, `/give`,
-//! `/clear`, and a box query. World-level ones are on [`World`], player ones on [`Env`].
+//! `/clear`, `/summon`, `/kill`, and box queries for blocks and mobs. World-level ones are on
+//! [`World`], player and mob ones on [`Env`].
+//!
+//! `/summon` puts the mob where asked even inside blocks (as vanilla does) and returns its
+//! uid; `/kill` removes mobs without drops or `KillEntity` (those are for the player's
+//! kills). Mob selection by box follows `@e[x=..,dx=..]`: a mob counts when its box
+//! intersects the query box.
 //!
 //! `spreadplayers` follows the vanilla command's safety rule (Minecraft Wiki
 //! "Commands/spreadplayers"): the spot is the top block of a random column within the square
@@ -9,6 +15,8 @@
 use crate::block::Block;
 use crate::env::Env;
 use crate::item::Item;
+use crate::mob::{Mob, MobKind};
+use crate::physics::Aabb;
 use crate::rng::Rng;
 use crate::world::{World, HEIGHT};
 
@@ -100,6 +108,7 @@ impl Env {
         b.turn(pitch, yaw);
         b.on_ground = false;
         self.player.mining = None;
+        self.player.fall_distance = 0.0;
     }
 
     /// `/setblock`.
@@ -145,4 +154,66 @@ impl Env {
             }
         }
     }
+
+    /// `/summon kind x y z`: adds a mob (no AI memory, full health) and returns its uid.
+    pub fn summon(&mut self, kind: MobKind, pos: [f64; 3]) -> u32 {
+        let uid = self.next_uid;
+        self.next_uid += 1;
+        let mut m = Mob::new(kind, pos);
+        m.uid = uid;
+        self.mobs.push(m);
+        uid
+    }
+
+    /// `/summon` by entity id (`"zombie"` or `"minecraft:zombie"`); `None` for unknown names
+    /// or a non-finite position.
+    pub fn summon_named(&mut self, name: &str, pos: [f64; 3]) -> Option<u32> {
+        let kind = MobKind::from_name(name)?;
+        pos.iter()
+            .all(|v| v.is_finite())
+            .then(|| self.summon(kind, pos))
+    }
+
+    /// `/kill @e[type=kind, box]`: removes the mobs of `kind` (all kinds when `None`) whose
+    /// box intersects the box with corners `area` (anywhere when `None`). Returns how many.
+    pub fn kill(&mut self, kind: Option<MobKind>, area: Option<([f64; 3], [f64; 3])>) -> usize {
+        let before = self.mobs.len();
+        let q = area.map(|(a, b)| query_box(a, b));
+        self.mobs.retain(|m| !selected(m, kind, q.as_ref()));
+        before - self.mobs.len()
+    }
+
+    /// The mobs whose box intersects the box with corners `a`, `b` (any order).
+    pub fn mobs_in_box(&self, a: [f64; 3], b: [f64; 3]) -> impl Iterator<Item = &Mob> + '_ {
+        let q = query_box(a, b);
+        self.mobs
+            .iter()
+            .filter(move |m| selected(m, None, Some(&q)))
+    }
+
+    /// The mob with this uid, if alive.
+    pub fn mob(&self, uid: u32) -> Option<&Mob> {
+        self.mobs.iter().find(|m| m.uid == uid)
+    }
+
+    pub fn mob_mut(&mut self, uid: u32) -> Option<&mut Mob> {
+        self.mobs.iter_mut().find(|m| m.uid == uid)
+    }
+}
+
+fn query_box(a: [f64; 3], b: [f64; 3]) -> Aabb {
+    Aabb {
+        min: [0, 1, 2].map(|i| a[i].min(b[i])),
+        max: [0, 1, 2].map(|i| a[i].max(b[i])),
+    }
+}
+
+/// Inclusive box test (a mob touching the query face counts); NaN corners select nothing.
+fn selected(m: &Mob, kind: Option<MobKind>, q: Option<&Aabb>) -> bool {
+    if kind.is_some_and(|k| k != m.kind) {
+        return false;
+    }
+    let Some(q) = q else { return true };
+    let b = m.body.aabb();
+    (0..3).all(|i| b.max[i] >= q.min[i] && b.min[i] <= q.max[i])
 }

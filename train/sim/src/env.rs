@@ -2,7 +2,14 @@
 //! stepping many envs on scoped threads.
 //!
 //! Tick order follows the Minecraft client: hotbar and screen keys, camera, then attack/use
-//! (targets picked with the pose before moving), then player movement, then mobs.
+//! (targets picked with the pose before moving; releasing a drawn bow fires), then player
+//! movement and fall damage, then mobs (hostile ones attack), then arrows.
+//!
+//! Combat: the player has 20 health (see [`crate::player`]); `terminated` is true once it is
+//! 0, and a dead player's actions are ignored. Mobs killed by the player (melee or the
+//! player's arrows) put their drops ([`MobKind::drops`]) straight into the inventory with
+//! `Pickup` events, as mining drops do, and record `KillEntity`; mobs killed otherwise (a
+//! skeleton's arrow, `kill`) drop nothing.
 //!
 //! Observations: pixels come later. [`Observer`] is the hook: a renderer implements it and is
 //! called through [`Env::observe`] after `reset`/`step` with read access to the world and the
@@ -10,9 +17,10 @@
 
 use crate::block::{Block, ToolKind};
 use crate::item::Item;
-use crate::mob::{Mob, MobKind};
+use crate::mob::{Attack, Mob, MobKind, Target};
 use crate::physics::{self, Aabb};
-use crate::player::Player;
+use crate::player::{tenths, Player};
+use crate::projectile::{ArrowHit, Projectile, Shooter};
 use crate::rng::Rng;
 use crate::world::World;
 use crate::worldgen::{GenKind, WorldGen};
@@ -51,6 +59,31 @@ pub enum Event {
     BreakItem {
         item: Item,
     },
+    /// The player lost health; `amount` in tenths of a point (half-heart).
+    PlayerHurt {
+        source: DamageSource,
+        amount: u32,
+    },
+    /// The player's health reached 0 (the step returns `terminated`).
+    PlayerDeath {
+        source: DamageSource,
+    },
+    /// A mob lost health to the player or an arrow; `amount` in tenths of a point.
+    EntityHurt {
+        mob: MobKind,
+        uid: u32,
+        amount: u32,
+    },
+}
+
+/// What hurt the player.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum DamageSource {
+    /// A melee hit.
+    Mob(MobKind),
+    /// An arrow, with the shooter's kind (`None`: the player's own arrow).
+    Arrow(Option<MobKind>),
+    Fall,
 }
 
 /// Player pose: feet position and view angles in degrees (see [`crate::physics`]).
@@ -71,6 +104,8 @@ pub struct Info {
     /// Total count per item.
     pub inventory: BTreeMap<Item, u32>,
     pub step: u32,
+    /// Player health, 0..=20.
+    pub health: f32,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -95,8 +130,10 @@ pub struct EnvConfig {
     pub max_steps: u32,
     /// `spreadplayers` radius around (0, 0) for the spawn.
     pub spawn_radius: f64,
-    /// Passive mobs spawned around the player at reset.
+    /// Passive mobs spawned around the player at reset (cycling through `MobKind::PASSIVE`).
     pub mobs: usize,
+    /// Hostile mobs spawned around the player at reset (cycling through `MobKind::HOSTILE`).
+    pub hostile_mobs: usize,
     pub reward: RewardFn,
 }
 
@@ -107,6 +144,7 @@ impl Default for EnvConfig {
             max_steps: 36_000,
             spawn_radius: 64.0,
             mobs: 0,
+            hostile_mobs: 0,
             reward: zero_reward,
         }
     }
@@ -136,8 +174,12 @@ pub struct Env {
     pub world: World,
     pub player: Player,
     pub mobs: Vec<Mob>,
+    /// Arrows in flight or stuck; stepped after the player and mobs.
+    pub projectiles: Vec<Projectile>,
     pub rng: Rng,
     pub steps: u32,
+    /// The next [`Mob::uid`] to hand out (uids start at 1).
+    pub next_uid: u32,
     events: Vec<Event>,
 }
 
@@ -153,8 +195,10 @@ impl Env {
             }),
             player: Player::new([0.5, 0.0, 0.5]),
             mobs: Vec::new(),
+            projectiles: Vec::new(),
             rng: Rng::new(seed),
             steps: 0,
+            next_uid: 1,
             events: Vec::new(),
         };
         env.reset();
@@ -171,6 +215,8 @@ impl Env {
         self.steps = 0;
         self.events.clear();
         self.mobs.clear();
+        self.projectiles.clear();
+        self.next_uid = 1;
         self.player = Player::new([0.5, 0.0, 0.5]);
         let r = self.config.spawn_radius;
         let spawn = self
@@ -181,13 +227,15 @@ impl Env {
                 [0.5, y as f64, 0.5]
             });
         self.teleport(spawn[0], spawn[1], spawn[2], 0.0, 0.0);
-        for i in 0..self.config.mobs {
-            let kind = MobKind::PASSIVE[i % MobKind::PASSIVE.len()];
+        let passive = (0..self.config.mobs).map(|i| MobKind::PASSIVE[i % MobKind::PASSIVE.len()]);
+        let hostile =
+            (0..self.config.hostile_mobs).map(|i| MobKind::HOSTILE[i % MobKind::HOSTILE.len()]);
+        for kind in passive.chain(hostile) {
             if let Some(p) = self
                 .world
                 .spreadplayers(spawn[0], spawn[2], 16.0, &mut self.rng)
             {
-                self.mobs.push(Mob::new(kind, p));
+                self.summon(kind, p);
             }
         }
         self.info()
@@ -208,6 +256,22 @@ impl Env {
             events: self.events.clone(),
             inventory: self.player.inventory.summary(),
             step: self.steps,
+            health: self.player.health,
+        }
+    }
+
+    /// Arrows in flight or stuck in blocks.
+    pub fn projectiles(&self) -> &[Projectile] {
+        &self.projectiles
+    }
+
+    /// Hands out uids to mobs that were pushed into `mobs` directly.
+    fn assign_uids(&mut self) {
+        for m in &mut self.mobs {
+            if m.uid == 0 {
+                m.uid = self.next_uid;
+                self.next_uid += 1;
+            }
         }
     }
 
@@ -229,7 +293,10 @@ impl Env {
     /// Advances one tick (50 ms).
     pub fn step(&mut self, a: &Action) -> StepResult {
         self.events.clear();
-        let active = self.player.apply_controls(a);
+        self.assign_uids();
+        self.player.tick_timers();
+        let alive = !self.player.is_dead();
+        let active = alive && self.player.apply_controls(a);
         self.player.attack_cooldown = self.player.attack_cooldown.saturating_sub(1);
         if active {
             let hit = self.player.target(&mut self.world);
@@ -254,30 +321,150 @@ impl Env {
                     .player
                     .mine(&mut self.world, a.attack, hit, &mut self.events),
             }
-            let boxes: Vec<Aabb> = self.mobs.iter().map(|m| m.body.aabb()).collect();
             self.player
-                .use_item(&mut self.world, a.use_, hit, &boxes, &mut self.events);
+                .use_item(&mut self.world, a.use_, hit, &self.mobs, &mut self.events);
+            if let Some(power) = self.player.bow(a.use_) {
+                let arrow = self.player.shoot(power, &mut self.rng, &mut self.events);
+                self.projectiles.push(arrow);
+            }
             self.player.drop_item(a.drop, &mut self.events);
         }
         if !active {
+            self.player.bow_draw = 0;
             self.player
                 .mine(&mut self.world, false, None, &mut self.events);
         }
         let input = if active {
-            Player::move_input(a)
+            self.player.input_for(a)
         } else {
             Default::default()
         };
+        let y0 = self.player.body.pos[1];
         physics::tick(&mut self.world, &mut self.player.body, &input);
-        for m in &mut self.mobs {
-            m.tick(&mut self.world, &mut self.rng);
+        let dy = self.player.body.pos[1] - y0;
+        if let Some(d) = self.player.update_fall(&mut self.world, dy) {
+            self.player
+                .hurt(d, DamageSource::Fall, None, &mut self.events);
         }
+        self.tick_mobs();
+        self.tick_projectiles();
         self.steps += 1;
         StepResult {
             reward: (self.config.reward)(&self.events),
-            terminated: false,
+            terminated: self.player.is_dead(),
             truncated: self.steps >= self.config.max_steps,
             info: self.info(),
+        }
+    }
+
+    fn player_target(&self) -> Option<Target> {
+        let p = &self.player;
+        (!p.is_dead()).then(|| Target {
+            feet: p.body.pos,
+            eye: p.eye(),
+            width: p.body.width,
+            height: p.body.height,
+        })
+    }
+
+    fn tick_mobs(&mut self) {
+        for i in 0..self.mobs.len() {
+            let target = self.player_target();
+            let m = &mut self.mobs[i];
+            match m.tick(&mut self.world, &mut self.rng, target.as_ref()) {
+                Attack::None => {}
+                Attack::Melee(damage) => {
+                    let (kind, from) = (m.kind, m.body.pos);
+                    self.player.hurt(
+                        damage,
+                        DamageSource::Mob(kind),
+                        Some(from),
+                        &mut self.events,
+                    );
+                }
+                Attack::Shoot(p) => self.projectiles.push(p),
+            }
+        }
+    }
+
+    fn tick_projectiles(&mut self) {
+        let mut i = 0;
+        while i < self.projectiles.len() {
+            let player_box = (!self.player.is_dead()).then(|| self.player.body.aabb());
+            let p = &mut self.projectiles[i];
+            let hit = p.tick(&mut self.world, player_box.as_ref(), &self.mobs);
+            let p = *p;
+            let remove = match hit {
+                ArrowHit::None | ArrowHit::Block(_) => {
+                    let picked = p.stuck_in.is_some()
+                        && p.shooter == Shooter::Player
+                        && player_box.is_some_and(|b| p.touches(&b))
+                        && self.player.inventory.add(Item::Arrow, 1) == 1;
+                    if picked {
+                        self.events.push(Event::Pickup {
+                            item: Item::Arrow,
+                            count: 1,
+                        });
+                    }
+                    picked || p.expired()
+                }
+                ArrowHit::Player => {
+                    let damage = p.damage(&mut self.rng);
+                    let kind = match p.shooter {
+                        Shooter::Player => None,
+                        Shooter::Mob { kind, .. } => Some(kind),
+                    };
+                    // Knocked back away from where the arrow came from.
+                    let from = [0, 1, 2].map(|a| self.player.body.pos[a] - p.vel[a]);
+                    self.player.hurt(
+                        damage,
+                        DamageSource::Arrow(kind),
+                        Some(from),
+                        &mut self.events,
+                    );
+                    true
+                }
+                ArrowHit::Mob(j) => {
+                    let damage = p.damage(&mut self.rng);
+                    self.damage_mob(j, damage, p.shooter == Shooter::Player);
+                    true
+                }
+            };
+            if remove {
+                self.projectiles.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    /// Damages `mobs[i]`; on death removes it and, when the player killed it, gives its
+    /// drops and records `KillEntity`.
+    fn damage_mob(&mut self, i: usize, damage: f32, by_player: bool) {
+        let m = &mut self.mobs[i];
+        m.health -= damage;
+        self.events.push(Event::EntityHurt {
+            mob: m.kind,
+            uid: m.uid,
+            amount: tenths(damage),
+        });
+        if !m.is_dead() {
+            return;
+        }
+        let mob = m.kind;
+        self.mobs.remove(i);
+        if !by_player {
+            return;
+        }
+        self.events.push(Event::KillEntity { mob });
+        for (item, n) in mob.drops(&mut self.rng) {
+            if n == 0 {
+                continue;
+            }
+            let got = self.player.inventory.add(item, n);
+            if got > 0 {
+                self.events.push(Event::Pickup { item, count: got });
+            }
         }
     }
 
@@ -297,13 +484,7 @@ impl Env {
         if let Some(item) = self.player.inventory.wear_selected(uses) {
             self.events.push(Event::BreakItem { item });
         }
-        let m = &mut self.mobs[i];
-        m.health -= damage;
-        if m.is_dead() {
-            let mob = m.kind;
-            self.mobs.remove(i);
-            self.events.push(Event::KillEntity { mob });
-        }
+        self.damage_mob(i, damage, true);
     }
 
     /// Renders (or otherwise observes) the current state through `obs`.
@@ -311,7 +492,7 @@ impl Env {
         obs.observe(&self.world, &self.player, &self.mobs)
     }
 
-    /// Hash of the world, pose and inventory: equal states hash equal.
+    /// Hash of the world, pose, inventory, health, mobs and arrows: equal states hash equal.
     pub fn state_hash(&self) -> u64 {
         use std::hash::{Hash, Hasher};
         let mut h = std::collections::hash_map::DefaultHasher::new();
@@ -322,9 +503,22 @@ impl Env {
         self.player.body.yaw.to_bits().hash(&mut h);
         self.player.body.pitch.to_bits().hash(&mut h);
         self.player.inventory.hash(&mut h);
+        let p = &self.player;
+        p.health.to_bits().hash(&mut h);
+        (p.invulnerable, p.last_hurt.to_bits(), p.bow_draw).hash(&mut h);
+        p.fall_distance.to_bits().hash(&mut h);
+        self.next_uid.hash(&mut h);
         for m in &self.mobs {
+            (m.uid, m.kind, m.targeting, m.attack_cooldown).hash(&mut h);
             m.body.pos.map(f64::to_bits).hash(&mut h);
+            m.body.vel.map(f64::to_bits).hash(&mut h);
+            m.body.yaw.to_bits().hash(&mut h);
             m.health.to_bits().hash(&mut h);
+        }
+        for a in &self.projectiles {
+            a.pos.map(f64::to_bits).hash(&mut h);
+            a.vel.map(f64::to_bits).hash(&mut h);
+            (a.shooter, a.stuck_in, a.age, a.crit).hash(&mut h);
         }
         h.finish()
     }

@@ -62,6 +62,23 @@ pub enum Item {
     Coal,
     Diamond,
     Stick,
+    // Mob drops (Minecraft Wiki, each mob's "Drops" section; see `MobKind::drops`).
+    /// White wool: the block is not in [`Block`], so it stays an item here.
+    Wool,
+    /// Raw meats (`minecraft:mutton`, `beef`, `porkchop`, `chicken`, `rabbit`).
+    Mutton,
+    Beef,
+    Porkchop,
+    Chicken,
+    Rabbit,
+    Leather,
+    Feather,
+    RottenFlesh,
+    Bone,
+    String,
+    SpiderEye,
+    RabbitHide,
+    RabbitFoot,
 }
 
 impl Item {

@@ -17,6 +17,7 @@ pub mod item;
 pub mod mob;
 pub mod physics;
 pub mod player;
+pub mod projectile;
 pub mod render;
 pub mod rng;
 pub mod room;
@@ -25,7 +26,7 @@ pub mod worldgen;
 
 pub use action::Action;
 pub use block::{Block, ToolKind};
-pub use env::{Env, EnvConfig, Event, Info, Pose, StepResult, VecEnv};
+pub use env::{DamageSource, Env, EnvConfig, Event, Info, Pose, StepResult, VecEnv};
 pub use item::{Inventory, Item, Tier};
 pub use world::World;
 pub use worldgen::{Biome, GenKind, WorldGen};

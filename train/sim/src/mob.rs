@@ -1,15 +1,48 @@
-//! Mobs: boxes with health that wander with seeded randomness and use the same
-//! physics as the player.
+//! Mobs: boxes with health that use the same physics as the player. Passive mobs wander with
+//! seeded randomness; hostile ones chase and attack the player.
 //!
 //! Values from the Minecraft Wiki (Java Edition): health sheep 8, cow 10, pig 10, chicken 4;
 //! boxes sheep 0.9×1.3, cow 0.9×1.4, pig 0.9×0.9, chicken 0.4×0.7; movement-speed attribute
 //! 0.23 (sheep), 0.2 (cow), 0.25 (pig, chicken). The wander AI is a simplified
 //! `RandomStrollGoal`: with chance 1/120 per tick pick a random heading and walk 20–60 ticks,
-//! jumping when blocked. Not modelled: drops, breeding, panic, fall damage, chicken glide.
+//! jumping when blocked.
+//!
+//! Hostile AI (Java 1.16 goals, normal difficulty; see [`Mob::tick`]):
+//! - Targeting (`NearestAttackableTargetGoal`, must see): a mob without a target checks, with
+//!   chance 1/10 per tick, whether the player is within its follow range (zombie 35, skeleton
+//!   and spider 16 blocks; the `generic.follow_range` attribute) and in line of sight (block
+//!   raycast eye to eye). It keeps the target until the player leaves the follow range.
+//! - Movement: turns toward the player at most 90°/tick (`MoveControl`) and walks at its
+//!   speed attribute (the mob's input is the speed itself, so acceleration is `speed²` as in
+//!   `Mob.setSpeed`), jumping when blocked; no path finding (straight line).
+//! - Zombie, spider (`MeleeAttackGoal`): attack when the feet-to-feet squared distance is at
+//!   most `(2·width)² + target_width` (the spider's `SpiderAttackGoal` uses `4 + target_width`),
+//!   then wait 20 ticks; damage 3 (zombie) and 2 (spider), the `generic.attack_damage`
+//!   attribute, unchanged on normal. Spiders are hostile at any light level here: there is no
+//!   day/night cycle, so their daylight neutrality is not modelled.
+//! - Skeleton (`RangedBowAttackGoal`, radius 15): approaches until within 15 blocks and seen,
+//!   then strafes (forward/back ±0.5, sideways ±0.5, each flipped with chance 0.3 every 20
+//!   ticks; backs off inside 7.5 blocks, closes in beyond 13), and shoots at the player every
+//!   20–40 ticks (seeded; vanilla 1.16 normal is a 20-tick draw plus a 40-tick wait) while
+//!   within 15 blocks and in sight (see [`crate::projectile`]).
+//!
+//! Not modelled: breeding, panic, fall damage of mobs, chicken glide, spider leaping and
+//! climbing, knockback on mobs, invulnerability ticks of mobs, burning in daylight.
 
-use crate::physics::{self, Body, MoveInput};
+use crate::item::Item;
+use crate::physics::{self, Aabb, Body, MoveInput, INPUT_SCALE};
+use crate::projectile::{Projectile, Shooter};
 use crate::rng::Rng;
 use crate::world::World;
+
+/// Mob bodies carry `speed attribute × BODY_SPEED_SCALE` (see [`Mob::new`]).
+pub const BODY_SPEED_SCALE: f64 = 0.4;
+/// Ticks between melee attacks (`MeleeAttackGoal.resetAttackCooldown`).
+pub const MELEE_COOLDOWN: u32 = 20;
+/// Skeleton shooting range (`RangedBowAttackGoal` attack radius).
+pub const SKELETON_RANGE: f64 = 15.0;
+/// Most a mob turns per tick (`MoveControl`, `rotlerp(.., 90)`).
+pub const MAX_TURN: f64 = 90.0;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum MobKind {
@@ -126,6 +159,97 @@ impl MobKind {
             MobKind::Cat | MobKind::Wolf | MobKind::Rabbit | MobKind::Spider => 0.3,
         }
     }
+
+    /// Blocks within which a hostile mob targets the player (`generic.follow_range`).
+    pub fn follow_range(self) -> f64 {
+        match self {
+            MobKind::Zombie => 35.0,
+            _ => 16.0,
+        }
+    }
+
+    /// Melee damage on normal difficulty (`generic.attack_damage`); `None` when it does not
+    /// attack in melee.
+    pub fn melee_damage(self) -> Option<f32> {
+        match self {
+            MobKind::Zombie => Some(3.0),
+            MobKind::Spider => Some(2.0),
+            _ => None,
+        }
+    }
+
+    /// Squared melee reach against a target of width `target_width`.
+    pub fn melee_reach_sqr(self, target_width: f64) -> f64 {
+        match self {
+            // `SpiderAttackGoal.getAttackReachSqr`.
+            MobKind::Spider => 4.0 + target_width,
+            _ => {
+                let w2 = 2.0 * self.size().0;
+                w2 * w2 + target_width
+            }
+        }
+    }
+
+    /// Eye height above the feet (zombie and skeleton 1.74, spider 0.65; others use the
+    /// default 0.85 · height).
+    pub fn eye_height(self) -> f64 {
+        match self {
+            MobKind::Zombie | MobKind::Skeleton => 1.74,
+            MobKind::Spider => 0.65,
+            k => 0.85 * k.size().1,
+        }
+    }
+
+    /// What it drops when the player kills it, without Looting (Minecraft Wiki, "Drops" of
+    /// each mob): sheep 1 wool + 1–2 mutton; cow 0–2 leather + 1–3 beef; pig 1–3 porkchop;
+    /// chicken 0–2 feathers + 1 chicken; llama, horse 0–2 leather; cat 0–2 string; rabbit 0–1
+    /// hide + 0–1 rabbit + rabbit's foot 10%; zombie 0–2 rotten flesh (the rare 2.5% iron,
+    /// carrot, potato are left out); skeleton 0–2 bones + 0–2 arrows; spider 0–2 string +
+    /// spider eye 1/3; wolf nothing. Entries with count 0 are empty.
+    pub fn drops(self, rng: &mut Rng) -> [(Item, u32); 3] {
+        let mut n = |lo: u64, hi: u64| (lo + rng.below(hi - lo + 1)) as u32;
+        let none = (Item::Stick, 0);
+        match self {
+            MobKind::Sheep => [(Item::Wool, 1), (Item::Mutton, n(1, 2)), none],
+            MobKind::Cow => [(Item::Leather, n(0, 2)), (Item::Beef, n(1, 3)), none],
+            MobKind::Pig => [(Item::Porkchop, n(1, 3)), none, none],
+            MobKind::Chicken => [(Item::Feather, n(0, 2)), (Item::Chicken, 1), none],
+            MobKind::Llama | MobKind::Horse => [(Item::Leather, n(0, 2)), none, none],
+            MobKind::Cat => [(Item::String, n(0, 2)), none, none],
+            MobKind::Wolf => [none, none, none],
+            MobKind::Rabbit => [
+                (Item::RabbitHide, n(0, 1)),
+                (Item::Rabbit, n(0, 1)),
+                (Item::RabbitFoot, (n(0, 9) == 0) as u32),
+            ],
+            MobKind::Zombie => [(Item::RottenFlesh, n(0, 2)), none, none],
+            MobKind::Skeleton => [(Item::Bone, n(0, 2)), (Item::Arrow, n(0, 2)), none],
+            MobKind::Spider => [
+                (Item::String, n(0, 2)),
+                (Item::SpiderEye, (n(0, 2) == 0) as u32),
+                none,
+            ],
+        }
+    }
+}
+
+/// What a hostile mob sees of the player this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub feet: [f64; 3],
+    pub eye: [f64; 3],
+    pub width: f64,
+    pub height: f64,
+}
+
+/// The attack a mob makes this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Attack {
+    None,
+    /// Melee hit on the target for this much damage.
+    Melee(f32),
+    /// An arrow to add to the world.
+    Shoot(Projectile),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -133,10 +257,25 @@ pub struct Mob {
     pub kind: MobKind,
     pub body: Body,
     pub health: f32,
-    /// Whether the wander AI runs (tests turn it off to keep a target still).
+    /// Whether the wander AI runs (tests turn it off to keep a target still). Hostile mobs
+    /// still chase a target without it.
     pub wander: bool,
+    /// Stable id given by the env (`Env::summon`, reset, or on the next step for a mob pushed
+    /// into `env.mobs` directly); 0 means "not assigned yet". Indices into `env.mobs` shift
+    /// when mobs die; uids do not.
+    pub uid: u32,
+    /// Whether a hostile mob has the player as its target.
+    pub targeting: bool,
+    /// Ticks until the next melee hit or shot.
+    pub attack_cooldown: u32,
     walk_ticks: u32,
     blocked: bool,
+    /// Skeleton strafing state (`RangedBowAttackGoal`): ticks, direction flags, and the
+    /// seen/unseen tick counter.
+    strafe_ticks: i32,
+    strafe_clockwise: bool,
+    strafe_backwards: bool,
+    see_time: i32,
 }
 
 impl Mob {
@@ -147,7 +286,7 @@ impl Mob {
         let body = Body {
             width: w,
             height: h,
-            speed: kind.speed() * 0.4,
+            speed: kind.speed() * BODY_SPEED_SCALE,
             ..Body::player(pos)
         };
         Mob {
@@ -155,17 +294,148 @@ impl Mob {
             body,
             health: kind.max_health(),
             wander: true,
+            uid: 0,
+            targeting: false,
+            attack_cooldown: 0,
             walk_ticks: 0,
             blocked: false,
+            strafe_ticks: -1,
+            strafe_clockwise: false,
+            strafe_backwards: false,
+            see_time: 0,
         }
+    }
+
+    pub fn eye(&self) -> [f64; 3] {
+        let p = self.body.pos;
+        [p[0], p[1] + self.kind.eye_height(), p[2]]
     }
 
     pub fn is_dead(&self) -> bool {
         self.health <= 0.0
     }
 
+    /// One tick of AI and movement. `target` is the player while it can be attacked (alive);
+    /// passive mobs ignore it. Returns the attack made this tick, which the env applies.
+    pub fn tick(&mut self, world: &mut World, rng: &mut Rng, target: Option<&Target>) -> Attack {
+        let target = target.filter(|_| self.kind.is_hostile());
+        let Some(t) = target.filter(|t| self.acquire(world, rng, t)) else {
+            self.targeting = false;
+            self.wander_tick(world, rng);
+            return Attack::None;
+        };
+        self.attack_cooldown = self.attack_cooldown.saturating_sub(1);
+        self.face(t.feet);
+        let d = [0, 1, 2].map(|a| t.feet[a] - self.body.pos[a]);
+        let dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let (mut forward, mut strafe) = (1.0, 0.0);
+        let mut attack = Attack::None;
+        if let Some(damage) = self.kind.melee_damage() {
+            // Stop once the boxes touch (there is no entity push here).
+            let touch = (self.body.width + t.width) / 2.0 + 0.05;
+            if d[0] * d[0] + d[2] * d[2] <= touch * touch {
+                forward = 0.0;
+            }
+            if dist2 <= self.kind.melee_reach_sqr(t.width) && self.attack_cooldown == 0 {
+                self.attack_cooldown = MELEE_COOLDOWN;
+                attack = Attack::Melee(damage);
+            }
+        } else {
+            let seen = line_of_sight(world, self.eye(), t.eye);
+            if seen != (self.see_time > 0) {
+                self.see_time = 0;
+            }
+            self.see_time += if seen { 1 } else { -1 };
+            let range2 = SKELETON_RANGE * SKELETON_RANGE;
+            if dist2 <= range2 && self.see_time >= 20 {
+                self.strafe_ticks += 1;
+                if self.strafe_ticks >= 20 {
+                    if rng.next_f64() < 0.3 {
+                        self.strafe_clockwise = !self.strafe_clockwise;
+                    }
+                    if rng.next_f64() < 0.3 {
+                        self.strafe_backwards = !self.strafe_backwards;
+                    }
+                    self.strafe_ticks = 0;
+                }
+                if dist2 > range2 * 0.75 {
+                    self.strafe_backwards = false;
+                } else if dist2 < range2 * 0.25 {
+                    self.strafe_backwards = true;
+                }
+                forward = if self.strafe_backwards { -0.5 } else { 0.5 };
+                strafe = if self.strafe_clockwise { 0.5 } else { -0.5 };
+            } else {
+                self.strafe_ticks = -1;
+            }
+            if self.attack_cooldown == 0 && dist2 <= range2 && seen {
+                self.attack_cooldown = 20 + rng.below(21) as u32;
+                let shooter = Shooter::Mob {
+                    uid: self.uid,
+                    kind: self.kind,
+                };
+                let p = Projectile::from_skeleton(shooter, self.eye(), t.feet, t.height, rng);
+                attack = Attack::Shoot(p);
+            }
+        }
+        self.walk(world, forward, strafe);
+        attack
+    }
+
+    /// Keeps or takes the player as the target (see the module docs).
+    fn acquire(&mut self, world: &mut World, rng: &mut Rng, t: &Target) -> bool {
+        let d = [0, 1, 2].map(|a| t.feet[a] - self.body.pos[a]);
+        let dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let range = self.kind.follow_range();
+        if dist2 > range * range {
+            return false;
+        }
+        if !self.targeting && rng.below(10) == 0 && line_of_sight(world, self.eye(), t.eye) {
+            self.targeting = true;
+            // Melee may hit at once (`MeleeAttackGoal.start`); a bow is drawn for 20 ticks first.
+            self.attack_cooldown = if self.kind.melee_damage().is_some() {
+                0
+            } else {
+                20
+            };
+            self.see_time = 0;
+            self.strafe_ticks = -1;
+        }
+        self.targeting
+    }
+
+    /// Turns the body toward `p`, at most [`MAX_TURN`] degrees.
+    fn face(&mut self, p: [f64; 3]) {
+        let (dx, dz) = (p[0] - self.body.pos[0], p[2] - self.body.pos[2]);
+        if dx * dx + dz * dz < 1e-12 {
+            return;
+        }
+        let want = (-dx).atan2(dz).to_degrees();
+        let delta = (want - self.body.yaw + 180.0).rem_euclid(360.0) - 180.0;
+        self.body.turn(0.0, delta.clamp(-MAX_TURN, MAX_TURN));
+    }
+
+    /// Moves with the mob's own input (`forward`, `strafe` as fractions of its speed),
+    /// jumping when the last walking tick was blocked.
+    fn walk(&mut self, world: &mut World, forward: f64, strafe: f64) {
+        // Mob input is the speed attribute itself, so accel = speed · input = speed²;
+        // the body speed is speed · BODY_SPEED_SCALE and physics scales input by 0.98.
+        let k = self.kind.speed() / (INPUT_SCALE * BODY_SPEED_SCALE);
+        let walking = forward != 0.0 || strafe != 0.0;
+        let before = self.body.pos;
+        let input = MoveInput {
+            forward: (forward * k).clamp(-1.0, 1.0),
+            strafe: (strafe * k).clamp(-1.0, 1.0),
+            jump: self.blocked,
+            ..MoveInput::default()
+        };
+        physics::tick(world, &mut self.body, &input);
+        let moved = (self.body.pos[0] - before[0]).abs() + (self.body.pos[2] - before[2]).abs();
+        self.blocked = walking && moved < 1e-4 && self.body.on_ground;
+    }
+
     /// One tick of wandering.
-    pub fn tick(&mut self, world: &mut World, rng: &mut Rng) {
+    fn wander_tick(&mut self, world: &mut World, rng: &mut Rng) {
         if self.wander && self.walk_ticks == 0 && rng.below(120) == 0 {
             self.body.yaw = rng.range_f64(-180.0, 180.0);
             self.walk_ticks = 20 + rng.below(41) as u32;
@@ -181,5 +451,22 @@ impl Mob {
         physics::tick(world, &mut self.body, &input);
         let moved = (self.body.pos[0] - before[0]).abs() + (self.body.pos[2] - before[2]).abs();
         self.blocked = walking && moved < 1e-4 && self.body.on_ground;
+    }
+}
+
+/// Whether no solid block lies on the segment `from → to` (`LivingEntity.canSee`).
+pub fn line_of_sight(world: &mut World, from: [f64; 3], to: [f64; 3]) -> bool {
+    let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    if len < 1e-9 {
+        return true;
+    }
+    let dir = d.map(|v| v / len);
+    match physics::raycast(world, from, dir, len, |b| b.is_solid()) {
+        None => true,
+        // The last cell may only be touched past `to`: check where the ray enters it.
+        Some(h) => {
+            physics::ray_aabb(from, dir, &Aabb::block(h.pos[0], h.pos[1], h.pos[2]), len).is_none()
+        }
     }
 }

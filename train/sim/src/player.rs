@@ -15,11 +15,28 @@
 //! Placing: `use` puts the selected block in the cell in front of the targeted face when that
 //! cell is air or liquid and a solid block there would not overlap the player; at most once
 //! per 4 ticks while held (Minecraft's right-click delay).
+//!
+//! Health (Minecraft Wiki "Health", "Damage"; Java 1.16 `LivingEntity.hurt`): 20 points. After
+//! a hit the player is invulnerable for 10 ticks, during which a stronger hit deals only the
+//! difference (`invulnerableTime` 20, checked against half of it). A hit from an entity knocks
+//! the player back with strength 0.4 (`LivingEntity.knockback`). Fall damage is
+//! `ceil(fall_distance − 3)`, the fall distance summing the downward moves while airborne,
+//! reset in water and halved per tick in lava. Health 0 ends the episode. Not modelled:
+//! hunger and natural regeneration (health never comes back), armour, drowning, lava and
+//! suffocation damage.
+//!
+//! Bow (see [`crate::projectile`]): holding use with a bow selected and an arrow anywhere in
+//! the inventory draws it; releasing use fires with the charge of the ticks held. Switching
+//! away or opening a screen cancels the draw. While drawing, movement input is ×0.2 and
+//! sprinting stops (`LocalPlayer.aiStep`).
 
 use crate::block::Block;
-use crate::env::Event;
+use crate::env::{DamageSource, Event};
 use crate::item::{can_harvest, damage_per_tick, Inventory, Item};
+use crate::mob::Mob;
 use crate::physics::{self, Aabb, Body, Hit, MoveInput, EYE_HEIGHT};
+use crate::projectile::{bow_power, Projectile};
+use crate::rng::Rng;
 use crate::world::World;
 use crate::Action;
 
@@ -29,6 +46,15 @@ pub const REACH: f64 = 4.5;
 pub const USE_DELAY: u32 = 4;
 /// Ticks between consecutive breaks while attack stays held.
 pub const DESTROY_DELAY: u32 = 5;
+pub const MAX_HEALTH: f32 = 20.0;
+/// `invulnerableTime` after a hit; hits land fully again once it is at most half of this.
+pub const INVULNERABLE_TICKS: u32 = 20;
+/// Knockback strength of a hit from an entity.
+pub const KNOCKBACK: f64 = 0.4;
+/// Fall distance that is free (`calculateFallDamage`: `ceil(d − 3)`).
+pub const SAFE_FALL: f64 = 3.0;
+/// Movement input factor while drawing a bow.
+pub const USING_ITEM_SLOWDOWN: f64 = 0.2;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Mining {
@@ -47,6 +73,14 @@ pub struct Player {
     pub attack_cooldown: u32,
     pub gui_open: bool,
     pub destroy_delay: u32,
+    pub health: f32,
+    /// Ticks left of `invulnerableTime` and the damage of the hit that started it.
+    pub invulnerable: u32,
+    pub last_hurt: f32,
+    /// Blocks fallen since last on the ground.
+    pub fall_distance: f64,
+    /// Ticks the bow has been drawn (0: not drawing).
+    pub bow_draw: u32,
     prev_inventory_key: bool,
     prev_attack: bool,
 }
@@ -61,9 +95,144 @@ impl Player {
             attack_cooldown: 0,
             gui_open: false,
             destroy_delay: 0,
+            health: MAX_HEALTH,
+            invulnerable: 0,
+            last_hurt: 0.0,
+            fall_distance: 0.0,
+            bow_draw: 0,
             prev_inventory_key: false,
             prev_attack: false,
         }
+    }
+
+    pub fn is_dead(&self) -> bool {
+        self.health <= 0.0
+    }
+
+    /// `LivingEntity.hurt`: applies `amount` through the invulnerability rule, knocks back
+    /// away from `from` when given, and records `PlayerHurt` (and `PlayerDeath`). Returns the
+    /// damage dealt.
+    pub fn hurt(
+        &mut self,
+        amount: f32,
+        source: DamageSource,
+        from: Option<[f64; 3]>,
+        events: &mut Vec<Event>,
+    ) -> f32 {
+        if self.is_dead() || amount <= 0.0 {
+            return 0.0;
+        }
+        let dealt = if self.invulnerable > INVULNERABLE_TICKS / 2 {
+            if amount <= self.last_hurt {
+                return 0.0;
+            }
+            let d = amount - self.last_hurt;
+            self.last_hurt = amount;
+            d
+        } else {
+            self.last_hurt = amount;
+            self.invulnerable = INVULNERABLE_TICKS;
+            if let Some(f) = from {
+                self.knockback(f);
+            }
+            amount
+        };
+        self.health = (self.health - dealt).max(0.0);
+        events.push(Event::PlayerHurt {
+            source,
+            amount: tenths(dealt),
+        });
+        if self.is_dead() {
+            events.push(Event::PlayerDeath { source });
+        }
+        dealt
+    }
+
+    /// `LivingEntity.knockback(0.4, from − pos)`.
+    fn knockback(&mut self, from: [f64; 3]) {
+        let b = &mut self.body;
+        let (dx, dz) = (from[0] - b.pos[0], from[2] - b.pos[2]);
+        let len = (dx * dx + dz * dz).sqrt();
+        if len < 1e-4 {
+            return;
+        }
+        b.vel[0] = b.vel[0] / 2.0 - dx / len * KNOCKBACK;
+        b.vel[2] = b.vel[2] / 2.0 - dz / len * KNOCKBACK;
+        if b.on_ground {
+            b.vel[1] = (b.vel[1] / 2.0 + KNOCKBACK).min(0.4);
+        }
+    }
+
+    /// Start-of-tick bookkeeping (`baseTick`): counts down invulnerability.
+    pub fn tick_timers(&mut self) {
+        self.invulnerable = self.invulnerable.saturating_sub(1);
+    }
+
+    /// Fall-distance bookkeeping after a movement tick of `dy` (`Entity.checkFallDamage`);
+    /// returns the fall damage on landing.
+    pub fn update_fall(&mut self, world: &mut World, dy: f64) -> Option<f32> {
+        if dy < 0.0 || self.fall_distance > 0.0 {
+            let bb = self.body.aabb();
+            let lo = [0, 1, 2].map(|a| (bb.min[a] + 0.001).floor() as i32);
+            let hi = [0, 1, 2].map(|a| (bb.max[a] - 0.001).floor() as i32);
+            let mut lava = false;
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    for x in lo[0]..=hi[0] {
+                        match world.get(x, y, z) {
+                            Block::Water => {
+                                self.fall_distance = 0.0;
+                                return None;
+                            }
+                            Block::Lava => lava = true,
+                            _ => {}
+                        }
+                    }
+                }
+            }
+            if lava {
+                self.fall_distance *= 0.5;
+            }
+        }
+        if self.body.on_ground {
+            let d = std::mem::take(&mut self.fall_distance);
+            let damage = (d - SAFE_FALL).ceil();
+            return (damage > 0.0).then_some(damage as f32);
+        }
+        if dy < 0.0 {
+            self.fall_distance -= dy;
+        }
+        None
+    }
+
+    /// One tick of holding (or not) use for the bow. Returns the power of a shot when use is
+    /// released after a draw strong enough to fire (≥ 0.1); the caller spawns the arrow and
+    /// calls [`Player::consume_shot`].
+    pub fn bow(&mut self, use_: bool) -> Option<f64> {
+        let ready =
+            self.inventory.held() == Some(Item::Bow) && self.inventory.count(Item::Arrow) > 0;
+        if !ready {
+            self.bow_draw = 0;
+            return None;
+        }
+        if use_ {
+            self.bow_draw += 1;
+            return None;
+        }
+        let ticks = std::mem::take(&mut self.bow_draw);
+        let power = bow_power(ticks);
+        (ticks > 0 && power >= 0.1).then_some(power)
+    }
+
+    /// Fires an arrow of `power`: takes one arrow, wears the bow, records `UseItem`.
+    pub fn shoot(&mut self, power: f64, rng: &mut Rng, events: &mut Vec<Event>) -> Projectile {
+        self.inventory.remove(Item::Arrow, 1);
+        events.push(Event::UseItem { item: Item::Bow });
+        if let Some(item) = self.inventory.wear_selected(1) {
+            events.push(Event::BreakItem { item });
+        }
+        let b = &self.body;
+        Projectile::from_bow(self.eye(), b.look_dir(), power, b.vel, b.on_ground, rng)
     }
 
     pub fn eye(&self) -> [f64; 3] {
@@ -94,6 +263,7 @@ impl Player {
         self.prev_inventory_key = a.inventory;
         if self.gui_open {
             self.mining = None;
+            self.bow_draw = 0;
             return false;
         }
         self.body.turn(a.camera[0] as f64, a.camera[1] as f64);
@@ -110,6 +280,17 @@ impl Player {
             sprint: a.sprint,
             sneak: a.sneak,
         }
+    }
+
+    /// [`Player::move_input`] with the slowdown of drawing a bow.
+    pub fn input_for(&self, a: &Action) -> MoveInput {
+        let mut m = Self::move_input(a);
+        if self.bow_draw > 0 {
+            m.forward *= USING_ITEM_SLOWDOWN;
+            m.strafe *= USING_ITEM_SLOWDOWN;
+            m.sprint = false;
+        }
+        m
     }
 
     /// One tick of holding (or not) attack on blocks.
@@ -187,7 +368,7 @@ impl Player {
         world: &mut World,
         use_: bool,
         hit: Option<Hit>,
-        blockers: &[Aabb],
+        blockers: &[Mob],
         events: &mut Vec<Event>,
     ) {
         self.use_cooldown = self.use_cooldown.saturating_sub(1);
@@ -210,7 +391,8 @@ impl Player {
         }
         let cell = Aabb::block(p[0], p[1], p[2]);
         if b.is_solid()
-            && (cell.intersects(&self.body.aabb()) || blockers.iter().any(|m| cell.intersects(m)))
+            && (cell.intersects(&self.body.aabb())
+                || blockers.iter().any(|m| cell.intersects(&m.body.aabb())))
         {
             return;
         }
@@ -231,4 +413,9 @@ impl Player {
             }
         }
     }
+}
+
+/// Damage in tenths of a point, as events carry it.
+pub fn tenths(amount: f32) -> u32 {
+    (amount * 10.0).round().max(0.0) as u32
 }

@@ -15,6 +15,7 @@ pub mod commands;
 pub mod env;
 pub mod item;
 pub mod mob;
+pub mod model;
 pub mod physics;
 pub mod player;
 pub mod projectile;

@@ -49,8 +49,9 @@
 //! Output is deterministic: only `f32` arithmetic in a fixed order, no threads, no clock.
 
 use crate::block::Block;
-use crate::mob::{Mob, MobKind};
-use crate::physics::{Aabb, Body, EYE_HEIGHT};
+use crate::mob::Mob;
+use crate::model::{self, Pose, Tex};
+use crate::physics::{Body, EYE_HEIGHT};
 use crate::player::Player;
 use crate::world::{Chunk, World, CHUNK, HEIGHT};
 use crate::worldgen::WorldGen;
@@ -60,6 +61,8 @@ use std::collections::HashMap;
 pub const NEAR: f32 = 0.05;
 pub(crate) const NO_FACE: u32 = u32::MAX;
 const ENTITY_BIT: u32 = 1 << 31;
+/// Set in a `face_of` entry that indexes `quads` (oriented faces) instead of `faces`.
+const QUAD_BIT: u32 = 1 << 30;
 
 /// Pinhole camera: output size, vertical field of view and horizontal extent.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -238,6 +241,48 @@ impl DrawFace {
     }
 }
 
+/// An oriented face ready to shade (a mob part's side): the texel coordinates of a hit at
+/// ray parameter `t` along eye-relative direction `d` are `u = t·(d·a[0]) − c[0]`,
+/// `v = t·(d·a[1]) − c[1]`, each in `[0, 1]` across the face, times `size` texels.
+#[derive(Clone, Copy, Debug)]
+struct QuadFace {
+    a: [[f32; 3]; 2],
+    c: [f32; 2],
+    size: [f32; 2],
+    /// Flat shade of the face's direction (see [`shade_of`]).
+    shade: f32,
+    tex: &'static Tex,
+    seed: u32,
+    id: u32,
+}
+
+/// Minecraft's flat shade for a unit normal, blended by its squared components so that
+/// axis-aligned normals get exactly [`SHADE`] and a turning face changes smoothly.
+fn shade_of(n: [f32; 3]) -> f32 {
+    let y = if n[1] > 0.0 { SHADE[3] } else { SHADE[2] };
+    n[0] * n[0] * SHADE[0] + n[1] * n[1] * y + n[2] * n[2] * SHADE[4]
+}
+
+/// The colour of oriented face `q` at ray parameter `t` along `d` (out of line: mobs cover
+/// few pixels, and the block loop stays small).
+#[inline(never)]
+fn shade_quad(q: &QuadFace, d: [f32; 3], t: f32, fog: f32, sky: &[f32; 3], out: &mut [u8]) {
+    let h = d.map(|x| x * t);
+    let uv = [0, 1].map(|e| {
+        let x = h[0] * q.a[e][0] + h[1] * q.a[e][1] + h[2] * q.a[e][2] - q.c[e];
+        // Truncation maps the slack just below 0 to texel 0.
+        ((x * q.size[e]) as i32).min(q.size[e] as i32 - 1)
+    });
+    let [sw, sh] = q.size.map(|x| x as i32);
+    let p = model::texel(&q.tex.pattern, uv[0], uv[1], sw, sh, q.seed);
+    let noise = NOISE[(q.seed as usize).wrapping_add((uv[0] | uv[1] << 4) as usize) & 255] as f32;
+    let lit = q.shade * (0.9 + noise * (0.2 / 255.0));
+    for c in 0..3 {
+        let l = (q.tex.pal[p][c] as f32 * lit).min(255.0);
+        out[c] = (l + (sky[c] - l) * fog) as u8;
+    }
+}
+
 /// 256 noise bytes for the texel pattern; a face picks its pattern by an offset from its
 /// seed (a table lookup costs less than hashing each texel).
 const NOISE: [u8; 256] = {
@@ -298,23 +343,6 @@ fn block_colours(b: Block) -> ([u8; 3], [u8; 3]) {
     }
 }
 
-fn mob_colour(k: MobKind) -> [u8; 3] {
-    match k {
-        MobKind::Sheep => [230, 230, 230],
-        MobKind::Cow => [85, 60, 40],
-        MobKind::Pig => [240, 160, 160],
-        MobKind::Chicken => [250, 250, 235],
-        MobKind::Llama => [225, 205, 160],
-        MobKind::Cat => [200, 140, 60],
-        MobKind::Horse => [140, 90, 50],
-        MobKind::Wolf => [210, 205, 200],
-        MobKind::Rabbit => [160, 125, 90],
-        MobKind::Zombie => [70, 130, 80],
-        MobKind::Skeleton => [200, 200, 200],
-        MobKind::Spider => [50, 40, 35],
-    }
-}
-
 /// Flat shading per direction `axis * 2 + positive`: −x, +x, −y (bottom), +y (top), −z, +z.
 const SHADE: [f32; 6] = [0.6, 0.6, 0.5, 1.0, 0.8, 0.8];
 
@@ -352,6 +380,8 @@ pub struct Renderer {
     pub(crate) depth: Vec<f32>,
     pub(crate) face_of: Vec<u32>,
     pub(crate) faces: Vec<DrawFace>,
+    /// Oriented faces of this frame (mob parts); `face_of` holds `QUAD_BIT | index`.
+    quads: Vec<QuadFace>,
     /// Length of each pixel's ray direction and its reciprocal (distance = t · len).
     pub(crate) len: Vec<f32>,
     pub(crate) inv_len: Vec<f32>,
@@ -378,6 +408,7 @@ impl Renderer {
             depth: vec![0.0; n],
             face_of: vec![0; n],
             faces: Vec::new(),
+            quads: Vec::new(),
             order: Vec::new(),
             ndc_x: Vec::new(),
             len: vec![0.0; n],
@@ -451,15 +482,7 @@ impl Renderer {
         self.order = order;
 
         for (i, m) in mobs.iter().enumerate() {
-            let b: Aabb = m.body.aabb();
-            let c = mob_colour(m.kind);
-            for dir in 0..6u8 {
-                if let Some(origin) = self.draw_face(eye, b.min, b.max, dir, &basis, th, tv) {
-                    let seed = mix32(i as u32 ^ 0x5eed_0000 ^ dir as u32);
-                    self.faces
-                        .push(DrawFace::new(dir, origin, c, seed, entity_id(i)));
-                }
-            }
+            self.draw_mob(eye, m, entity_id(i), &basis, th, tv);
         }
 
         self.shade(rgb, ids);
@@ -503,6 +526,7 @@ impl Renderer {
         }
         self.face_of.fill(NO_FACE);
         self.faces.clear();
+        self.quads.clear();
         let (r, u, f) = view.basis();
         let basis = [
             r.map(|x| x as f32),
@@ -650,6 +674,61 @@ impl Renderer {
         self.meshes.insert((cx, cz), mesh);
     }
 
+    /// Pixel range `(x0, x1, y0, y1)` (half-open) whose centres may lie in the quad with
+    /// view-space corners `corners` (in order round it), clipped to the near plane; `None`
+    /// when it is empty or wholly behind the near plane. The same computation as in
+    /// [`Renderer::draw_face`], which keeps its own inlined copy: it is the hot path.
+    fn screen_rect(
+        &self,
+        corners: &[[f32; 3]; 4],
+        th: f32,
+        tv: f32,
+    ) -> Option<(usize, usize, usize, usize)> {
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        let (kx, ky) = (0.5 * w / th, 0.5 * h / tv);
+        let (mut x0, mut x1, mut y0, mut y1) =
+            (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
+        let mut add = |c: [f32; 3]| {
+            let iz = 1.0 / c[2];
+            let sx = 0.5 * w + c[0] * iz * kx;
+            let sy = 0.5 * h - c[1] * iz * ky;
+            x0 = x0.min(sx);
+            x1 = x1.max(sx);
+            y0 = y0.min(sy);
+            y1 = y1.max(sy);
+        };
+        if corners.iter().all(|c| c[2] >= NEAR) {
+            corners.iter().for_each(|&c| add(c));
+        } else {
+            let mut any = false;
+            for k in 0..4 {
+                let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                if a[2] >= NEAR {
+                    add(a);
+                    any = true;
+                }
+                if (a[2] >= NEAR) != (b[2] >= NEAR) {
+                    let s = (NEAR - a[2]) / (b[2] - a[2]);
+                    add([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), NEAR]);
+                }
+            }
+            if !any {
+                return None;
+            }
+        }
+        // Pixels whose centre (i + ½) lies in the rectangle, with a margin far above the
+        // float error of the corner projection; the per-pixel test below is the exact one.
+        const EPS: f32 = 0.01;
+        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
+        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
+        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
+        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
+        if px0 >= px1 || py0 >= py1 {
+            return None;
+        }
+        Some((px0, px1, py0, py1))
+    }
+
     /// Draws one face of the box `[bmin, bmax]` (world coordinates) into the z-buffer as
     /// face number `self.faces.len()`. Returns its texel origin if it won any pixel; the
     /// caller then pushes its [`DrawFace`].
@@ -765,6 +844,130 @@ impl Renderer {
         hit.then_some([u[0], v[0]])
     }
 
+    /// Draws `mob` as its posed model, every pixel with id `id`; nothing when the model's
+    /// bounding box is outside the frustum or beyond [`Renderer::far`].
+    fn draw_mob(
+        &mut self,
+        eye: [f64; 3],
+        mob: &Mob,
+        id: u32,
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let pose = Pose::new(mob.kind, &mob.body);
+        let (lo, hi) = pose.bounds();
+        let (lo, hi) = (
+            [0, 1, 2].map(|a| lo[a] - eye[a]),
+            [0, 1, 2].map(|a| hi[a] - eye[a]),
+        );
+        let gap = [0, 1, 2].map(|a| lo[a].max(-hi[a]).max(0.0));
+        let far = self.far() as f64;
+        if gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2] > far * far
+            || box_outside_frustum(lo, hi, basis, th, tv)
+        {
+            return;
+        }
+        let kind_seed = (mob.kind as u32) << 8;
+        for (pi, part) in pose.model.parts.iter().enumerate() {
+            let placed = pose.place(part);
+            let o = [0, 1, 2].map(|a| (placed.corner[a] - eye[a]) as f32);
+            let e = placed.edges.map(|v| v.map(|x| x as f32));
+            for dir in 0..6u8 {
+                let axis = (dir / 2) as usize;
+                // Texel axes: horizontal then up on the sides, x then z on top and bottom.
+                let (ua, va) = match axis {
+                    0 => (2, 1),
+                    1 => (0, 2),
+                    _ => (0, 1),
+                };
+                let positive = dir & 1 == 1;
+                let p0 = if positive {
+                    [0, 1, 2].map(|i| o[i] + e[axis][i])
+                } else {
+                    o
+                };
+                let sign = if positive { 1.0 } else { -1.0 };
+                let n = e[axis].map(|x| sign * x);
+                let Some((a, c)) = self.draw_quad(p0, [e[ua], e[va]], n, basis, th, tv) else {
+                    continue;
+                };
+                let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                let tex = match part.front {
+                    Some(f) if dir == 5 => f,
+                    _ => part.tex,
+                };
+                self.quads.push(QuadFace {
+                    a,
+                    c,
+                    size: [part.size[ua], part.size[va]],
+                    shade: shade_of(n.map(|x| x / nl)),
+                    tex,
+                    seed: mix32(kind_seed | (pi as u32) << 3 | dir as u32),
+                    id,
+                });
+            }
+        }
+    }
+
+    /// Draws the parallelogram `p0 + s·e[0] + r·e[1]` (`s, r ∈ [0, 1]`, eye-relative, edges
+    /// at right angles) with outward normal `n` into the z-buffer as oriented face number
+    /// `self.quads.len()`: per pixel `t = (n·p0)/(n·d)`, inside when both edge coordinates
+    /// of the hit are in `[0, 1]`. Back faces are culled. Returns the texel mapping of
+    /// [`QuadFace`] if it won any pixel; the caller then pushes the face.
+    #[allow(clippy::too_many_arguments)]
+    fn draw_quad(
+        &mut self,
+        p0: [f32; 3],
+        e: [[f32; 3]; 2],
+        n: [f32; 3],
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) -> Option<([[f32; 3]; 2], [f32; 2])> {
+        let dot3 = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let np = dot3(n, p0);
+        // The eye (the origin) must be on the outer side of the plane.
+        if np >= 0.0 {
+            return None;
+        }
+        let view = |p: [f32; 3]| [dot3(basis[0], p), dot3(basis[1], p), dot3(basis[2], p)];
+        let add = |a: [f32; 3], b: [f32; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+        let p1 = add(p0, e[0]);
+        let corners = [view(p0), view(p1), view(add(p1, e[1])), view(add(p0, e[1]))];
+        let (px0, px1, py0, py1) = self.screen_rect(&corners, th, tv)?;
+        let a = e.map(|v| {
+            let k = 1.0 / dot3(v, v);
+            v.map(|x| x * k)
+        });
+        let c = [dot3(a[0], p0), dot3(a[1], p0)];
+        // Inclusive bounds with a little slack, so edges shared by two faces of a part leave
+        // no crack whatever the rounding.
+        const LO: f32 = -1e-4;
+        const HI: f32 = 1.0 + 1e-4;
+        let k = QUAD_BIT | self.quads.len() as u32;
+        let wu = self.camera.width;
+        let mut hit = false;
+        for py in py0..py1 {
+            let row = py * wu;
+            for i in row + px0..row + px1 {
+                let d = [self.dir[0][i], self.dir[1][i], self.dir[2][i]];
+                let t = np / dot3(n, d);
+                if t > NEAR && t < self.depth[i] {
+                    let h = d.map(|x| x * t);
+                    let u = dot3(h, a[0]) - c[0];
+                    let v = dot3(h, a[1]) - c[1];
+                    if (LO..=HI).contains(&u) && (LO..=HI).contains(&v) {
+                        self.depth[i] = t;
+                        self.face_of[i] = k;
+                        hit = true;
+                    }
+                }
+            }
+        }
+        hit.then_some((a, c))
+    }
+
     /// Colours every pixel once from the face that won its depth test, or the sky.
     pub(crate) fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
@@ -792,9 +995,18 @@ impl Renderer {
                 .zip(&self.face_of[row.clone()])
                 .zip(&self.depth[row.clone()]);
             for (i, (((out, id), &k), &t)) in pixels.enumerate() {
-                if k == NO_FACE {
-                    *id = 0;
-                    out.copy_from_slice(&sky);
+                // One compare for block faces: sky and oriented faces both have the high bit.
+                if k >= QUAD_BIT {
+                    if k == NO_FACE {
+                        *id = 0;
+                        out.copy_from_slice(&sky);
+                    } else {
+                        let q = &self.quads[(k & !QUAD_BIT) as usize];
+                        let d = [dirs[0][i], dirs[1][i], dirs[2][i]];
+                        let fog = ((t * lens[i] - fog_start) * fog_k).clamp(0.0, 1.0);
+                        *id = q.id;
+                        shade_quad(q, d, t, fog, &sky_f, out);
+                    }
                     continue;
                 }
                 let fc = &self.faces[k as usize];

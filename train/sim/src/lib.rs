@@ -16,6 +16,7 @@ pub mod env;
 pub mod item;
 pub mod mob;
 pub mod physics;
+pub mod pixel_env;
 pub mod player;
 pub mod projectile;
 pub mod render;

@@ -17,6 +17,7 @@ pub mod item;
 pub mod mob;
 pub mod model;
 pub mod physics;
+pub mod pixel_env;
 pub mod player;
 pub mod projectile;
 pub mod render;

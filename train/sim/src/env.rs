@@ -11,9 +11,10 @@
 //! `Pickup` events, as mining drops do, and record `KillEntity`; mobs killed otherwise (a
 //! skeleton's arrow, `kill`) drop nothing.
 //!
-//! Observations: pixels come later. [`Observer`] is the hook: a renderer implements it and is
-//! called through [`Env::observe`] after `reset`/`step` with read access to the world and the
-//! player, so the env itself stays renderer-agnostic.
+//! Observations: [`Observer`] is the hook: a renderer implements it and is called through
+//! [`Env::observe`] after `reset`/`step` with read access to the world and the player, so the
+//! env itself stays renderer-agnostic. [`crate::pixel_env::PixelEnv`] pairs an env with a
+//! renderer and returns the frame (RGB, optionally the id buffer) from `reset`/`step`.
 
 use crate::block::{Block, ToolKind};
 use crate::item::Item;

@@ -156,9 +156,9 @@ fn run(args: Args) -> Result<usize, String> {
         x += wid / 2.0 + 0.4;
     }
     let view = View {
-        eye: [0.0, y + 2.2, -2.5],
+        eye: [-0.5, y + 2.0, 0.0],
         yaw: 0.0,
-        pitch: 12.0,
+        pitch: 14.0,
     };
     r.render(&flat.world, &view, &mobs, &mut g.rgb, &mut g.ids);
     g.save("mobs", w, h)?;

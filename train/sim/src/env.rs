@@ -164,7 +164,13 @@ impl EnvConfig {
 /// A renderer hook (see the module docs).
 pub trait Observer {
     type Obs;
-    fn observe(&mut self, world: &World, player: &Player, mobs: &[Mob]) -> Self::Obs;
+    fn observe(
+        &mut self,
+        world: &World,
+        player: &Player,
+        mobs: &[Mob],
+        arrows: &[Projectile],
+    ) -> Self::Obs;
 }
 
 /// One simulated world and player.
@@ -490,7 +496,7 @@ impl Env {
 
     /// Renders (or otherwise observes) the current state through `obs`.
     pub fn observe<O: Observer>(&self, obs: &mut O) -> O::Obs {
-        obs.observe(&self.world, &self.player, &self.mobs)
+        obs.observe(&self.world, &self.player, &self.mobs, &self.projectiles)
     }
 
     /// Hash of the world, pose, inventory, health, mobs and arrows: equal states hash equal.

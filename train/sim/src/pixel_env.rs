@@ -1,5 +1,5 @@
 //! Envs that return pixels: [`PixelEnv`] is an [`Env`] with its own [`Renderer`], whose
-//! `reset`/`step` return the observation (RGB, and the instance-ID buffer when asked) with the
+//! `reset`/`step` return the observation (mobs and arrows included) (RGB, and the instance-ID buffer when asked) with the
 //! step result; [`PixelVecEnv`] steps and renders many of them across threads and can pack
 //! the frames into one `N × H × W × 3` batch for the policy.
 //!
@@ -69,10 +69,11 @@ impl PixelEnv {
 
     fn render(&mut self) {
         let view = View::of_body(&self.env.player.body);
-        self.renderer.render(
+        self.renderer.render_with_arrows(
             &self.env.world,
             &view,
             &self.env.mobs,
+            &self.env.projectiles,
             &mut self.rgb,
             &mut self.ids,
         );

@@ -81,6 +81,8 @@ pub struct Projectile {
     pub age: u32,
     /// Ticks spent stuck.
     pub stuck_ticks: u32,
+    /// Unit direction of the last flight (the way a stuck arrow points), for drawing.
+    pub facing: [f64; 3],
 }
 
 /// What one tick of flight ran into.
@@ -148,6 +150,7 @@ impl Projectile {
             stuck_in: None,
             age: 0,
             stuck_ticks: 0,
+            facing: unit_or(vel, look),
         }
     }
 
@@ -181,6 +184,7 @@ impl Projectile {
             stuck_in: None,
             age: 0,
             stuck_ticks: 0,
+            facing: unit_or(vel, [dx, dy, dz]),
         }
     }
 
@@ -303,8 +307,20 @@ impl Projectile {
         };
         self.vel = self.vel.map(|v| v * drag);
         self.vel[1] -= ARROW_GRAVITY;
+        self.facing = unit_or(self.vel, self.facing);
         ArrowHit::None
     }
+}
+
+/// `v` normalised, or `fallback` normalised when `v` is (nearly) zero; +z if both are.
+fn unit_or(v: [f64; 3], fallback: [f64; 3]) -> [f64; 3] {
+    for d in [v, fallback] {
+        let n = norm(d);
+        if n > 1e-9 {
+            return d.map(|x| x / n);
+        }
+    }
+    [0.0, 0.0, 1.0]
 }
 
 fn inflate(b: &Aabb) -> Aabb {

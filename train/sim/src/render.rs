@@ -39,20 +39,31 @@
 //!   per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat lighting), a
 //!   16×16 texel noise and linear fog to the sky colour from 60% to 100% of the view
 //!   distance (Euclidean). Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
-//!   agree. Mobs are coloured boxes (their AABBs).
+//!   agree.
+//! - Mobs are textured multi-part models ([`crate::model`]) rotated by their body yaw: each
+//!   part's faces are oriented quads drawn into the same z-buffer (per-pixel ray–plane
+//!   intersection and an edge test) and shaded from the part's texture; every pixel of a
+//!   mob gets its entity id. A mob whose model box is outside the frustum is skipped whole.
+//! - Water is translucent: its faces are kept in a separate list per chunk and drawn after
+//!   the opaque scene into a second z-buffer seeded with the opaque depth, so only surfaces
+//!   in front of it win; shading then blends the water face over the shaded pixel behind with
+//!   an opacity that grows with the distance through the water (see `shade_water`). Such a
+//!   pixel's id is the water block's: the first surface the ray meets.
 //!
 //! # Pixel ids
 //!
-//! See [`PixelId`]: `0` sky, bit 31 set for entities (low bits: index into `mobs`), else a
+//! See [`PixelId`]: `0` sky, bit 31 set for entities (low bits: index into `mobs`; with bit 30
+//! also set, index into the arrows), else a
 //! block packed as `type | y << 5 | (x & 511) << 12 | (z & 511) << 21`.
 //!
 //! Output is deterministic: only `f32` arithmetic in a fixed order, no threads, no clock.
 
 use crate::block::Block;
 use crate::mob::Mob;
-use crate::model::{self, Pose, Tex};
+use crate::model::{self, Pattern, PlacedPart, Pose, Tex};
 use crate::physics::{Body, EYE_HEIGHT};
 use crate::player::Player;
+use crate::projectile::Projectile;
 use crate::world::{Chunk, World, CHUNK, HEIGHT};
 use crate::worldgen::WorldGen;
 use std::collections::HashMap;
@@ -61,6 +72,8 @@ use std::collections::HashMap;
 pub const NEAR: f32 = 0.05;
 pub(crate) const NO_FACE: u32 = u32::MAX;
 const ENTITY_BIT: u32 = 1 << 31;
+/// With [`ENTITY_BIT`]: an arrow.
+const PROJECTILE_BIT: u32 = 1 << 30;
 /// Set in a `face_of` entry that indexes `quads` (oriented faces) instead of `faces`.
 const QUAD_BIT: u32 = 1 << 30;
 
@@ -164,6 +177,8 @@ pub enum PixelId {
     },
     /// Index into the `mobs` slice given to the renderer.
     Entity(u32),
+    /// Index into the arrows given to [`Renderer::render_with_arrows`].
+    Projectile(u32),
 }
 
 /// The id of block `b` at `(x, y, z)`: never 0, bit 31 clear.
@@ -172,10 +187,16 @@ pub fn block_id(b: Block, x: i32, y: i32, z: i32) -> u32 {
     (b as u32) | ((y as u32 & 127) << 5) | ((x as u32 & 511) << 12) | ((z as u32 & 511) << 21)
 }
 
-/// The id of `mobs[index]`.
+/// The id of `mobs[index]` (`index` < 2³⁰).
 #[inline]
 pub fn entity_id(index: usize) -> u32 {
     ENTITY_BIT | index as u32
+}
+
+/// The id of `arrows[index]` (`index` < 2³⁰).
+#[inline]
+pub fn projectile_id(index: usize) -> u32 {
+    ENTITY_BIT | PROJECTILE_BIT | index as u32
 }
 
 impl PixelId {
@@ -183,7 +204,11 @@ impl PixelId {
         if id == 0 {
             PixelId::Sky
         } else if id & ENTITY_BIT != 0 {
-            PixelId::Entity(id & !ENTITY_BIT)
+            if id & PROJECTILE_BIT != 0 {
+                PixelId::Projectile(id & !(ENTITY_BIT | PROJECTILE_BIT))
+            } else {
+                PixelId::Entity(id & !ENTITY_BIT)
+            }
         } else {
             PixelId::Block {
                 block: Block::from_u8((id & 31) as u8),
@@ -210,6 +235,8 @@ struct Mesh {
     /// Stamps of the chunk and its −x, +x, −z, +z neighbours when built.
     stamps: [u64; 5],
     faces: Vec<MeshFace>,
+    /// Water faces, drawn in a second, translucent pass.
+    water: Vec<MeshFace>,
     y_range: (i32, i32),
 }
 
@@ -255,6 +282,29 @@ struct QuadFace {
     seed: u32,
     id: u32,
 }
+
+/// How an oriented box is textured: texel counts along its three edges, the texture (and one
+/// for its `+z` face), a seed for the texel noise and the pixel id.
+struct BoxLook {
+    size: [f32; 3],
+    tex: &'static Tex,
+    front: Option<&'static Tex>,
+    seed: u32,
+    id: u32,
+}
+
+static ARROW_SHAFT: Tex = Tex {
+    pattern: Pattern::Plain,
+    pal: [[125, 95, 60], [0; 3], [0; 3], [0; 3]],
+};
+static ARROW_HEAD: Tex = Tex {
+    pattern: Pattern::Plain,
+    pal: [[150, 150, 155], [0; 3], [0; 3], [0; 3]],
+};
+static ARROW_FLETCH: Tex = Tex {
+    pattern: Pattern::Speckle,
+    pal: [[235, 235, 235], [200, 200, 200], [0; 3], [0; 3]],
+};
 
 /// Minecraft's flat shade for a unit normal, blended by its squared components so that
 /// axis-aligned normals get exactly [`SHADE`] and a turning face changes smoothly.
@@ -380,6 +430,12 @@ pub struct Renderer {
     pub(crate) depth: Vec<f32>,
     pub(crate) face_of: Vec<u32>,
     pub(crate) faces: Vec<DrawFace>,
+    /// The nearest water surface in front of the opaque scene: ray parameter and face (an
+    /// index into `faces`, or `NO_FACE`), filled by the water pass.
+    wdepth: Vec<f32>,
+    wface: Vec<u32>,
+    /// Whether this frame's water pass drew anything.
+    water_drawn: bool,
     /// Oriented faces of this frame (mob parts); `face_of` holds `QUAD_BIT | index`.
     quads: Vec<QuadFace>,
     /// Length of each pixel's ray direction and its reciprocal (distance = t · len).
@@ -408,6 +464,9 @@ impl Renderer {
             depth: vec![0.0; n],
             face_of: vec![0; n],
             faces: Vec::new(),
+            wdepth: vec![0.0; n],
+            wface: vec![NO_FACE; n],
+            water_drawn: false,
             quads: Vec::new(),
             order: Vec::new(),
             ndc_x: Vec::new(),
@@ -436,6 +495,19 @@ impl Renderer {
         world: &World,
         view: &View,
         mobs: &[Mob],
+        rgb: &mut [u8],
+        ids: &mut [u32],
+    ) {
+        self.render_with_arrows(world, view, mobs, &[], rgb, ids);
+    }
+
+    /// [`Renderer::render`] with arrows in flight or stuck (ids [`projectile_id`]).
+    pub fn render_with_arrows(
+        &mut self,
+        world: &World,
+        view: &View,
+        mobs: &[Mob],
+        arrows: &[Projectile],
         rgb: &mut [u8],
         ids: &mut [u32],
     ) {
@@ -472,20 +544,47 @@ impl Renderer {
         }
         order.sort_unstable();
 
+        let mut any_water = false;
         for &(_, cx, cz) in &order {
             self.ensure_mesh(world, cx, cz);
             // Taken out of the map while drawing so `draw_face` may borrow `self` mutably.
             let mesh = self.meshes.remove(&(cx, cz)).expect("mesh just ensured");
-            self.draw_mesh(&mesh, eye, cx, cz, &basis, th, tv);
+            self.draw_mesh(&mesh, false, eye, cx, cz, &basis, th, tv);
+            any_water |= !mesh.water.is_empty();
             self.meshes.insert((cx, cz), mesh);
         }
-        self.order = order;
 
         for (i, m) in mobs.iter().enumerate() {
             self.draw_mob(eye, m, entity_id(i), &basis, th, tv);
         }
+        for (i, a) in arrows.iter().enumerate() {
+            self.draw_arrow(eye, a, projectile_id(i), &basis, th, tv);
+        }
+
+        // Water: a second pass into its own z-buffer, seeded with the opaque depth so only
+        // surfaces in front of the opaque scene win; blended over it when shading.
+        if any_water {
+            self.wdepth.copy_from_slice(&self.depth);
+            std::mem::swap(&mut self.depth, &mut self.wdepth);
+            std::mem::swap(&mut self.face_of, &mut self.wface);
+            let before = self.faces.len();
+            for &(_, cx, cz) in &order {
+                let mesh = self.meshes.remove(&(cx, cz)).expect("mesh just drawn");
+                if !mesh.water.is_empty() {
+                    self.draw_mesh(&mesh, true, eye, cx, cz, &basis, th, tv);
+                }
+                self.meshes.insert((cx, cz), mesh);
+            }
+            std::mem::swap(&mut self.depth, &mut self.wdepth);
+            std::mem::swap(&mut self.face_of, &mut self.wface);
+            self.water_drawn = self.faces.len() > before;
+        }
+        self.order = order;
 
         self.shade(rgb, ids);
+        if self.water_drawn {
+            self.shade_water(rgb, ids);
+        }
 
         // Forget chunks well outside the view distance so the caches stay bounded.
         let keep = rd + 2;
@@ -525,6 +624,10 @@ impl Renderer {
             *d = far * il;
         }
         self.face_of.fill(NO_FACE);
+        if self.water_drawn {
+            self.wface.fill(NO_FACE);
+            self.water_drawn = false;
+        }
         self.faces.clear();
         self.quads.clear();
         let (r, u, f) = view.basis();
@@ -541,6 +644,7 @@ impl Renderer {
     fn draw_mesh(
         &mut self,
         mesh: &Mesh,
+        water: bool,
         eye: [f64; 3],
         cx: i32,
         cz: i32,
@@ -549,7 +653,8 @@ impl Renderer {
         tv: f32,
     ) {
         {
-            if mesh.faces.is_empty() {
+            let faces = if water { &mesh.water } else { &mesh.faces };
+            if faces.is_empty() {
                 return;
             }
             let lo = [
@@ -565,7 +670,7 @@ impl Renderer {
             if box_outside_frustum(lo, hi, basis, th, tv) {
                 return;
             }
-            for mf in &mesh.faces {
+            for mf in faces {
                 // Cheap back-face test on the integer cell first (exact for full cubes; the
                 // few inset boxes are tested again in `draw_face`).
                 let a = (mf.dir / 2) as usize;
@@ -667,6 +772,7 @@ impl Renderer {
         let mut mesh = self.meshes.remove(&(cx, cz)).unwrap_or(Mesh {
             stamps,
             faces: Vec::new(),
+            water: Vec::new(),
             y_range: (0, 0),
         });
         mesh.stamps = stamps;
@@ -871,6 +977,29 @@ impl Renderer {
         let kind_seed = (mob.kind as u32) << 8;
         for (pi, part) in pose.model.parts.iter().enumerate() {
             let placed = pose.place(part);
+            let look = BoxLook {
+                size: part.size,
+                tex: part.tex,
+                front: part.front,
+                seed: kind_seed | (pi as u32) << 3,
+                id,
+            };
+            self.draw_box(eye, &placed, &look, basis, th, tv);
+        }
+    }
+
+    /// Draws an oriented box (`placed`: a corner and three edge vectors, world coordinates)
+    /// as six oriented quads with `look`'s texture and id.
+    fn draw_box(
+        &mut self,
+        eye: [f64; 3],
+        placed: &PlacedPart,
+        look: &BoxLook,
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        {
             let o = [0, 1, 2].map(|a| (placed.corner[a] - eye[a]) as f32);
             let e = placed.edges.map(|v| v.map(|x| x as f32));
             for dir in 0..6u8 {
@@ -893,20 +1022,79 @@ impl Renderer {
                     continue;
                 };
                 let nl = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                let tex = match part.front {
+                let tex = match look.front {
                     Some(f) if dir == 5 => f,
-                    _ => part.tex,
+                    _ => look.tex,
                 };
                 self.quads.push(QuadFace {
                     a,
                     c,
-                    size: [part.size[ua], part.size[va]],
+                    size: [look.size[ua], look.size[va]],
                     shade: shade_of(n.map(|x| x / nl)),
                     tex,
-                    seed: mix32(kind_seed | (pi as u32) << 3 | dir as u32),
-                    id,
+                    seed: mix32(look.seed | dir as u32),
+                    id: look.id,
                 });
             }
+        }
+    }
+
+    /// Draws an arrow: a shaft along its facing with a grey head and white fletching, each an
+    /// oriented box, all with the arrow's id.
+    #[allow(clippy::too_many_arguments)]
+    fn draw_arrow(
+        &mut self,
+        eye: [f64; 3],
+        arrow: &Projectile,
+        id: u32,
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let f = arrow.facing;
+        let gap = [0, 1, 2].map(|a| arrow.pos[a] - eye[a]);
+        let far = self.far() as f64;
+        if gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2] > (far - 1.0).powi(2) {
+            return;
+        }
+        // Two unit vectors across the shaft.
+        let up = if f[1].abs() > 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let s = cross(up, f);
+        let sn = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+        let s = s.map(|x| x / sn);
+        let u = cross(f, s);
+        // (start, end) along the facing from the arrow's position, and thickness, blocks:
+        // the position is the tip's end, the shaft trails behind it.
+        const PARTS: [(f64, f64, f64, &Tex); 3] = [
+            (-0.5, -0.08, 0.05, &ARROW_SHAFT),
+            (-0.08, 0.0, 0.08, &ARROW_HEAD),
+            (-0.5, -0.38, 0.11, &ARROW_FLETCH),
+        ];
+        for (k, &(a, b, w, tex)) in PARTS.iter().enumerate() {
+            let corner = [0, 1, 2].map(|i| arrow.pos[i] + f[i] * a - (s[i] + u[i]) * w / 2.0);
+            let placed = PlacedPart {
+                corner,
+                edges: [s.map(|x| x * w), u.map(|x| x * w), f.map(|x| x * (b - a))],
+            };
+            let look = BoxLook {
+                size: [1.0, 1.0, ((b - a) * 16.0) as f32],
+                tex,
+                front: None,
+                seed: 0xa770_0000 | (k as u32) << 3,
+                id,
+            };
+            self.draw_box(eye, &placed, &look, basis, th, tv);
         }
     }
 
@@ -971,8 +1159,6 @@ impl Renderer {
     /// Colours every pixel once from the face that won its depth test, or the sky.
     pub(crate) fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
-        const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
-        const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
@@ -984,9 +1170,7 @@ impl Renderer {
                 &self.dir[2][row.clone()],
             ];
             // Sky colour by the elevation of the row's centre ray.
-            let (dx, dy, dz) = (dirs[0][w / 2], dirs[1][w / 2], dirs[2][w / 2]);
-            let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
-            let sky_f = [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e);
+            let sky_f = sky_colour(&self.dir, j * w + w / 2);
             let sky = sky_f.map(|c| c as u8);
             let lens = &self.len[row.clone()];
             let pixels = rgb[3 * row.start..3 * row.end]
@@ -1025,6 +1209,56 @@ impl Renderer {
             }
         }
     }
+}
+
+impl Renderer {
+    /// Blends the water pass over the shaded frame: where a water surface lies in front of
+    /// the opaque scene, the pixel takes the water's id and its colour becomes the water's
+    /// (textured, shaded and fogged like a block face) over what lies behind, with an opacity
+    /// that grows with the distance the ray travels through the water: `1 − (1 − 0.45) ·
+    /// e^(−0.25 · d)` (d in blocks), so shallows show their floor and deep water reads blue.
+    fn shade_water(&self, rgb: &mut [u8], ids: &mut [u32]) {
+        let w = self.camera.width;
+        let fog_end = self.far();
+        let fog_start = 0.6 * fog_end;
+        let fog_k = 1.0 / (fog_end - fog_start);
+        for (k, &wf) in self.wface.iter().enumerate() {
+            if wf == NO_FACE {
+                continue;
+            }
+            let fc = &self.faces[wf as usize];
+            let (t, behind, len) = (self.wdepth[k], self.depth[k], self.len[k]);
+            let a = fc.axis as usize;
+            let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
+            let tu = ((t * self.dir[ua][k] - fc.origin[0]) * 16.0) as i32 & 15;
+            let tv = ((t * self.dir[va][k] - fc.origin[1]) * 16.0) as i32 & 15;
+            let noise =
+                NOISE[(fc.seed as usize).wrapping_add((tu | tv << 4) as usize) & 255] as f32;
+            let fog = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
+            let sky = sky_colour(&self.dir, (k / w) * w + w / 2);
+            // Through the water to the opaque hit (or the far limit for sky pixels).
+            let through = ((behind - t) * len).max(0.0);
+            let alpha = 1.0 - 0.55 * (-0.25 * through).exp();
+            let out = &mut rgb[3 * k..3 * k + 3];
+            for c in 0..3 {
+                let lit = (fc.base[c] + fc.gain[c] * noise).min(255.0);
+                let water = lit + (sky[c] - lit) * fog;
+                out[c] = (water * alpha + out[c] as f32 * (1.0 - alpha)) as u8;
+            }
+            ids[k] = fc.id;
+        }
+    }
+}
+
+const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
+const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
+
+/// The sky's colour along the ray of pixel `k`: horizon to zenith by its elevation.
+#[inline]
+fn sky_colour(dir: &[Vec<f32>; 3], k: usize) -> [f32; 3] {
+    let (dx, dy, dz) = (dir[0][k], dir[1][k], dir[2][k]);
+    let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
+    [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e)
 }
 
 /// `ceil(x)` clamped to `[0, hi]` (no libm call: `f32::ceil` is not inlined without SSE4.1).
@@ -1075,6 +1309,7 @@ fn box_outside_frustum(
 /// its −x, +x, −z, +z neighbours.
 fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
     mesh.faces.clear();
+    mesh.water.clear();
     let c = chunks[0];
     let top = (0..HEIGHT)
         .rev()
@@ -1115,11 +1350,16 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
                 }
                 let pos = [cx * CHUNK + lx, y, cz * CHUNK + lz];
                 let always = inset(b).is_some();
-                let before = mesh.faces.len();
+                let before = mesh.faces.len() + mesh.water.len();
+                let list = if b == Block::Water {
+                    &mut mesh.water
+                } else {
+                    &mut mesh.faces
+                };
                 for (dir, d) in DIRS.iter().enumerate() {
                     let nb = at(lx + d[0], y + d[1], lz + d[2]);
                     if always || (nb.is_transparent() && nb != b) {
-                        mesh.faces.push(MeshFace {
+                        list.push(MeshFace {
                             pos,
                             dir: dir as u8,
                             block: b,
@@ -1127,7 +1367,7 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
                         });
                     }
                 }
-                if mesh.faces.len() > before {
+                if mesh.faces.len() + mesh.water.len() > before {
                     ylo = ylo.min(y);
                     yhi = yhi.max(y);
                 }
@@ -1140,15 +1380,16 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
 impl crate::env::Observer for Renderer {
     type Obs = ();
     /// Renders the player's view into [`Renderer::rgb`] and [`Renderer::ids`].
-    fn observe(&mut self, world: &World, player: &Player, mobs: &[Mob]) {
+    fn observe(&mut self, world: &World, player: &Player, mobs: &[Mob], arrows: &[Projectile]) {
         let (mut rgb, mut ids) = (std::mem::take(&mut self.rgb), std::mem::take(&mut self.ids));
         let n = self.camera.width * self.camera.height;
         rgb.resize(3 * n, 0);
         ids.resize(n, 0);
-        self.render(
+        self.render_with_arrows(
             world,
             &View::of_body(&player.body),
             mobs,
+            arrows,
             &mut rgb,
             &mut ids,
         );

@@ -422,3 +422,64 @@ fn same_seed_with_hostile_mobs_gives_identical_states() {
     }
     assert_ne!(other.state_hash(), envs[0].state_hash());
 }
+
+/// Arrows are drawn: in flight, seen by the player's own view through `Env::observe`, and
+/// stuck in a wall, seen from the side, with their own pixel ids.
+#[test]
+fn arrows_are_rendered_with_their_own_ids() {
+    use voxel_sim::render::{projectile_id, Camera, PixelId, Renderer, View};
+    let mut env = archer();
+    let mut r = Renderer::new(Camera::minerl(224, 224));
+    let arrow_pixels = |r: &Renderer| {
+        r.ids
+            .iter()
+            .filter(|&&i| matches!(PixelId::decode(i), PixelId::Projectile(_)))
+            .count()
+    };
+    // Into a wall 6 blocks ahead; on the tick after release the arrow flies ahead of the eye.
+    env.fill([-3, 4, 7], [3, 8, 7], Block::Stone);
+    draw_and_release(&mut env, 20, 0);
+    assert_eq!(env.projectiles().len(), 1);
+    env.observe(&mut r);
+    assert!(arrow_pixels(&r) > 0, "the arrow in flight is in view");
+    for _ in 0..5 {
+        env.step(&Action::noop());
+    }
+    let a = env.projectiles()[0];
+    assert!(a.stuck_in.is_some(), "stuck in the wall by now");
+    assert!(
+        a.facing[2] > 0.9,
+        "it points the way it flew: {:?}",
+        a.facing
+    );
+    // From the side, two blocks off, level with it: a long thin shape with the arrow's id.
+    let view = View {
+        eye: [a.pos[0] + 2.0, a.pos[1], a.pos[2] - 0.25],
+        yaw: 90.0,
+        pitch: 0.0,
+    };
+    let (mut rgb, mut ids) = (vec![0u8; 3 * 224 * 224], vec![0u32; 224 * 224]);
+    r.render_with_arrows(
+        &env.world,
+        &view,
+        &[],
+        env.projectiles(),
+        &mut rgb,
+        &mut ids,
+    );
+    let mine: Vec<usize> = (0..ids.len())
+        .filter(|&k| ids[k] == projectile_id(0))
+        .collect();
+    assert!(mine.len() > 30, "{} arrow pixels", mine.len());
+    let (cols, rows): (Vec<usize>, Vec<usize>) = mine.iter().map(|&k| (k % 224, k / 224)).unzip();
+    let span = |v: &[usize]| v.iter().max().unwrap() - v.iter().min().unwrap();
+    assert!(
+        span(&cols) > 2 * span(&rows),
+        "long and thin: {} × {}",
+        span(&cols),
+        span(&rows)
+    );
+    // Without the arrow those pixels show something else.
+    r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+    assert!(mine.iter().all(|&k| ids[k] != projectile_id(0)));
+}

@@ -1,5 +1,5 @@
 //! `sim-gallery`: writes PNGs of what the simulator draws, for people to look at: one view per
-//! biome, a line-up of every mob, the car's room in each layout (from the car and from above,
+//! biome, translucent water, a line-up of every mob, the car's room in each layout (from the car and from above,
 //! as the paper's goal photos), and next to each image its instance-id buffer in false colour
 //! (`*_ids.png`; sky black, each block or object its own colour).
 //!
@@ -139,6 +139,26 @@ fn run(args: Args) -> Result<usize, String> {
             w,
             h,
         )?;
+    }
+
+    // Water: the first lake or sea found on the scan, from above its shore.
+    let water = (0..200)
+        .flat_map(|i| (0..200).map(move |j| (i * 8 - 800, j * 8 - 800)))
+        .find(|&(x, z)| {
+            let y = env.world.top_y(x, z);
+            env.world.get(x, y, z) == voxel_sim::Block::Water
+        });
+    match water {
+        Some((x, z)) => {
+            let view = View {
+                eye: [x as f64 + 0.5, SEA_LEVEL as f64 + 6.0, z as f64 - 8.0],
+                yaw: 0.0,
+                pitch: 30.0,
+            };
+            r.render(&env.world, &view, &[], &mut g.rgb, &mut g.ids);
+            g.save("water", w, h)?;
+        }
+        None => eprintln!("no water found near the origin of seed 1; skipped"),
     }
 
     // Mobs: every kind in a row on flat ground, seen from a few blocks away.

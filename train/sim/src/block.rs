@@ -244,6 +244,14 @@ impl Block {
     pub fn is_targetable(self) -> bool {
         self != Block::Air && !self.is_liquid()
     }
+    /// Right-clicking it opens its screen instead of placing a block against it (crafting
+    /// table, furnace, chest, anvil).
+    pub fn is_interactive(self) -> bool {
+        matches!(
+            self,
+            Block::CraftingTable | Block::Furnace | Block::Chest | Block::Anvil
+        )
+    }
     /// A placed block may take this cell's place.
     pub fn is_replaceable(self) -> bool {
         self == Block::Air || self.is_liquid()

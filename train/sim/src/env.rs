@@ -38,6 +38,11 @@ pub const SWORD_ATTACK_TICKS: u32 = 13;
 /// Something that happened during a step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Event {
+    /// Use opened an interactive block's screen (crafting table, furnace, chest, anvil).
+    InteractBlock {
+        block: Block,
+        pos: [i32; 3],
+    },
     MineBlock {
         block: Block,
         count: u32,
@@ -328,11 +333,16 @@ impl Env {
                     .player
                     .mine(&mut self.world, a.attack, hit, &mut self.events),
             }
-            self.player
-                .use_item(&mut self.world, a.use_, hit, &self.mobs, &mut self.events);
-            if let Some(power) = self.player.bow(a.use_) {
-                let arrow = self.player.shoot(power, &mut self.rng, &mut self.events);
-                self.projectiles.push(arrow);
+            let opened =
+                self.player
+                    .interact(&mut self.world, a.use_, a.sneak, hit, &mut self.events);
+            if !opened {
+                self.player
+                    .use_item(&mut self.world, a.use_, hit, &self.mobs, &mut self.events);
+                if let Some(power) = self.player.bow(a.use_) {
+                    let arrow = self.player.shoot(power, &mut self.rng, &mut self.events);
+                    self.projectiles.push(arrow);
+                }
             }
             self.player.drop_item(a.drop, &mut self.events);
         }

@@ -72,6 +72,9 @@ pub struct Player {
     pub use_cooldown: u32,
     pub attack_cooldown: u32,
     pub gui_open: bool,
+    /// The block whose screen is open (crafting table, furnace, chest, anvil), or `None`
+    /// for the player's own inventory (when `gui_open`).
+    pub screen: Option<Block>,
     pub destroy_delay: u32,
     pub health: f32,
     /// Ticks left of `invulnerableTime` and the damage of the hit that started it.
@@ -94,6 +97,7 @@ impl Player {
             use_cooldown: 0,
             attack_cooldown: 0,
             gui_open: false,
+            screen: None,
             destroy_delay: 0,
             health: MAX_HEALTH,
             invulnerable: 0,
@@ -259,6 +263,8 @@ impl Player {
         }
         if a.inventory && !self.prev_inventory_key {
             self.gui_open = !self.gui_open;
+            // `E` also closes a block's screen.
+            self.screen = None;
         }
         self.prev_inventory_key = a.inventory;
         if self.gui_open {
@@ -403,6 +409,41 @@ impl Player {
                 item: Item::Block(b),
             });
         }
+    }
+
+    /// Use on an interactive block ([`Block::is_interactive`]) without sneaking opens its
+    /// screen (Minecraft's `useItemOn`: the block's `use` comes before the held item's, and
+    /// sneaking skips it): emits [`Event::InteractBlock`] and returns true, and the rest of
+    /// this tick's use (placing, drawing a bow) does not happen. While the screen is open
+    /// the action is ignored as with the inventory; `E` closes it.
+    pub fn interact(
+        &mut self,
+        world: &mut World,
+        use_: bool,
+        sneak: bool,
+        hit: Option<Hit>,
+        events: &mut Vec<Event>,
+    ) -> bool {
+        if !use_ || sneak || self.use_cooldown > 0 {
+            return false;
+        }
+        let Some(hit) = hit else {
+            return false;
+        };
+        let block = world.get(hit.pos[0], hit.pos[1], hit.pos[2]);
+        if !block.is_interactive() {
+            return false;
+        }
+        self.use_cooldown = USE_DELAY;
+        self.gui_open = true;
+        self.screen = Some(block);
+        self.mining = None;
+        self.bow_draw = 0;
+        events.push(Event::InteractBlock {
+            block,
+            pos: hit.pos,
+        });
+        true
     }
 
     /// `Q`: throws away one item from the selected slot (no item entity is spawned).

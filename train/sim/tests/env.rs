@@ -148,3 +148,62 @@ fn spawn_is_on_the_ground() {
     }
     assert!(env.player.body.on_ground, "{:?}", env.player.body.pos);
 }
+
+/// Use on a crafting table opens its screen (and places nothing); while it is open the
+/// player doesn't move; `E` closes it; sneak + use places the held block against it.
+#[test]
+fn use_opens_an_interactive_block_and_sneaking_places_against_it() {
+    use voxel_sim::{Block, Event, Item};
+    let mut env = common::flat_env();
+    env.world.set(0, 5, 2, Block::CraftingTable);
+    env.give(Item::Block(Block::Dirt), 4);
+    let use_ = Action {
+        use_: true,
+        ..Action::noop()
+    };
+    let r = env.step(&use_);
+    assert_eq!(
+        r.info.events,
+        vec![Event::InteractBlock {
+            block: Block::CraftingTable,
+            pos: [0, 5, 2]
+        }]
+    );
+    assert!(env.player.gui_open);
+    assert_eq!(env.player.screen, Some(Block::CraftingTable));
+    assert_eq!(env.player.inventory.count(Item::Block(Block::Dirt)), 4);
+    let before = env.player.body.pos;
+    for _ in 0..10 {
+        env.step(&Action::forward());
+    }
+    assert_eq!(env.player.body.pos, before, "a screen is open: no movement");
+    env.step(&Action {
+        inventory: true,
+        ..Action::noop()
+    });
+    assert!(
+        !env.player.gui_open && env.player.screen.is_none(),
+        "E closes it"
+    );
+    // The use delay (4 ticks) runs out first.
+    for _ in 0..4 {
+        env.step(&Action::noop());
+    }
+    let r = env.step(&Action {
+        use_: true,
+        sneak: true,
+        ..Action::noop()
+    });
+    assert!(
+        r.info.events.contains(&Event::UseItem {
+            item: Item::Block(Block::Dirt)
+        }),
+        "{:?}",
+        r.info.events
+    );
+    assert_eq!(
+        env.world.get(0, 5, 1),
+        Block::Dirt,
+        "placed on the table's near face"
+    );
+}

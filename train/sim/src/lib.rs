@@ -23,6 +23,7 @@ pub mod projectile;
 pub mod render;
 pub mod rng;
 pub mod room;
+pub mod texture;
 pub mod world;
 pub mod worldgen;
 

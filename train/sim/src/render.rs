@@ -35,10 +35,12 @@
 //!   (after clipping to the near plane) is scanned, and a pixel takes the face if the pixel's
 //!   ray meets the face's plane inside the face rectangle, nearer than the z-buffer. Faces
 //!   that share an edge share the exact float bound, and bounds are inclusive, so no cracks.
-//! - A second pass shades each pixel once from the winning face: a per-block colour, a
-//!   per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat lighting), a
-//!   16×16 texel noise and linear fog to the sky colour from 60% to 100% of the view
-//!   distance (Euclidean). Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
+//! - A second pass shades each pixel once from the winning face: the block's 16×16 texture
+//!   ([`crate::texture`]: ore specks, grass fringes, bark, planks, the crafting table's
+//!   grid…), a per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat
+//!   lighting) and linear fog to the sky colour from 60% to 100% of the view distance
+//!   (Euclidean). Non-block faces drawn through [`DrawFace::new`] (the car's room) use a
+//!   colour with 16×16 texel noise instead. Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
 //!   agree.
 //! - Mobs are textured multi-part models ([`crate::model`]) rotated by their body yaw: each
 //!   part's faces are oriented quads drawn into the same z-buffer (per-pixel ray–plane
@@ -64,6 +66,7 @@ use crate::model::{self, Pattern, PlacedPart, Pose, Tex};
 use crate::physics::{Body, EYE_HEIGHT};
 use crate::player::Player;
 use crate::projectile::Projectile;
+use crate::texture::{self, Atlas, Tile};
 use crate::world::{Chunk, World, CHUNK, HEIGHT};
 use crate::worldgen::WorldGen;
 use std::collections::HashMap;
@@ -251,9 +254,43 @@ pub(crate) struct DrawFace {
     gain: [f32; 3],
     seed: u32,
     id: u32,
+    /// Offset of its tile in the block texture atlas ([`crate::texture`]), or `NO_TEX` for
+    /// the colour-and-noise look ([`DrawFace::new`]).
+    tex: u32,
+    /// Flat shade of its direction (for textured faces).
+    shade: f32,
 }
 
+const NO_TEX: u32 = u32::MAX;
+
 impl DrawFace {
+    /// A block face with the block's texture.
+    pub(crate) fn block(dir: u8, origin: [f32; 2], block: Block, id: u32) -> Self {
+        DrawFace {
+            axis: dir / 2,
+            origin,
+            base: [0.0; 3],
+            gain: [0.0; 3],
+            seed: 0,
+            id,
+            tex: Atlas::offset(block, Tile::of_dir(dir)),
+            shade: SHADE[dir as usize],
+        }
+    }
+
+    /// The lit colour at texel `(tu, tv)` (each in 0..16).
+    #[inline]
+    fn colour(&self, atlas: &[[u8; 3]], tu: i32, tv: i32) -> [f32; 3] {
+        let k = (tu | tv << 4) as usize;
+        if self.tex != NO_TEX {
+            let c = atlas[self.tex as usize + k];
+            [0, 1, 2].map(|i| c[i] as f32 * self.shade)
+        } else {
+            let noise = NOISE[(self.seed as usize).wrapping_add(k) & 255] as f32;
+            [0, 1, 2].map(|i| (self.base[i] + self.gain[i] * noise).min(255.0))
+        }
+    }
+
     pub(crate) fn new(dir: u8, origin: [f32; 2], colour: [u8; 3], seed: u32, id: u32) -> Self {
         // Flat shade × texel brightness in [0.9, 1.1) (noise byte / 255 · 0.2 + 0.9).
         let s = SHADE[dir as usize];
@@ -264,6 +301,8 @@ impl DrawFace {
             gain: colour.map(|c| c as f32 * s * (0.2 / 255.0)),
             seed,
             id,
+            tex: NO_TEX,
+            shade: s,
         }
     }
 }
@@ -356,40 +395,6 @@ fn inset(b: Block) -> Option<([f64; 3], [f64; 3])> {
         Block::Torch => Some(([0.4375, 0.0, 0.4375], [0.5625, 0.625, 0.5625])),
         Block::Dandelion | Block::Poppy => Some(([0.3125, 0.0, 0.3125], [0.6875, 0.625, 0.6875])),
         _ => None,
-    }
-}
-
-/// `(top, side)` colours.
-fn block_colours(b: Block) -> ([u8; 3], [u8; 3]) {
-    let one = |c| (c, c);
-    match b {
-        Block::Air => one([0, 0, 0]),
-        Block::Stone => one([125, 125, 125]),
-        Block::Dirt => one([134, 96, 67]),
-        Block::Grass => ([106, 170, 64], [120, 110, 62]),
-        Block::Sand => one([219, 207, 163]),
-        Block::Gravel => one([136, 126, 126]),
-        Block::Water => one([52, 88, 200]),
-        Block::Bedrock => one([60, 60, 60]),
-        Block::Log => ([176, 144, 90], [102, 81, 50]),
-        Block::Leaves => one([58, 122, 38]),
-        Block::Planks => one([162, 131, 79]),
-        Block::CoalOre => one([95, 95, 95]),
-        Block::IronOre => one([150, 136, 124]),
-        Block::GoldOre => one([160, 150, 100]),
-        Block::DiamondOre => one([110, 150, 150]),
-        Block::DiamondBlock => one([98, 219, 214]),
-        Block::CraftingTable => ([160, 110, 70], [130, 90, 55]),
-        Block::Furnace => one([110, 110, 110]),
-        Block::Anvil => one([68, 68, 68]),
-        Block::Chest => one([165, 115, 45]),
-        Block::Torch => one([255, 210, 90]),
-        Block::Dandelion => one([240, 220, 40]),
-        Block::Poppy => one([200, 30, 30]),
-        Block::Cactus => one([80, 124, 40]),
-        Block::Snow => one([245, 250, 250]),
-        Block::Cobblestone => one([110, 110, 110]),
-        Block::Lava => one([220, 100, 20]),
     }
 }
 
@@ -689,16 +694,9 @@ impl Renderer {
                     continue;
                 };
                 // Only faces that won a pixel get their shading data.
-                let (top, side) = block_colours(mf.block);
-                let c = if mf.dir == 3 { top } else { side };
-                let seed = mix32(
-                    (mf.pos[0] as u32).wrapping_mul(73_856_093)
-                        ^ (mf.pos[1] as u32).wrapping_mul(19_349_663)
-                        ^ (mf.pos[2] as u32).wrapping_mul(83_492_791)
-                        ^ mf.dir as u32,
-                );
                 let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
-                self.faces.push(DrawFace::new(mf.dir, origin, c, seed, id));
+                self.faces
+                    .push(DrawFace::block(mf.dir, origin, mf.block, id));
             }
         }
     }
@@ -1159,6 +1157,7 @@ impl Renderer {
     /// Colours every pixel once from the face that won its depth test, or the sky.
     pub(crate) fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
+        let atlas = &texture::atlas().texels[..];
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
@@ -1199,12 +1198,10 @@ impl Renderer {
                 let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
                 let tu = ((t * dirs[ua][i] - fc.origin[0]) * 16.0) as i32 & 15;
                 let tv = ((t * dirs[va][i] - fc.origin[1]) * 16.0) as i32 & 15;
-                let noise =
-                    NOISE[(fc.seed as usize).wrapping_add((tu | tv << 4) as usize) & 255] as f32;
+                let lit = fc.colour(atlas, tu, tv);
                 let fog = ((t * lens[i] - fog_start) * fog_k).clamp(0.0, 1.0);
                 for c in 0..3 {
-                    let lit = (fc.base[c] + fc.gain[c] * noise).min(255.0);
-                    out[c] = (lit + (sky_f[c] - lit) * fog) as u8;
+                    out[c] = (lit[c] + (sky_f[c] - lit[c]) * fog) as u8;
                 }
             }
         }
@@ -1219,6 +1216,7 @@ impl Renderer {
     /// e^(−0.25 · d)` (d in blocks), so shallows show their floor and deep water reads blue.
     fn shade_water(&self, rgb: &mut [u8], ids: &mut [u32]) {
         let w = self.camera.width;
+        let atlas = &texture::atlas().texels[..];
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
@@ -1232,8 +1230,7 @@ impl Renderer {
             let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
             let tu = ((t * self.dir[ua][k] - fc.origin[0]) * 16.0) as i32 & 15;
             let tv = ((t * self.dir[va][k] - fc.origin[1]) * 16.0) as i32 & 15;
-            let noise =
-                NOISE[(fc.seed as usize).wrapping_add((tu | tv << 4) as usize) & 255] as f32;
+            let lit = fc.colour(atlas, tu, tv);
             let fog = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
             let sky = sky_colour(&self.dir, (k / w) * w + w / 2);
             // Through the water to the opaque hit (or the far limit for sky pixels).
@@ -1241,8 +1238,7 @@ impl Renderer {
             let alpha = 1.0 - 0.55 * (-0.25 * through).exp();
             let out = &mut rgb[3 * k..3 * k + 3];
             for c in 0..3 {
-                let lit = (fc.base[c] + fc.gain[c] * noise).min(255.0);
-                let water = lit + (sky[c] - lit) * fog;
+                let water = lit[c] + (sky[c] - lit[c]) * fog;
                 out[c] = (water * alpha + out[c] as f32 * (1.0 - alpha)) as u8;
             }
             ids[k] = fc.id;

@@ -330,3 +330,54 @@ fn nothing_beyond_the_view_distance_and_observer_matches_render() {
     );
     assert_eq!((obs.rgb, obs.ids), (rgb, ids));
 }
+
+/// Block faces are textured: ore specks on stone, a green fringe over dirt on grass sides,
+/// a dark mouth on furnaces; each face's pixels keep the block's id.
+#[test]
+fn block_faces_are_textured() {
+    let frame = |b: Block| {
+        let mut env = Env::new(0, EnvConfig::flat());
+        env.world.fill([-2, 4, 2], [2, 7, 2], b);
+        let mut r = Renderer::new(Camera::minerl(64, 64));
+        let view = View {
+            eye: [0.5, 5.5, 0.9],
+            yaw: 0.0,
+            pitch: 0.0,
+        };
+        let (mut rgb, mut ids) = (vec![0u8; 3 * 64 * 64], vec![0u32; 64 * 64]);
+        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        // The block right ahead fills the centre of the frame.
+        let k = 32 * 64 + 32;
+        assert_eq!(
+            PixelId::decode(ids[k]),
+            PixelId::Block {
+                block: b,
+                x: 0,
+                y: 5,
+                z: 2
+            }
+        );
+        rgb.chunks_exact(3)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect::<Vec<_>>()
+    };
+    let cyan = |px: &[[u8; 3]]| px.iter().filter(|p| p[2] as i32 > p[0] as i32 + 60).count();
+    assert!(cyan(&frame(Block::DiamondOre)) > 40, "diamond specks");
+    assert_eq!(cyan(&frame(Block::Stone)), 0, "plain stone");
+    let grass = frame(Block::Grass);
+    let green = grass
+        .iter()
+        .filter(|p| p[1] as i32 > p[0] as i32 + 40)
+        .count();
+    let brown = grass
+        .iter()
+        .filter(|p| p[0] as i32 > p[2] as i32 + 40 && p[1] < 120)
+        .count();
+    assert!(
+        green > 40 && brown > 400,
+        "grass side: {green} green, {brown} dirt"
+    );
+    let furnace = frame(Block::Furnace);
+    let dark = furnace.iter().filter(|p| p.iter().all(|&c| c < 30)).count();
+    assert!(dark > 40, "furnace mouth: {dark} dark pixels");
+}

@@ -1,5 +1,5 @@
 //! `sim-gallery`: writes PNGs of what the simulator draws, for people to look at: one view per
-//! biome, translucent water, a line-up of every mob, the car's room in each layout (from the car and from above,
+//! biome, translucent water, the textured blocks, a line-up of every mob, the car's room in each layout (from the car and from above,
 //! as the paper's goal photos), and next to each image its instance-id buffer in false colour
 //! (`*_ids.png`; sky black, each block or object its own colour).
 //!
@@ -190,6 +190,43 @@ fn run(args: Args) -> Result<usize, String> {
     r.render(&flat.world, &close, &mobs, &mut g.rgb, &mut g.ids);
     g.save("mobs_close", w, h)?;
     flat.teleport(0.5, y, 0.5, 0.0, 0.0);
+
+    // Blocks: every solid full block the task generator uses, in two rows on flat ground.
+    use voxel_sim::Block as B;
+    let blocks = [
+        B::Stone,
+        B::Cobblestone,
+        B::Dirt,
+        B::Grass,
+        B::Sand,
+        B::Gravel,
+        B::Log,
+        B::Leaves,
+        B::Planks,
+        B::Snow,
+        B::Cactus,
+        B::CoalOre,
+        B::IronOre,
+        B::GoldOre,
+        B::DiamondOre,
+        B::DiamondBlock,
+        B::CraftingTable,
+        B::Furnace,
+        B::Anvil,
+        B::Chest,
+    ];
+    let by = y as i32;
+    for (i, &b) in blocks.iter().enumerate() {
+        let (col, row) = ((i % 10) as i32, (i / 10) as i32);
+        flat.world.set(4 - col * 2 + 5, by + row * 2, 8, b);
+    }
+    let view = View {
+        eye: [0.5, y + 2.0, 1.0],
+        yaw: 0.0,
+        pitch: 5.0,
+    };
+    r.render(&flat.world, &view, &[], &mut g.rgb, &mut g.ids);
+    g.save("blocks", w, h)?;
 
     // The car's room: the car's first view, and a goal view from above the ball.
     let mut rc = Renderer::new(car_camera(w, h));

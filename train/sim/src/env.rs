@@ -192,6 +192,8 @@ pub struct Env {
     pub steps: u32,
     /// The next [`Mob::uid`] to hand out (uids start at 1).
     pub next_uid: u32,
+    /// Whether attack was held on the last tick (entities are hit on the press).
+    attack_key: bool,
     events: Vec<Event>,
 }
 
@@ -211,6 +213,7 @@ impl Env {
             rng: Rng::new(seed),
             steps: 0,
             next_uid: 1,
+            attack_key: false,
             events: Vec::new(),
         };
         env.reset();
@@ -229,6 +232,7 @@ impl Env {
         self.mobs.clear();
         self.projectiles.clear();
         self.next_uid = 1;
+        self.attack_key = false;
         self.player = Player::new([0.5, 0.0, 0.5]);
         let r = self.config.spawn_radius;
         let spawn = self
@@ -309,6 +313,8 @@ impl Env {
         self.player.tick_timers();
         let alive = !self.player.is_dead();
         let active = alive && self.player.apply_controls(a);
+        let attack_pressed = a.attack && !self.attack_key;
+        self.attack_key = a.attack && active;
         self.player.attack_cooldown = self.player.attack_cooldown.saturating_sub(1);
         if active {
             let hit = self.player.target(&mut self.world);
@@ -324,10 +330,13 @@ impl Env {
             });
             match self.targeted_mob(block_dist) {
                 Some(i) if a.attack => {
-                    // Clears block progress and keeps the press/hold state current.
+                    // Clears block progress. Entities are hit on the press only
+                    // (`Minecraft.startAttack`; holding the key only keeps mining blocks).
                     self.player
                         .mine(&mut self.world, false, None, &mut self.events);
-                    self.hit_mob(i);
+                    if attack_pressed {
+                        self.hit_mob(i);
+                    }
                 }
                 _ => self
                     .player
@@ -459,11 +468,14 @@ impl Env {
     /// drops and records `KillEntity`.
     fn damage_mob(&mut self, i: usize, damage: f32, by_player: bool) {
         let m = &mut self.mobs[i];
-        m.health -= damage;
+        let dealt = m.hurt(damage);
+        if dealt <= 0.0 {
+            return;
+        }
         self.events.push(Event::EntityHurt {
             mob: m.kind,
             uid: m.uid,
-            amount: tenths(damage),
+            amount: tenths(dealt),
         });
         if !m.is_dead() {
             return;
@@ -525,6 +537,7 @@ impl Env {
         (p.invulnerable, p.last_hurt.to_bits(), p.bow_draw).hash(&mut h);
         p.fall_distance.to_bits().hash(&mut h);
         self.next_uid.hash(&mut h);
+        self.attack_key.hash(&mut h);
         for m in &self.mobs {
             (m.uid, m.kind, m.targeting, m.attack_cooldown).hash(&mut h);
             m.body.pos.map(f64::to_bits).hash(&mut h);

@@ -30,7 +30,7 @@
 //! climbing, knockback on mobs, invulnerability ticks of mobs, burning in daylight.
 
 use crate::item::Item;
-use crate::physics::{self, Aabb, Body, MoveInput, INPUT_SCALE};
+use crate::physics::{self, Aabb, Body, MoveInput};
 use crate::projectile::{Projectile, Shooter};
 use crate::rng::Rng;
 use crate::world::World;
@@ -276,13 +276,21 @@ pub struct Mob {
     strafe_clockwise: bool,
     strafe_backwards: bool,
     see_time: i32,
+    /// Ticks left of `invulnerableTime` (20 after a full hit) and that hit's damage.
+    pub invulnerable: u32,
+    pub last_hurt: f32,
 }
+
+/// A skeleton's bow draw and the wait after a shot, ticks (normal difficulty).
+pub const SKELETON_DRAW_TICKS: u32 = 20;
+pub const SKELETON_INTERVAL_TICKS: u32 = 40;
 
 impl Mob {
     pub fn new(kind: MobKind, pos: [f64; 3]) -> Self {
         let (w, h) = kind.size();
-        // Mob AI walks at speed × 1.0 modifier, but mobs accelerate with a 0.4-ish factor
-        // relative to the player input; 0.4 keeps a cow near its wiki walking pace (~1.7 b/s).
+        // The body's speed is the attribute × BODY_SPEED_SCALE; `walk` feeds the matching
+        // input so the acceleration is vanilla's (a cow walks 1.73 b/s, a zombie 2.28 b/s:
+        // 4.317 · speed² / 0.1).
         let body = Body {
             width: w,
             height: h,
@@ -303,12 +311,36 @@ impl Mob {
             strafe_clockwise: false,
             strafe_backwards: false,
             see_time: 0,
+            invulnerable: 0,
+            last_hurt: 0.0,
         }
     }
 
     pub fn eye(&self) -> [f64; 3] {
         let p = self.body.pos;
         [p[0], p[1] + self.kind.eye_height(), p[2]]
+    }
+
+    /// Takes `amount` of damage with Minecraft's hurt rule (`LivingEntity.hurt`): a full hit
+    /// starts 20 ticks of `invulnerableTime`; within its first 10 ticks a further hit deals
+    /// only what it exceeds the last one by (nothing if it is not stronger). Returns the damage
+    /// dealt.
+    pub fn hurt(&mut self, amount: f32) -> f32 {
+        if amount <= 0.0 || self.is_dead() {
+            return 0.0;
+        }
+        let dealt = if self.invulnerable > crate::player::INVULNERABLE_TICKS / 2 {
+            if amount <= self.last_hurt {
+                return 0.0;
+            }
+            amount - self.last_hurt
+        } else {
+            self.invulnerable = crate::player::INVULNERABLE_TICKS;
+            amount
+        };
+        self.last_hurt = amount;
+        self.health -= dealt;
+        dealt
     }
 
     pub fn is_dead(&self) -> bool {
@@ -318,6 +350,7 @@ impl Mob {
     /// One tick of AI and movement. `target` is the player while it can be attacked (alive);
     /// passive mobs ignore it. Returns the attack made this tick, which the env applies.
     pub fn tick(&mut self, world: &mut World, rng: &mut Rng, target: Option<&Target>) -> Attack {
+        self.invulnerable = self.invulnerable.saturating_sub(1);
         let target = target.filter(|_| self.kind.is_hostile());
         let Some(t) = target.filter(|t| self.acquire(world, rng, t)) else {
             self.targeting = false;
@@ -369,7 +402,9 @@ impl Mob {
                 self.strafe_ticks = -1;
             }
             if self.attack_cooldown == 0 && dist2 <= range2 && seen {
-                self.attack_cooldown = 20 + rng.below(21) as u32;
+                // `RangedBowAttackGoal` on normal difficulty: a 20-tick draw, then the
+                // 40-tick `attackIntervalMin` (`AbstractSkeleton.reassessWeaponGoal`).
+                self.attack_cooldown = SKELETON_DRAW_TICKS + SKELETON_INTERVAL_TICKS;
                 let shooter = Shooter::Mob {
                     uid: self.uid,
                     kind: self.kind,
@@ -418,9 +453,10 @@ impl Mob {
     /// Moves with the mob's own input (`forward`, `strafe` as fractions of its speed),
     /// jumping when the last walking tick was blocked.
     fn walk(&mut self, world: &mut World, forward: f64, strafe: f64) {
-        // Mob input is the speed attribute itself, so accel = speed · input = speed²;
-        // the body speed is speed · BODY_SPEED_SCALE and physics scales input by 0.98.
-        let k = self.kind.speed() / (INPUT_SCALE * BODY_SPEED_SCALE);
+        // Mob input is the speed attribute itself (`Mob.setSpeed`), scaled by 0.98 like every
+        // living entity's (`LivingEntity.aiStep`), so accel ∝ 0.98 · speed²; the body speed is
+        // speed · BODY_SPEED_SCALE and physics applies the 0.98.
+        let k = self.kind.speed() / BODY_SPEED_SCALE;
         let walking = forward != 0.0 || strafe != 0.0;
         let before = self.body.pos;
         let input = MoveInput {
@@ -442,15 +478,8 @@ impl Mob {
         }
         let walking = self.walk_ticks > 0;
         self.walk_ticks = self.walk_ticks.saturating_sub(1);
-        let before = self.body.pos;
-        let input = MoveInput {
-            forward: if walking { 1.0 } else { 0.0 },
-            jump: self.blocked,
-            ..MoveInput::default()
-        };
-        physics::tick(world, &mut self.body, &input);
-        let moved = (self.body.pos[0] - before[0]).abs() + (self.body.pos[2] - before[2]).abs();
-        self.blocked = walking && moved < 1e-4 && self.body.on_ground;
+        // `RandomStrollGoal` walks at speed modifier 1.0: the same input as a chase.
+        self.walk(world, if walking { 1.0 } else { 0.0 }, 0.0);
     }
 }
 

@@ -301,13 +301,16 @@ fn killing_a_cow_gives_leather_and_beef() {
         camera: [30.0, 0.0],
         ..Action::noop()
     });
-    let attack = Action {
-        attack: true,
-        ..Action::noop()
-    };
     let mut events = Vec::new();
-    for _ in 0..30 {
-        events.extend(env.step(&attack).info.events);
+    for t in 0..40 {
+        events.extend(
+            env.step(&Action {
+                attack: t % 2 == 0,
+                ..Action::noop()
+            })
+            .info
+            .events,
+        );
     }
     // 7 + 7 ≥ 10: dead on the second hit.
     assert!(events.contains(&Event::KillEntity { mob: MobKind::Cow }));
@@ -482,4 +485,43 @@ fn arrows_are_rendered_with_their_own_ids() {
     // Without the arrow those pixels show something else.
     r.render(&env.world, &view, &[], &mut rgb, &mut ids);
     assert!(mine.iter().all(|&k| ids[k] != projectile_id(0)));
+}
+
+/// Top horizontal speed (blocks/s) of mob `uid` over `ticks`, stepping with no-op actions.
+fn top_speed(env: &mut Env, uid: u32, ticks: usize) -> f64 {
+    let mut best = 0.0f64;
+    for _ in 0..ticks {
+        let Some(before) = env.mob(uid).map(|m| m.body.pos) else {
+            break;
+        };
+        env.step(&Action::noop());
+        let Some(after) = env.mob(uid).map(|m| m.body.pos) else {
+            break;
+        };
+        best = best.max((after[0] - before[0]).hypot(after[2] - before[2]) * 20.0);
+    }
+    best
+}
+
+/// Mobs walk at vanilla speed: the player's 4.317 b/s scaled by speed² / 0.1 (mob input is
+/// the speed attribute): a wandering cow 1.73 b/s, a chasing zombie 2.28 b/s.
+#[test]
+fn mobs_walk_at_vanilla_speed() {
+    let vanilla = |k: MobKind| 4.317 * k.speed() * k.speed() / 0.1;
+    let mut env = flat_env();
+    let cow = env.summon(MobKind::Cow, [20.5, 4.0, 20.5]);
+    let v = top_speed(&mut env, cow, 1200);
+    assert!(
+        (v / vanilla(MobKind::Cow) - 1.0).abs() < 0.03,
+        "cow {v:.3} b/s"
+    );
+
+    let mut env = flat_env();
+    let zombie = env.summon(MobKind::Zombie, [0.5, 4.0, 30.5]);
+    env.mob_mut(zombie).unwrap().wander = false;
+    let v = top_speed(&mut env, zombie, 200);
+    assert!(
+        (v / vanilla(MobKind::Zombie) - 1.0).abs() < 0.03,
+        "zombie {v:.3} b/s"
+    );
 }

@@ -186,13 +186,14 @@ fn sheep_dies_in_two_wooden_sword_hits() {
         camera: [30.0, 0.0],
         ..Action::noop()
     });
-    let attack = Action {
-        attack: true,
+    // Click: press on odd ticks, release on even ones (entities are hit on the press).
+    let click = |t: u32| Action {
+        attack: t % 2 == 1,
         ..Action::noop()
     };
     let mut killed_at = None;
     for t in 1..=40 {
-        let r = env.step(&attack);
+        let r = env.step(&click(t));
         if r.info.events.contains(&Event::KillEntity {
             mob: MobKind::Sheep,
         }) {
@@ -203,13 +204,14 @@ fn sheep_dies_in_two_wooden_sword_hits() {
             assert_eq!(env.mobs[0].health, 4.0);
         }
     }
-    // Hit on tick 1, the sword recharges for 13 ticks, second hit on tick 14.
-    assert_eq!(killed_at, Some(14));
+    // Hit on tick 1, the sword recharges for 13 ticks (and the sheep's 10 invulnerable
+    // ticks pass), so the press on tick 15 is the second hit.
+    assert_eq!(killed_at, Some(15));
     assert!(env.mobs.is_empty());
 }
 
 #[test]
-fn sheep_takes_eight_hits_by_hand() {
+fn sheep_takes_eight_hits_by_hand_and_holding_attack_hits_once() {
     let mut env = flat_env();
     let mut sheep = Mob::new(MobKind::Sheep, [0.5, 4.0, 2.0]);
     sheep.wander = false;
@@ -218,16 +220,47 @@ fn sheep_takes_eight_hits_by_hand() {
         camera: [30.0, 0.0],
         ..Action::noop()
     });
-    let attack = Action {
+    let hurts = |events: &[Event]| {
+        events
+            .iter()
+            .filter(|e| matches!(e, Event::EntityHurt { .. }))
+            .count()
+    };
+    // Holding the key: one hit, however long.
+    let hold = Action {
         attack: true,
         ..Action::noop()
     };
-    let kill = (1..=100).find(|_| {
-        env.step(&attack).info.events.contains(&Event::KillEntity {
+    let held: Vec<Event> = (0..40).flat_map(|_| env.step(&hold).info.events).collect();
+    assert_eq!(hurts(&held), 1);
+    assert_eq!(env.mobs[0].health, 7.0);
+    env.step(&Action::noop());
+    // Clicking every other tick: a hand hit recharges in 5 ticks, but hits inside the
+    // sheep's first 10 invulnerable ticks deal nothing, so one lands every 12 ticks.
+    let mut landed = Vec::new();
+    let mut killed_at = None;
+    for t in 1..=200u32 {
+        let r = env.step(&Action {
+            attack: t % 2 == 1,
+            ..Action::noop()
+        });
+        if hurts(&r.info.events) > 0 {
+            landed.push(t);
+        }
+        if r.info.events.contains(&Event::KillEntity {
             mob: MobKind::Sheep,
-        })
-    });
-    assert_eq!(kill, Some(1 + 7 * 5));
+        }) {
+            killed_at = Some(t);
+            break;
+        }
+    }
+    assert_eq!(
+        landed.len(),
+        7,
+        "7 more hits of 1 after the first: {landed:?}"
+    );
+    assert!(landed.windows(2).all(|w| w[1] - w[0] >= 10), "{landed:?}");
+    assert_eq!(killed_at, landed.last().copied());
 }
 
 #[test]

@@ -97,9 +97,22 @@ impl World {
     }
 }
 
+/// Finite and inside Minecraft's world border (±30 000 000 blocks; y within ±20 000 000).
+pub fn valid_position(p: [f64; 3]) -> bool {
+    p.iter().all(|v| v.is_finite())
+        && p[0].abs() <= 30_000_000.0
+        && p[2].abs() <= 30_000_000.0
+        && p[1].abs() <= 20_000_000.0
+}
+
 impl Env {
-    /// `/teleport x y z yaw pitch`; clears velocity and mining progress.
-    pub fn teleport(&mut self, x: f64, y: f64, z: f64, yaw: f64, pitch: f64) {
+    /// `/teleport x y z yaw pitch`; clears velocity and mining progress. Refused (returns
+    /// false, nothing changes) unless every value is finite and the position lies within
+    /// Minecraft's world border (±30 000 000 horizontally, y within ±20 000 000).
+    pub fn teleport(&mut self, x: f64, y: f64, z: f64, yaw: f64, pitch: f64) -> bool {
+        if !valid_position([x, y, z]) || !yaw.is_finite() || !pitch.is_finite() {
+            return false;
+        }
         let b = &mut self.player.body;
         b.pos = [x, y, z];
         b.vel = [0.0; 3];
@@ -109,6 +122,7 @@ impl Env {
         b.on_ground = false;
         self.player.mining = None;
         self.player.fall_distance = 0.0;
+        true
     }
 
     /// `/setblock`.
@@ -157,6 +171,12 @@ impl Env {
 
     /// `/summon kind x y z`: adds a mob (no AI memory, full health) and returns its uid.
     pub fn summon(&mut self, kind: MobKind, pos: [f64; 3]) -> u32 {
+        // An invalid position (non-finite, beyond the world border) spawns at the player.
+        let pos = if valid_position(pos) {
+            pos
+        } else {
+            self.player.body.pos
+        };
         let uid = self.next_uid;
         self.next_uid += 1;
         let mut m = Mob::new(kind, pos);
@@ -169,9 +189,7 @@ impl Env {
     /// or a non-finite position.
     pub fn summon_named(&mut self, name: &str, pos: [f64; 3]) -> Option<u32> {
         let kind = MobKind::from_name(name)?;
-        pos.iter()
-            .all(|v| v.is_finite())
-            .then(|| self.summon(kind, pos))
+        valid_position(pos).then(|| self.summon(kind, pos))
     }
 
     /// `/kill @e[type=kind, box]`: removes the mobs of `kind` (all kinds when `None`) whose

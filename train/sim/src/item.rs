@@ -257,14 +257,22 @@ impl Inventory {
         self.slots = [None; SLOTS];
     }
 
-    /// The item in the selected hotbar slot.
+    /// The item in the selected hotbar slot (nothing when `selected` is not a hotbar slot).
     pub fn held(&self) -> Option<Item> {
-        self.slots[self.selected].map(|s| s.item)
+        self.selected_slot()?.map(|s| s.item)
+    }
+
+    fn selected_slot(&self) -> Option<&Option<Stack>> {
+        self.slots[..HOTBAR_SLOTS].get(self.selected)
+    }
+
+    fn selected_slot_mut(&mut self) -> Option<&mut Option<Stack>> {
+        self.slots[..HOTBAR_SLOTS].get_mut(self.selected)
     }
 
     /// Takes one item out of the selected slot.
     pub fn take_one_selected(&mut self) -> Option<Item> {
-        let slot = &mut self.slots[self.selected];
+        let slot = self.selected_slot_mut()?;
         let s = slot.as_mut()?;
         let item = s.item;
         s.count -= 1;
@@ -277,7 +285,7 @@ impl Inventory {
     /// Wears the selected item by `uses` (a tool breaking a block: 1, a sword: 2; hitting a
     /// mob: sword 1, other tools 2). Returns the item if it broke and vanished.
     pub fn wear_selected(&mut self, uses: u32) -> Option<Item> {
-        let slot = &mut self.slots[self.selected];
+        let slot = self.selected_slot_mut()?;
         let s = slot.as_mut()?;
         let max = s.item.max_durability()?;
         s.damage += uses;

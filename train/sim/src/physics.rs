@@ -158,26 +158,51 @@ pub struct MoveInput {
     pub sneak: bool,
 }
 
-/// Moves `body` by `d` with per-axis swept collision against solid blocks (y, then x, then
-/// z). Sets `on_ground` and zeroes the velocity on blocked axes. Returns which axes were hit.
+/// Moves `body` by `d` with per-axis swept collision against solid blocks: y first, then
+/// the larger of x and z (Minecraft 1.16 `Entity.collideBoundingBox`: z before x when
+/// |dx| < |dz|). Sets `on_ground` and zeroes the velocity on blocked axes. Returns which
+/// axes were hit. A move is limited to [`MAX_MOVE`] blocks per axis (NaN counts as 0).
 pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [bool; 3] {
+    let d = d.map(|v| {
+        if v.is_nan() {
+            0.0
+        } else {
+            v.clamp(-MAX_MOVE, MAX_MOVE)
+        }
+    });
     let mut bb = body.aabb();
-    let lo = [0, 1, 2].map(|a| (bb.min[a] + d[a].min(0.0)).floor() as i32 - 1);
-    let hi = [0, 1, 2].map(|a| (bb.max[a] + d[a].max(0.0)).floor() as i32 + 1);
-    let mut boxes = Vec::new();
+    let cell = |v: f64| v.floor().clamp(-(1 << 30) as f64, (1 << 30) as f64) as i32;
+    let lo = [0, 1, 2].map(|a| cell(bb.min[a] + d[a].min(0.0)) - 1);
+    let hi = [0, 1, 2].map(|a| cell(bb.max[a] + d[a].max(0.0)) + 1);
+    // The solid cells around the swept box, without allocating for ordinary moves.
+    let mut near = [Aabb::block(0, 0, 0); NEAR_BOXES];
+    let mut n = 0;
+    let mut more = Vec::new();
     for y in lo[1]..=hi[1] {
         for z in lo[2]..=hi[2] {
             for x in lo[0]..=hi[0] {
                 if world.get(x, y, z).is_solid() {
-                    boxes.push(Aabb::block(x, y, z));
+                    let b = Aabb::block(x, y, z);
+                    if n < NEAR_BOXES {
+                        near[n] = b;
+                        n += 1;
+                    } else {
+                        more.push(b);
+                    }
                 }
             }
         }
     }
+    let boxes = near[..n].iter().chain(&more);
+    let order = if d[0].abs() < d[2].abs() {
+        [1usize, 2, 0]
+    } else {
+        [1usize, 0, 2]
+    };
     let mut hit = [false; 3];
-    for axis in [1usize, 0, 2] {
+    for axis in order {
         let mut m = d[axis];
-        for b in &boxes {
+        for b in boxes.clone() {
             m = bb.clip(b, axis, m);
         }
         hit[axis] = m != d[axis];
@@ -190,12 +215,19 @@ pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [boo
     ];
     body.on_ground = hit[1] && d[1] < 0.0;
     for (v, h) in body.vel.iter_mut().zip(hit) {
-        if h {
+        if h || !v.is_finite() {
             *v = 0.0;
         }
     }
     hit
 }
+
+/// The longest ray [`raycast`] walks, blocks (a longer or non-finite reach finds nothing).
+pub const MAX_RAY: f64 = 4096.0;
+/// The largest move per axis per tick, blocks (far above terminal falling speed, 3.92).
+pub const MAX_MOVE: f64 = 64.0;
+/// Solid cells kept on the stack by [`move_and_collide`] before it spills to the heap.
+const NEAR_BOXES: usize = 64;
 
 /// One 50 ms tick of player movement.
 pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {
@@ -364,6 +396,13 @@ pub fn raycast(
     reach: f64,
     stop: impl Fn(crate::block::Block) -> bool,
 ) -> Option<Hit> {
+    // A non-finite or absurd reach, origin or direction (NaN, zero) would never end.
+    let finite = |v: &[f64; 3]| v.iter().all(|x| x.is_finite());
+    if !(reach.is_finite() && reach <= MAX_RAY && finite(&origin) && finite(&dir))
+        || dir.iter().all(|&x| x == 0.0)
+    {
+        return None;
+    }
     let mut cell = [0i32; 3];
     let mut step = [0i32; 3];
     let mut t_max = [f64::INFINITY; 3];

@@ -200,3 +200,21 @@ fn water_slows_falling_and_jump_swims_up() {
     }
     assert!(env.player.body.pos[1] > y0 + 1.0);
 }
+
+/// Minecraft 1.16 resolves y, then the larger horizontal axis first: a diagonal move past a
+/// block's corner slides along the major axis and is stopped on the minor one.
+#[test]
+fn collision_resolves_the_larger_horizontal_axis_first() {
+    use voxel_sim::physics::{move_and_collide, Body};
+    let mut env = common::flat_env();
+    env.world.set(1, 4, 1, voxel_sim::Block::Stone);
+    for (d, want) in [([0.3, 0.0, 0.5], [0.2, 0.5]), ([0.5, 0.0, 0.3], [0.5, 0.2])] {
+        let mut b = Body::player([0.5, 4.0, 0.5]);
+        move_and_collide(&mut env.world, &mut b, d);
+        let moved = [b.pos[0] - 0.5, b.pos[2] - 0.5];
+        assert!(
+            (moved[0] - want[0]).abs() < 1e-9 && (moved[1] - want[1]).abs() < 1e-9,
+            "move {d:?}: got {moved:?}, want {want:?}"
+        );
+    }
+}

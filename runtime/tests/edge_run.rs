@@ -400,11 +400,17 @@ fn edge_run_closes_the_loop_with_the_mock_room_and_the_mock_car() {
             .collect::<Vec<_>>()
     );
     for (k, s) in recording.steps.iter().enumerate().take(4) {
-        let moved = moved(s);
         let changed = recording.frames[k].rgb != recording.frames[k + 1].rgb;
-        assert_eq!(
-            moved, changed,
-            "step {k} plan {:?}: the view changes exactly when the car moves",
+        // A pitch command may leave the view as it was (already at the target, or clamped).
+        let pitched = s.car_plan.iter().any(|c| c.starts_with("CameraPitch"));
+        assert!(
+            !moved(s) || changed,
+            "step {k} plan {:?}: the car moved, so the view must change",
+            s.car_plan
+        );
+        assert!(
+            !changed || moved(s) || pitched,
+            "step {k} plan {:?}: the view changed without a command",
             s.car_plan
         );
     }

@@ -220,6 +220,12 @@ impl Env {
         env
     }
 
+    /// Switches to `seed` and resets: a new world, spawn and mobs (episodes that differ).
+    pub fn reset_seed(&mut self, seed: u64) -> Info {
+        self.seed = seed;
+        self.reset()
+    }
+
     /// Fresh world from the seed, player spread near the origin, empty inventory.
     pub fn reset(&mut self) -> Info {
         self.world = World::new(WorldGen {

@@ -5,8 +5,8 @@
 //!
 //! The camera is [`Camera::minerl`]: the 640×360, 70°-vertical MineRL view drawn directly at
 //! the requested size (224×224 equals the resized 640×360 frame). Frames are rendered into
-//! buffers owned by the env and handed out as borrows, so stepping allocates nothing per frame
-//! once the renderer is warm.
+//! buffers owned by the env and handed out as borrows: rendering allocates nothing once the
+//! renderer is warm (the step's `Info` still carries owned events and an inventory summary).
 
 use crate::env::{Env, EnvConfig, Info, StepResult};
 use crate::render::{Camera, Renderer, View};
@@ -91,6 +91,13 @@ impl PixelEnv {
 
     pub fn reset(&mut self) -> (Obs<'_>, Info) {
         let info = self.env.reset();
+        self.render();
+        (self.obs(), info)
+    }
+
+    /// [`Env::reset_seed`], then renders.
+    pub fn reset_seed(&mut self, seed: u64) -> (Obs<'_>, Info) {
+        let info = self.env.reset_seed(seed);
         self.render();
         (self.obs(), info)
     }

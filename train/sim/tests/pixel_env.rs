@@ -94,3 +94,15 @@ fn the_vector_env_matches_single_envs_and_batches_in_order() {
     );
     assert_eq!(v.reset_one(2).step, 0);
 }
+
+#[test]
+fn reset_seed_gives_a_different_episode_and_the_same_seed_the_same_one() {
+    let mut e = PixelEnv::new(1, config(), ObsConfig::default());
+    let first = e.obs().rgb.to_vec();
+    let (o, info) = e.reset_seed(2);
+    assert_eq!(info.step, 0);
+    assert_ne!(o.rgb, &first[..], "another world");
+    let (o, _) = e.reset_seed(1);
+    assert_eq!(o.rgb, &first[..], "back to the first episode");
+    assert_eq!(e.env.seed, 1);
+}

@@ -1,12 +1,15 @@
 //! `sim-gallery`: writes PNGs of what the simulator draws, for people to look at: one view per
-//! biome, translucent water, the textured blocks, a line-up of every mob, the car's room in each layout (from the car and from above,
-//! as the paper's goal photos), and next to each image its instance-id buffer in false colour
-//! (`*_ids.png`; sky black, each block or object its own colour).
+//! biome, translucent water, the textured blocks, a line-up of every mob, the car's room in
+//! each layout (from the car and from above, as the paper's goal photos), and next to each
+//! image its instance-id buffer in false colour (`*_ids.png`; sky black, each block or object
+//! its own colour).
 //!
 //! ```text
 //! sim-gallery [--out DIR] [--size WxH]      (defaults: target/gallery, 640x360)
 //! ```
 
+use anyhow::{bail, Context, Result};
+use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use voxel_sim::mob::{Mob, MobKind};
@@ -15,56 +18,41 @@ use voxel_sim::room::{car_camera, CarPose, Layout, Room};
 use voxel_sim::worldgen::SEA_LEVEL;
 use voxel_sim::{Biome, Env, EnvConfig};
 
-const USAGE: &str = "usage: sim-gallery [--out DIR] [--size WxH]";
-
+#[derive(Parser)]
+#[command(
+    about = "Write PNGs of what the simulator draws (biomes, water, blocks, mobs, the car's room) with their id buffers"
+)]
 struct Args {
+    /// Output directory (created if missing)
+    #[arg(long, default_value = "target/gallery")]
     out: PathBuf,
-    width: usize,
-    height: usize,
+    /// Image size WxH, each 8 to 4096
+    #[arg(long, default_value = "640x360", value_parser = parse_size)]
+    size: (usize, usize),
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut args = Args {
-        out: PathBuf::from("target/gallery"),
-        width: 640,
-        height: 360,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => args.out = it.next().ok_or("--out needs a directory")?.into(),
-            "--size" => {
-                let v = it.next().ok_or("--size needs WxH")?;
-                let (w, h) = v
-                    .split_once('x')
-                    .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
-                    .filter(|&(w, h): &(usize, usize)| {
-                        (8..=4096).contains(&w) && (8..=4096).contains(&h)
-                    })
-                    .ok_or_else(|| {
-                        format!("--size {v:?}: expected WxH, each 8 to 4096, e.g. 640x360")
-                    })?;
-                (args.width, args.height) = (w, h);
-            }
-            "-h" | "--help" => return Err(USAGE.into()),
-            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
-        }
-    }
-    Ok(args)
+fn parse_size(v: &str) -> Result<(usize, usize), String> {
+    v.split_once('x')
+        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+        .filter(|&(w, h): &(usize, usize)| (8..=4096).contains(&w) && (8..=4096).contains(&h))
+        .ok_or_else(|| format!("{v:?}: expected WxH, each 8 to 4096, e.g. 640x360"))
 }
 
 /// Writes an RGB PNG next to its final name, then renames it into place.
-fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> Result<(), String> {
+fn write_png(path: &Path, w: usize, h: usize, rgb: &[u8]) -> Result<()> {
     let tmp = path.with_extension("png.tmp");
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let file = std::fs::File::create(&tmp).map_err(|e| err(&e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut wr = enc.write_header().map_err(|e| err(&e))?;
-    wr.write_image_data(rgb).map_err(|e| err(&e))?;
-    wr.finish().map_err(|e| err(&e))?;
-    std::fs::rename(&tmp, path).map_err(|e| err(&e))
+    let write = || -> Result<()> {
+        let file = std::fs::File::create(&tmp)?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut wr = enc.write_header()?;
+        wr.write_image_data(rgb)?;
+        wr.finish()?;
+        std::fs::rename(&tmp, path)?;
+        Ok(())
+    };
+    write().with_context(|| format!("writing {}", path.display()))
 }
 
 /// Ids hashed to colours; sky (0) stays black.
@@ -92,7 +80,7 @@ struct Gallery {
 }
 
 impl Gallery {
-    fn save(&mut self, name: &str, w: usize, h: usize) -> Result<(), String> {
+    fn save(&mut self, name: &str, w: usize, h: usize) -> Result<()> {
         write_png(&self.out.join(format!("{name}.png")), w, h, &self.rgb)?;
         write_png(
             &self.out.join(format!("{name}_ids.png")),
@@ -106,9 +94,10 @@ impl Gallery {
     }
 }
 
-fn run(args: Args) -> Result<usize, String> {
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
-    let (w, h) = (args.width, args.height);
+fn run(args: Args) -> Result<usize> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let (w, h) = args.size;
     let mut g = Gallery {
         out: args.out,
         rgb: vec![0; 3 * w * h],
@@ -127,8 +116,7 @@ fn run(args: Args) -> Result<usize, String> {
                 env.world.biome_at(x, z) == biome && env.world.top_y(x, z) > SEA_LEVEL + 1
             });
         let Some((x, z)) = found else {
-            eprintln!("no {biome:?} found near the origin of seed 1; skipped");
-            continue;
+            bail!("no dry {biome:?} column within 1600 blocks of the origin of seed 1");
         };
         let y = env.world.top_y(x, z) as f64 + 1.0;
         env.teleport(x as f64 + 0.5, y, z as f64 + 0.5, 45.0, 10.0);
@@ -158,7 +146,7 @@ fn run(args: Args) -> Result<usize, String> {
             r.render(&env.world, &view, &[], &mut g.rgb, &mut g.ids);
             g.save("water", w, h)?;
         }
-        None => eprintln!("no water found near the origin of seed 1; skipped"),
+        None => bail!("no water within 800 blocks of the origin of seed 1"),
     }
 
     // Mobs: every kind in a row on flat ground, seen from a few blocks away.
@@ -251,20 +239,13 @@ fn run(args: Args) -> Result<usize, String> {
 }
 
 fn main() -> ExitCode {
-    let args = match parse_args() {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("sim-gallery: {e}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(args) {
+    match run(Args::parse()) {
         Ok(n) => {
             println!("wrote {n} PNGs");
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("sim-gallery: {e}");
+            eprintln!("sim-gallery: {e:#}");
             ExitCode::FAILURE
         }
     }

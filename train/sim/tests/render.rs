@@ -161,38 +161,74 @@ fn frame_hash(rgb: &[u8], ids: &[u32]) -> u64 {
 
 #[test]
 fn same_seed_and_actions_give_identical_frames() {
+    // Passive and hostile mobs, a bow with arrows and blocks to place: frames hold models,
+    // arrows, edits and water. Env `b` runs on another thread; its renderer sees only every
+    // 10th state, so its mesh cache is rebuilt from different histories.
     let config = EnvConfig {
         mobs: 12,
+        hostile_mobs: 3,
         ..EnvConfig::default()
     };
-    let (mut a, mut b) = (Env::new(5, config), Env::new(5, config));
+    let actions: Vec<Action> = {
+        let mut rng = Rng::new(11);
+        (0..300)
+            .map(|i| {
+                let mut hotbar = [false; 9];
+                hotbar[(i / 50) % 2] = i % 50 == 0;
+                Action {
+                    forward: rng.below(4) != 0,
+                    jump: rng.below(8) == 0,
+                    sneak: rng.below(10) == 0,
+                    attack: rng.below(3) == 0,
+                    use_: rng.below(4) == 0,
+                    hotbar,
+                    camera: [
+                        rng.range_f64(-5.0, 5.0) as f32,
+                        rng.range_f64(-15.0, 15.0) as f32,
+                    ],
+                    ..Action::noop()
+                }
+            })
+            .collect()
+    };
     let cam = Camera::minerl(48, 48);
-    // `ra` follows every step; `rb` renders only every 10th, so its mesh cache is rebuilt
-    // from different states; the frames must still agree.
-    let (mut ra, mut rb) = (Renderer::new(cam), Renderer::new(cam));
-    let mut rng = Rng::new(11);
-    let mut distinct = std::collections::BTreeSet::new();
-    for step in 0..300 {
-        let act = Action {
-            forward: rng.below(4) != 0,
-            jump: rng.below(8) == 0,
-            attack: rng.below(3) == 0,
-            camera: [
-                rng.range_f64(-5.0, 5.0) as f32,
-                rng.range_f64(-15.0, 15.0) as f32,
-            ],
-            ..Action::noop()
-        };
-        a.step(&act);
-        b.step(&act);
-        let (rgb_a, ids_a) = frame(&mut ra, &a.world, &View::of_body(&a.player.body), &a.mobs);
-        let ha = frame_hash(&rgb_a, &ids_a);
-        distinct.insert(ha);
-        if step % 10 == 0 {
-            let (rgb_b, ids_b) = frame(&mut rb, &b.world, &View::of_body(&b.player.body), &b.mobs);
-            assert_eq!(ha, frame_hash(&rgb_b, &ids_b), "step {step}");
+    let run = move |actions: &[Action], every: usize| {
+        let mut env = Env::new(5, config);
+        env.give(voxel_sim::Item::Bow, 1);
+        env.give(voxel_sim::Item::Block(Block::Planks), 64);
+        env.give(voxel_sim::Item::Arrow, 64);
+        let mut r = Renderer::new(cam);
+        let (mut rgb, mut ids) = (vec![0u8; 3 * 48 * 48], vec![0u32; 48 * 48]);
+        let mut hashes = Vec::new();
+        let mut arrows_seen = 0;
+        for (step, act) in actions.iter().enumerate() {
+            env.step(act);
+            if step % every == 0 {
+                let view = View::of_body(&env.player.body);
+                r.render_with_arrows(
+                    &env.world,
+                    &view,
+                    &env.mobs,
+                    env.projectiles(),
+                    &mut rgb,
+                    &mut ids,
+                );
+                hashes.push((step, frame_hash(&rgb, &ids)));
+            }
+            arrows_seen += env.projectiles().len();
         }
+        (hashes, env.state_hash(), arrows_seen)
+    };
+    let theirs = actions.clone();
+    let other = std::thread::spawn(move || run(&theirs, 10));
+    let (all, state_a, arrows) = run(&actions, 1);
+    let (tenth, state_b, _) = other.join().unwrap();
+    assert_eq!(state_a, state_b, "same final state");
+    for (step, h) in &tenth {
+        assert_eq!(all[*step], (*step, *h), "step {step}");
     }
+    assert!(arrows > 0, "the bow was used");
+    let distinct: std::collections::BTreeSet<u64> = all.iter().map(|&(_, h)| h).collect();
     assert!(
         distinct.len() > 100,
         "frames barely change: {}",

@@ -244,6 +244,31 @@ impl Block {
     pub fn is_targetable(self) -> bool {
         self != Block::Air && !self.is_liquid()
     }
+    /// The box it fills within its cell, when it is not the whole cell (torches and flowers;
+    /// Minecraft's outline shapes), as `(min, max)` offsets from the cell's corner. Rays and
+    /// the crosshair meet only this box; the renderer draws it.
+    pub fn shape(self) -> Option<([f64; 3], [f64; 3])> {
+        match self {
+            Block::Torch => Some(([0.4375, 0.0, 0.4375], [0.5625, 0.625, 0.5625])),
+            Block::Dandelion | Block::Poppy => {
+                Some(([0.3125, 0.0, 0.3125], [0.6875, 0.625, 0.6875]))
+            }
+            _ => None,
+        }
+    }
+
+    /// The world box of this block at cell `(x, y, z)` ([`Block::shape`] or the cell).
+    pub fn bounds_at(self, x: i32, y: i32, z: i32) -> ([f64; 3], [f64; 3]) {
+        let c = [x as f64, y as f64, z as f64];
+        match self.shape() {
+            Some((lo, hi)) => (
+                [0, 1, 2].map(|i| c[i] + lo[i]),
+                [0, 1, 2].map(|i| c[i] + hi[i]),
+            ),
+            None => (c, c.map(|v| v + 1.0)),
+        }
+    }
+
     /// Right-clicking it opens its screen instead of placing a block against it (crafting
     /// table, furnace, chest, anvil).
     pub fn is_interactive(self) -> bool {

@@ -325,7 +325,9 @@ impl Env {
         if active {
             let hit = self.player.target(&mut self.world);
             let block_dist = hit.map_or(f64::INFINITY, |h| {
-                let b = Aabb::block(h.pos[0], h.pos[1], h.pos[2]);
+                let block = self.world.get(h.pos[0], h.pos[1], h.pos[2]);
+                let (min, max) = block.bounds_at(h.pos[0], h.pos[1], h.pos[2]);
+                let b = Aabb { min, max };
                 physics::ray_aabb(
                     self.player.eye(),
                     self.player.body.look_dir(),

@@ -422,7 +422,17 @@ pub fn raycast(
     let mut normal = [0i32; 3];
     let mut t = 0.0;
     while t <= reach {
-        if stop(world.get(cell[0], cell[1], cell[2])) {
+        let b = world.get(cell[0], cell[1], cell[2]);
+        // A block smaller than its cell (a flower, a torch) stops the ray only if the ray
+        // meets its box.
+        let meets = || match b.shape() {
+            None => true,
+            Some(_) => {
+                let (min, max) = b.bounds_at(cell[0], cell[1], cell[2]);
+                ray_aabb(origin, dir, &Aabb { min, max }, reach).is_some()
+            }
+        };
+        if stop(b) && meets() {
             return Some(Hit { pos: cell, normal });
         }
         let a = if t_max[0] < t_max[1] {

@@ -40,7 +40,7 @@ use crate::rng::Rng;
 use crate::world::World;
 use crate::Action;
 
-/// Survival reach for blocks and entities (Java Edition 1.20: 4.5 blocks).
+/// Survival block reach (Java Edition 1.16: 4.5 blocks; entities: [`crate::env::ENTITY_REACH`]).
 pub const REACH: f64 = 4.5;
 /// Ticks between placements while use is held.
 pub const USE_DELAY: u32 = 4;

@@ -391,11 +391,7 @@ const NOISE: [u8; 256] = {
 
 /// Blocks drawn as a small box instead of a full cube (never cull a neighbour).
 fn inset(b: Block) -> Option<([f64; 3], [f64; 3])> {
-    match b {
-        Block::Torch => Some(([0.4375, 0.0, 0.4375], [0.5625, 0.625, 0.5625])),
-        Block::Dandelion | Block::Poppy => Some(([0.3125, 0.0, 0.3125], [0.6875, 0.625, 0.6875])),
-        _ => None,
-    }
+    b.shape()
 }
 
 /// Flat shading per direction `axis * 2 + positive`: −x, +x, −y (bottom), +y (top), −z, +z.

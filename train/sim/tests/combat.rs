@@ -525,3 +525,30 @@ fn mobs_walk_at_vanilla_speed() {
         "zombie {v:.3} b/s"
     );
 }
+
+/// A flower only stops the crosshair where its small box is: a cow behind a poppy's cell is
+/// hit past it, and looking at the poppy itself targets the poppy.
+#[test]
+fn the_crosshair_passes_beside_a_flower() {
+    let mut env = flat_env();
+    env.setblock(0, 4, 1, Block::Poppy);
+    let uid = still_cow(&mut env, 2.0);
+    look_at(&mut env, [0.5, 4.7, 2.5]);
+    let hit = env.player.target(&mut env.world);
+    assert_ne!(
+        hit.map(|h| h.pos),
+        Some([0, 4, 1]),
+        "the ray misses the poppy's box"
+    );
+    let r = env.step(&Action {
+        attack: true,
+        ..Action::noop()
+    });
+    assert!(cow_hit(&r.info.events), "{:?}", r.info.events);
+    assert!(env.mob(uid).unwrap().health < MobKind::Cow.max_health());
+    look_at(&mut env, [0.5, 4.3, 1.5]);
+    assert_eq!(
+        env.player.target(&mut env.world).map(|h| h.pos),
+        Some([0, 4, 1])
+    );
+}

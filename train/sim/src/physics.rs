@@ -170,30 +170,32 @@ pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [boo
             v.clamp(-MAX_MOVE, MAX_MOVE)
         }
     });
-    let mut bb = body.aabb();
+    let bb = body.aabb();
     let cell = |v: f64| v.floor().clamp(-(1 << 30) as f64, (1 << 30) as f64) as i32;
     let lo = [0, 1, 2].map(|a| cell(bb.min[a] + d[a].min(0.0)) - 1);
     let hi = [0, 1, 2].map(|a| cell(bb.max[a] + d[a].max(0.0)) + 1);
-    // The solid cells around the swept box, without allocating for ordinary moves.
-    let mut near = [Aabb::block(0, 0, 0); NEAR_BOXES];
-    let mut n = 0;
-    let mut more = Vec::new();
-    for y in lo[1]..=hi[1] {
-        for z in lo[2]..=hi[2] {
-            for x in lo[0]..=hi[0] {
-                if world.get(x, y, z).is_solid() {
-                    let b = Aabb::block(x, y, z);
-                    if n < NEAR_BOXES {
-                        near[n] = b;
-                        n += 1;
-                    } else {
-                        more.push(b);
+    // The solid cells around the swept box, in a per-thread scratch list (no allocation
+    // once it has grown to the largest neighbourhood seen).
+    thread_local! {
+        static BOXES: std::cell::RefCell<Vec<Aabb>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    BOXES.with_borrow_mut(|boxes| {
+        boxes.clear();
+        for y in lo[1]..=hi[1] {
+            for z in lo[2]..=hi[2] {
+                for x in lo[0]..=hi[0] {
+                    if world.get(x, y, z).is_solid() {
+                        boxes.push(Aabb::block(x, y, z));
                     }
                 }
             }
         }
-    }
-    let boxes = near[..n].iter().chain(&more);
+        collide_with(body, bb, d, boxes)
+    })
+}
+
+/// The swept moves of [`move_and_collide`] against `boxes`.
+fn collide_with(body: &mut Body, mut bb: Aabb, d: [f64; 3], boxes: &[Aabb]) -> [bool; 3] {
     let order = if d[0].abs() < d[2].abs() {
         [1usize, 2, 0]
     } else {
@@ -202,7 +204,7 @@ pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [boo
     let mut hit = [false; 3];
     for axis in order {
         let mut m = d[axis];
-        for b in boxes.clone() {
+        for b in boxes {
             m = bb.clip(b, axis, m);
         }
         hit[axis] = m != d[axis];
@@ -226,8 +228,6 @@ pub fn move_and_collide(world: &mut World, body: &mut Body, d: [f64; 3]) -> [boo
 pub const MAX_RAY: f64 = 4096.0;
 /// The largest move per axis per tick, blocks (far above terminal falling speed, 3.92).
 pub const MAX_MOVE: f64 = 64.0;
-/// Solid cells kept on the stack by [`move_and_collide`] before it spills to the heap.
-const NEAR_BOXES: usize = 64;
 
 /// One 50 ms tick of player movement.
 pub fn tick(world: &mut World, body: &mut Body, input: &MoveInput) {

@@ -229,7 +229,7 @@ struct MeshFace {
     pos: [i32; 3],
     dir: u8,
     block: Block,
-    /// Drawn as an [`inset`] box, not a full cube.
+    /// Drawn as an [`Block::shape`] box, not a full cube.
     small: bool,
 }
 
@@ -388,11 +388,6 @@ const NOISE: [u8; 256] = {
     }
     t
 };
-
-/// Blocks drawn as a small box instead of a full cube (never cull a neighbour).
-fn inset(b: Block) -> Option<([f64; 3], [f64; 3])> {
-    b.shape()
-}
 
 /// Flat shading per direction `axis * 2 + positive`: −x, +x, −y (bottom), +y (top), −z, +z.
 const SHADE: [f32; 6] = [0.6, 0.6, 0.5, 1.0, 0.8, 0.8];
@@ -679,13 +674,7 @@ impl Renderer {
                 if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
                     continue;
                 }
-                let (bmin, bmax) = match inset(mf.block) {
-                    Some((a, b)) => (
-                        [0, 1, 2].map(|i| mf.pos[i] as f64 + a[i]),
-                        [0, 1, 2].map(|i| mf.pos[i] as f64 + b[i]),
-                    ),
-                    None => (mf.pos.map(|c| c as f64), mf.pos.map(|c| (c + 1) as f64)),
-                };
+                let (bmin, bmax) = mf.block.bounds_at(mf.pos[0], mf.pos[1], mf.pos[2]);
                 let Some(origin) = self.draw_face(eye, bmin, bmax, mf.dir, basis, th, tv) else {
                     continue;
                 };
@@ -1341,7 +1330,8 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
                     continue;
                 }
                 let pos = [cx * CHUNK + lx, y, cz * CHUNK + lz];
-                let always = inset(b).is_some();
+                // Blocks smaller than their cell never cull a neighbour.
+                let always = b.shape().is_some();
                 let before = mesh.faces.len() + mesh.water.len();
                 let list = if b == Block::Water {
                     &mut mesh.water

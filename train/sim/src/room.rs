@@ -30,6 +30,7 @@
 //! Every object is a [`PixelId::Entity`](crate::render::PixelId::Entity) whose index is its
 //! position in [`Room::objects`]; nothing is sky (the room is closed).
 
+use crate::physics::{ray_aabb, Aabb};
 use crate::render::{entity_id, mix32, Camera, DrawFace, Renderer, View, NEAR};
 use std::fmt;
 use std::str::FromStr;
@@ -522,7 +523,7 @@ impl Room {
         self.objects.iter().enumerate().any(|(i, o)| {
             i != self.ball
                 && match o.shape {
-                    Shape::Box { min, max } => segment_hits_box(a, d, min, max),
+                    Shape::Box { min, max } => ray_aabb(a, d, &Aabb { min, max }, 1.0).is_some(),
                     Shape::Sphere { .. } => false,
                 }
         })
@@ -573,26 +574,6 @@ impl Room {
             }
         })
     }
-}
-
-/// Slab test of the segment `a + s·d`, `s ∈ [0, 1]`, against a box.
-fn segment_hits_box(a: [f64; 3], d: [f64; 3], min: [f64; 3], max: [f64; 3]) -> bool {
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for i in 0..3 {
-        if d[i].abs() < 1e-12 {
-            if a[i] < min[i] || a[i] > max[i] {
-                return false;
-            }
-        } else {
-            let (t0, t1) = ((min[i] - a[i]) / d[i], (max[i] - a[i]) / d[i]);
-            lo = lo.max(t0.min(t1));
-            hi = hi.min(t0.max(t1));
-            if lo > hi {
-                return false;
-            }
-        }
-    }
-    true
 }
 
 impl Renderer {

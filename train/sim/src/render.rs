@@ -38,7 +38,9 @@
 //! - A second pass shades each pixel once from the winning face: the block's 16×16 texture
 //!   ([`crate::texture`]: ore specks, grass fringes, bark, planks, the crafting table's
 //!   grid…), a per-face shade (top 1.0, ±z 0.8, ±x 0.6, bottom 0.5, as Minecraft's flat
-//!   lighting) and linear fog to the sky colour from 60% to 100% of the view distance
+//!   lighting), the face's sky light (1 under open sky; covered cells 0.45 + 0.1 per open
+//!   horizontal neighbour: tree shade, overhangs and caves darken; computed with the chunk's
+//!   mesh) and linear fog to the sky colour from 60% to 100% of the view distance
 //!   (Euclidean). Non-block faces drawn through [`DrawFace::new`] (the car's room) use a
 //!   colour with 16×16 texel noise instead. Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
 //!   agree.
@@ -231,6 +233,8 @@ struct MeshFace {
     block: Block,
     /// Drawn as an [`Block::shape`] box, not a full cube.
     small: bool,
+    /// Sky light on the face, 0–255 (see [`build_mesh`]).
+    light: u8,
 }
 
 #[derive(Debug)]
@@ -264,8 +268,8 @@ pub(crate) struct DrawFace {
 const NO_TEX: u32 = u32::MAX;
 
 impl DrawFace {
-    /// A block face with the block's texture.
-    pub(crate) fn block(dir: u8, origin: [f32; 2], block: Block, id: u32) -> Self {
+    /// A block face with the block's texture, lit by `light` (0–1) on top of the flat shade.
+    pub(crate) fn block(dir: u8, origin: [f32; 2], block: Block, light: f32, id: u32) -> Self {
         DrawFace {
             axis: dir / 2,
             origin,
@@ -274,7 +278,7 @@ impl DrawFace {
             seed: 0,
             id,
             tex: Atlas::offset(block, Tile::of_dir(dir)),
-            shade: SHADE[dir as usize],
+            shade: SHADE[dir as usize] * light,
         }
     }
 
@@ -680,8 +684,9 @@ impl Renderer {
                 };
                 // Only faces that won a pixel get their shading data.
                 let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
+                let light = mf.light as f32 / 255.0;
                 self.faces
-                    .push(DrawFace::block(mf.dir, origin, mf.block, id));
+                    .push(DrawFace::block(mf.dir, origin, mf.block, light, id));
             }
         }
     }
@@ -1321,6 +1326,42 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
         };
         chunks[k].get(lx, y, lz)
     };
+    // Sky light, Minecraft-like but simplified: a cell under open sky (nothing solid or leafy
+    // above it in its column) is fully lit; a covered cell gets 0.45 plus 0.1 for each of its
+    // four horizontal neighbours that is under open sky (overhangs and tree shade are a
+    // little darker, caves much darker). A face takes the light of the cell it faces.
+    // Column tops for the chunk and a one-column border (diagonal corners, which the five
+    // chunks don't hold, borrow the nearest held column).
+    let mut sky_top = [[-1i32; (CHUNK + 2) as usize]; (CHUNK + 2) as usize];
+    for (i, row) in sky_top.iter_mut().enumerate() {
+        for (j, t) in row.iter_mut().enumerate() {
+            let (lx, mut lz) = (i as i32 - 1, j as i32 - 1);
+            if (lx < 0 || lx >= CHUNK) && (lz < 0 || lz >= CHUNK) {
+                lz = lz.clamp(0, CHUNK - 1);
+            }
+            *t = (0..HEIGHT)
+                .rev()
+                .find(|&y| {
+                    let b = at(lx, y, lz);
+                    b.is_solid() || b == Block::Leaves
+                })
+                .unwrap_or(-1);
+        }
+    }
+    let open = |lx: i32, y: i32, lz: i32| -> bool {
+        let (i, j) = ((lx + 1).clamp(0, CHUNK + 1), (lz + 1).clamp(0, CHUNK + 1));
+        y > sky_top[i as usize][j as usize]
+    };
+    let light_at = |lx: i32, y: i32, lz: i32| -> u8 {
+        if open(lx, y, lz) {
+            return 255;
+        }
+        let k = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+            .iter()
+            .filter(|(dx, dz)| open(lx + dx, y, lz + dz))
+            .count();
+        ((0.45 + 0.1 * k as f32) * 255.0) as u8
+    };
     let (mut ylo, mut yhi) = (HEIGHT, -1);
     for y in 0..=top {
         for lz in 0..CHUNK {
@@ -1341,11 +1382,18 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
                 for (dir, d) in DIRS.iter().enumerate() {
                     let nb = at(lx + d[0], y + d[1], lz + d[2]);
                     if always || (nb.is_transparent() && nb != b) {
+                        // A small block is lit by its own cell, a full face by the one it faces.
+                        let light = if always {
+                            light_at(lx, y, lz)
+                        } else {
+                            light_at(lx + d[0], y + d[1], lz + d[2])
+                        };
                         list.push(MeshFace {
                             pos,
                             dir: dir as u8,
                             block: b,
                             small: always,
+                            light,
                         });
                     }
                 }

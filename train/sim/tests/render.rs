@@ -417,3 +417,41 @@ fn block_faces_are_textured() {
     let dark = furnace.iter().filter(|p| p.iter().all(|&c| c < 30)).count();
     assert!(dark > 40, "furnace mouth: {dark} dark pixels");
 }
+
+/// Sky light: ground under a roof is drawn darker than the same ground under open sky, with
+/// the same ids; the roof's edge lets some light in.
+#[test]
+fn covered_ground_is_darker_than_open_ground() {
+    let render = |roof: bool| {
+        let mut env = Env::new(0, EnvConfig::flat());
+        if roof {
+            env.world.fill([-6, 9, 0], [6, 9, 12], Block::Stone);
+        }
+        let mut r = Renderer::new(Camera::minerl(32, 32));
+        let view = View {
+            eye: [0.5, 6.0, 4.0],
+            yaw: 0.0,
+            pitch: 45.0,
+        };
+        let (mut rgb, mut ids) = (vec![0u8; 3 * 32 * 32], vec![0u32; 32 * 32]);
+        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        let k = 16 * 32 + 16;
+        let lum: f32 = rgb[3 * k..3 * k + 3].iter().map(|&c| c as f32).sum();
+        (lum, ids[k])
+    };
+    let ((open, id_open), (covered, id_covered)) = (render(false), render(true));
+    assert_eq!(id_open, id_covered, "same block under the crosshair");
+    assert!(
+        matches!(
+            PixelId::decode(id_open),
+            PixelId::Block {
+                block: Block::Grass,
+                ..
+            }
+        ),
+        "{:?}",
+        PixelId::decode(id_open)
+    );
+    assert!(covered < 0.6 * open, "covered {covered} vs open {open}");
+    assert!(covered > 0.3 * open, "not black: {covered} vs {open}");
+}

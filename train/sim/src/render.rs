@@ -1336,7 +1336,7 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
     for (i, row) in sky_top.iter_mut().enumerate() {
         for (j, t) in row.iter_mut().enumerate() {
             let (lx, mut lz) = (i as i32 - 1, j as i32 - 1);
-            if (lx < 0 || lx >= CHUNK) && (lz < 0 || lz >= CHUNK) {
+            if !(0..CHUNK).contains(&lx) && !(0..CHUNK).contains(&lz) {
                 lz = lz.clamp(0, CHUNK - 1);
             }
             *t = (0..HEIGHT)

@@ -1,5 +1,5 @@
 //! The environment loop: `Env::new(seed, config)`, `reset()`, `step(&Action)`, and `VecEnv`
-//! stepping many envs on scoped threads.
+//! stepping many envs on a pool of worker threads.
 //!
 //! Tick order follows the Minecraft client: hotbar and screen keys, camera, then attack/use
 //! (targets picked with the pose before moving; releasing a drawn bow fires), then player
@@ -23,6 +23,7 @@ use crate::physics::{self, Aabb};
 use crate::player::{tenths, Player};
 use crate::projectile::{ArrowHit, Projectile, Shooter};
 use crate::rng::Rng;
+use crate::workers::Workers;
 use crate::world::World;
 use crate::worldgen::{GenKind, WorldGen};
 use crate::Action;
@@ -562,11 +563,12 @@ impl Env {
     }
 }
 
-/// Many envs stepped in parallel with `std::thread::scope`; envs are split into contiguous
-/// groups, one per thread, and results come back in env order. Envs are not auto-reset.
+/// Many envs stepped in parallel on a persistent pool of worker threads
+/// ([`crate::workers`]); results come back in env order. Envs are not auto-reset.
+#[derive(Debug)]
 pub struct VecEnv {
     pub envs: Vec<Env>,
-    pub threads: usize,
+    workers: Workers,
 }
 
 impl VecEnv {
@@ -574,8 +576,13 @@ impl VecEnv {
         let envs = seeds.iter().map(|&s| Env::new(s, config)).collect();
         VecEnv {
             envs,
-            threads: threads.max(1),
+            workers: Workers::new(threads),
         }
+    }
+
+    /// Worker threads stepping the envs.
+    pub fn threads(&self) -> usize {
+        self.workers.threads()
     }
 
     pub fn reset(&mut self) -> Vec<Info> {
@@ -583,27 +590,10 @@ impl VecEnv {
     }
 
     /// Steps env `i` with `actions[i]`.
+    ///
+    /// Panics if `actions.len()` differs from the number of envs.
     pub fn step(&mut self, actions: &[Action]) -> Vec<StepResult> {
         assert_eq!(actions.len(), self.envs.len(), "one action per env");
-        let per = self.envs.len().div_ceil(self.threads).max(1);
-        std::thread::scope(|s| {
-            let handles: Vec<_> = self
-                .envs
-                .chunks_mut(per)
-                .zip(actions.chunks(per))
-                .map(|(envs, acts)| {
-                    s.spawn(move || {
-                        envs.iter_mut()
-                            .zip(acts)
-                            .map(|(e, a)| e.step(a))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().expect("env thread panicked"))
-                .collect()
-        })
+        self.workers.map(&mut self.envs, actions, |e, a| e.step(a))
     }
 }

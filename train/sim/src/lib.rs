@@ -24,6 +24,7 @@ pub mod render;
 pub mod rng;
 pub mod room;
 pub mod texture;
+pub mod workers;
 pub mod world;
 pub mod worldgen;
 

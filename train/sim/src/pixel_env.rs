@@ -10,6 +10,7 @@
 
 use crate::env::{Env, EnvConfig, Info, StepResult};
 use crate::render::{Camera, Renderer, View};
+use crate::workers::Workers;
 use crate::Action;
 
 /// What each observation holds.
@@ -109,12 +110,12 @@ impl PixelEnv {
     }
 }
 
-/// Many [`PixelEnv`]s stepped and rendered in parallel (`std::thread::scope`, contiguous
-/// groups, one per thread). Results come back in env order; envs are not auto-reset.
+/// Many [`PixelEnv`]s stepped and rendered in parallel on a persistent pool of worker
+/// threads ([`crate::workers`]). Results come back in env order; envs are not auto-reset.
 #[derive(Debug)]
 pub struct PixelVecEnv {
     pub envs: Vec<PixelEnv>,
-    pub threads: usize,
+    workers: Workers,
 }
 
 impl PixelVecEnv {
@@ -124,12 +125,17 @@ impl PixelVecEnv {
                 .iter()
                 .map(|&s| PixelEnv::new(s, config, obs))
                 .collect(),
-            threads: threads.max(1),
+            workers: Workers::new(threads),
         }
     }
 
     pub fn len(&self) -> usize {
         self.envs.len()
+    }
+
+    /// Worker threads stepping and rendering the envs.
+    pub fn threads(&self) -> usize {
+        self.workers.threads()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -145,26 +151,8 @@ impl PixelVecEnv {
             self.envs.len(),
             "PixelVecEnv::step: one action per env"
         );
-        let per = self.envs.len().div_ceil(self.threads).max(1);
-        std::thread::scope(|s| {
-            let handles: Vec<_> = self
-                .envs
-                .chunks_mut(per)
-                .zip(actions.chunks(per))
-                .map(|(envs, acts)| {
-                    s.spawn(move || {
-                        envs.iter_mut()
-                            .zip(acts)
-                            .map(|(e, a)| e.step(a).1)
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().expect("env thread panicked"))
-                .collect()
-        })
+        self.workers
+            .map(&mut self.envs, actions, |e, a| e.step(a).1)
     }
 
     /// Resets env `i` (e.g. after it terminated) and renders it.

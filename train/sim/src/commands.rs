@@ -220,6 +220,13 @@ impl Env {
 }
 
 fn query_box(a: [f64; 3], b: [f64; 3]) -> Aabb {
+    if a.iter().chain(&b).any(|v| v.is_nan()) {
+        // `f64::min`/`max` would drop the NaN and make a slab at the other corner.
+        return Aabb {
+            min: [f64::NAN; 3],
+            max: [f64::NAN; 3],
+        };
+    }
     Aabb {
         min: [0, 1, 2].map(|i| a[i].min(b[i])),
         max: [0, 1, 2].map(|i| a[i].max(b[i])),

@@ -3,7 +3,7 @@
 //!
 //! Layout: [`block`] (types and properties) → [`world`] (chunked storage) ← [`worldgen`]
 //! (terrain) → [`physics`] (AABB movement at 20 ticks/s) → [`player`] (pose, inventory,
-//! mining) → [`env`] (`Env`, `VecEnv`, commands); [`render`] draws RGB and instance ids
+//! mining) → [`env`](mod@env) (`Env`, `VecEnv`, commands); [`render`] draws RGB and instance ids
 //! through [`env::Observer`].
 //!
 //! Determinism: all randomness comes from [`rng`], seeded from the environment seed; no

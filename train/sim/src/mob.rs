@@ -329,16 +329,10 @@ impl Mob {
         if amount <= 0.0 || self.is_dead() {
             return 0.0;
         }
-        let dealt = if self.invulnerable > crate::player::INVULNERABLE_TICKS / 2 {
-            if amount <= self.last_hurt {
-                return 0.0;
-            }
-            amount - self.last_hurt
-        } else {
-            self.invulnerable = crate::player::INVULNERABLE_TICKS;
-            amount
+        let rule = crate::player::hurt_rule(&mut self.invulnerable, &mut self.last_hurt, amount);
+        let Some((dealt, _)) = rule else {
+            return 0.0;
         };
-        self.last_hurt = amount;
         self.health -= dealt;
         dealt
     }

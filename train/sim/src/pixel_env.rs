@@ -1,6 +1,6 @@
 //! Envs that return pixels: [`PixelEnv`] is an [`Env`] with its own [`Renderer`], whose
-//! `reset`/`step` return the observation (mobs and arrows included) (RGB, and the instance-ID buffer when asked) with the
-//! step result; [`PixelVecEnv`] steps and renders many of them across threads and can pack
+//! `reset`/`step` return the observation (RGB of the world, mobs and arrows, and the
+//! instance-ID buffer when asked) with the step result; [`PixelVecEnv`] steps and renders many of them across threads and can pack
 //! the frames into one `N × H × W × 3` batch for the policy.
 //!
 //! The camera is [`Camera::minerl`]: the 640×360, 70°-vertical MineRL view drawn directly at

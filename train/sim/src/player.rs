@@ -126,21 +126,15 @@ impl Player {
         if self.is_dead() || amount <= 0.0 {
             return 0.0;
         }
-        let dealt = if self.invulnerable > INVULNERABLE_TICKS / 2 {
-            if amount <= self.last_hurt {
-                return 0.0;
-            }
-            let d = amount - self.last_hurt;
-            self.last_hurt = amount;
-            d
-        } else {
-            self.last_hurt = amount;
-            self.invulnerable = INVULNERABLE_TICKS;
+        let Some((dealt, full)) = hurt_rule(&mut self.invulnerable, &mut self.last_hurt, amount)
+        else {
+            return 0.0;
+        };
+        if full {
             if let Some(f) = from {
                 self.knockback(f);
             }
-            amount
-        };
+        }
         self.health = (self.health - dealt).max(0.0);
         events.push(Event::PlayerHurt {
             source,
@@ -210,8 +204,8 @@ impl Player {
     }
 
     /// One tick of holding (or not) use for the bow. Returns the power of a shot when use is
-    /// released after a draw strong enough to fire (≥ 0.1); the caller spawns the arrow and
-    /// calls [`Player::consume_shot`].
+    /// released after a draw strong enough to fire (≥ 0.1); the caller then calls
+    /// [`Player::shoot`] and spawns the arrow it returns.
     pub fn bow(&mut self, use_: bool) -> Option<f64> {
         let ready =
             self.inventory.held() == Some(Item::Bow) && self.inventory.count(Item::Arrow) > 0;
@@ -453,6 +447,25 @@ impl Player {
                 events.push(Event::Drop { item, count: 1 });
             }
         }
+    }
+}
+
+/// Minecraft's hurt rule (`LivingEntity.hurt`), shared by the player and mobs: a full hit
+/// starts [`INVULNERABLE_TICKS`] of invulnerability; within its first half a further hit
+/// deals only what it exceeds the last one by, and nothing if it is not stronger. Updates the
+/// timer and last hit; returns the damage dealt and whether it was a full hit, or `None`.
+pub(crate) fn hurt_rule(ticks: &mut u32, last_hurt: &mut f32, amount: f32) -> Option<(f32, bool)> {
+    if *ticks > INVULNERABLE_TICKS / 2 {
+        if amount <= *last_hurt {
+            return None;
+        }
+        let dealt = amount - *last_hurt;
+        *last_hurt = amount;
+        Some((dealt, false))
+    } else {
+        *last_hurt = amount;
+        *ticks = INVULNERABLE_TICKS;
+        Some((amount, true))
     }
 }
 

@@ -41,9 +41,9 @@
 //!   lighting), the face's sky light (1 under open sky; covered cells 0.45 + 0.1 per open
 //!   horizontal neighbour: tree shade, overhangs and caves darken; computed with the chunk's
 //!   mesh) and linear fog to the sky colour from 60% to 100% of the view distance
-//!   (Euclidean). Non-block faces drawn through [`DrawFace::new`] (the car's room) use a
-//!   colour with 16×16 texel noise instead. Beyond it nothing is drawn: sky in RGB and id 0, so RGB and ids
-//!   agree.
+//!   (Euclidean). Beyond the view distance nothing is drawn: sky in RGB and id 0, so RGB and
+//!   ids agree. Faces that are not blocks (the car's room) take a colour with 16×16 texel
+//!   noise instead of a texture.
 //! - Mobs are textured multi-part models ([`crate::model`]) rotated by their body yaw: each
 //!   part's faces are oriented quads drawn into the same z-buffer (per-pixel ray–plane
 //!   intersection and an edge test) and shaded from the part's texture; every pixel of a
@@ -443,8 +443,9 @@ pub struct Renderer {
     pub(crate) inv_len: Vec<f32>,
     /// NDC x of each pixel column.
     ndc_x: Vec<f32>,
-    /// Chunks of the current frame, `(distance², cx, cz)`.
+    /// Chunks of the current frame, `(distance², cx, cz)`, and those with water faces.
     order: Vec<(i32, i32, i32)>,
+    wet: Vec<(i32, i32)>,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
     pub rgb: Vec<u8>,
     pub ids: Vec<u32>,
@@ -469,6 +470,7 @@ impl Renderer {
             water_drawn: false,
             quads: Vec::new(),
             order: Vec::new(),
+            wet: Vec::new(),
             ndc_x: Vec::new(),
             len: vec![0.0; n],
             inv_len: vec![0.0; n],
@@ -544,13 +546,16 @@ impl Renderer {
         }
         order.sort_unstable();
 
-        let mut any_water = false;
+        let mut wet = std::mem::take(&mut self.wet);
+        wet.clear();
         for &(_, cx, cz) in &order {
             self.ensure_mesh(world, cx, cz);
             // Taken out of the map while drawing so `draw_face` may borrow `self` mutably.
             let mesh = self.meshes.remove(&(cx, cz)).expect("mesh just ensured");
             self.draw_mesh(&mesh, false, eye, cx, cz, &basis, th, tv);
-            any_water |= !mesh.water.is_empty();
+            if !mesh.water.is_empty() {
+                wet.push((cx, cz));
+            }
             self.meshes.insert((cx, cz), mesh);
         }
 
@@ -563,22 +568,21 @@ impl Renderer {
 
         // Water: a second pass into its own z-buffer, seeded with the opaque depth so only
         // surfaces in front of the opaque scene win; blended over it when shading.
-        if any_water {
+        if !wet.is_empty() {
             self.wdepth.copy_from_slice(&self.depth);
             std::mem::swap(&mut self.depth, &mut self.wdepth);
             std::mem::swap(&mut self.face_of, &mut self.wface);
             let before = self.faces.len();
-            for &(_, cx, cz) in &order {
+            for &(cx, cz) in &wet {
                 let mesh = self.meshes.remove(&(cx, cz)).expect("mesh just drawn");
-                if !mesh.water.is_empty() {
-                    self.draw_mesh(&mesh, true, eye, cx, cz, &basis, th, tv);
-                }
+                self.draw_mesh(&mesh, true, eye, cx, cz, &basis, th, tv);
                 self.meshes.insert((cx, cz), mesh);
             }
             std::mem::swap(&mut self.depth, &mut self.wdepth);
             std::mem::swap(&mut self.face_of, &mut self.wface);
             self.water_drawn = self.faces.len() > before;
         }
+        self.wet = wet;
         self.order = order;
 
         self.shade(rgb, ids);
@@ -1210,10 +1214,15 @@ impl Renderer {
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
+        let mut sky_row = (usize::MAX, [0.0f32; 3]);
         for (k, &wf) in self.wface.iter().enumerate() {
             if wf == NO_FACE {
                 continue;
             }
+            if sky_row.0 != k / w {
+                sky_row = (k / w, sky_colour(&self.dir, (k / w) * w + w / 2));
+            }
+            let sky = sky_row.1;
             let fc = &self.faces[wf as usize];
             let (t, behind, len) = (self.wdepth[k], self.depth[k], self.len[k]);
             let a = fc.axis as usize;
@@ -1222,7 +1231,6 @@ impl Renderer {
             let tv = ((t * self.dir[va][k] - fc.origin[1]) * 16.0) as i32 & 15;
             let lit = fc.colour(atlas, tu, tv);
             let fog = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
-            let sky = sky_colour(&self.dir, (k / w) * w + w / 2);
             // Through the water to the opaque hit (or the far limit for sky pixels).
             let through = ((behind - t) * len).max(0.0);
             let alpha = 1.0 - 0.55 * (-0.25 * through).exp();
@@ -1330,26 +1338,26 @@ fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh) {
     // above it in its column) is fully lit; a covered cell gets 0.45 plus 0.1 for each of its
     // four horizontal neighbours that is under open sky (overhangs and tree shade are a
     // little darker, caves much darker). A face takes the light of the cell it faces.
-    // Column tops for the chunk and a one-column border (diagonal corners, which the five
-    // chunks don't hold, borrow the nearest held column).
-    let mut sky_top = [[-1i32; (CHUNK + 2) as usize]; (CHUNK + 2) as usize];
+    // Column tops for the chunk and a two-column border (a border cell's neighbours must be
+    // known too; diagonal corners, which the five chunks don't hold, borrow the nearest held
+    // column). Leaves are solid, so they shade.
+    const B: i32 = 2;
+    let mut sky_top = [[-1i32; (CHUNK + 2 * B) as usize]; (CHUNK + 2 * B) as usize];
     for (i, row) in sky_top.iter_mut().enumerate() {
         for (j, t) in row.iter_mut().enumerate() {
-            let (lx, mut lz) = (i as i32 - 1, j as i32 - 1);
+            let (lx, mut lz) = (i as i32 - B, j as i32 - B);
             if !(0..CHUNK).contains(&lx) && !(0..CHUNK).contains(&lz) {
                 lz = lz.clamp(0, CHUNK - 1);
             }
             *t = (0..HEIGHT)
                 .rev()
-                .find(|&y| {
-                    let b = at(lx, y, lz);
-                    b.is_solid() || b == Block::Leaves
-                })
+                .find(|&y| at(lx, y, lz).is_solid())
                 .unwrap_or(-1);
         }
     }
     let open = |lx: i32, y: i32, lz: i32| -> bool {
-        let (i, j) = ((lx + 1).clamp(0, CHUNK + 1), (lz + 1).clamp(0, CHUNK + 1));
+        let hi = CHUNK + 2 * B - 1;
+        let (i, j) = ((lx + B).clamp(0, hi), (lz + B).clamp(0, hi));
         y > sky_top[i as usize][j as usize]
     };
     let light_at = |lx: i32, y: i32, lz: i32| -> u8 {

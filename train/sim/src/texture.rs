@@ -3,9 +3,9 @@
 //! furnace's mouth, the chest's latch… Built once (deterministically, from a fixed hash) into
 //! an atlas the renderer indexes per pixel.
 //!
-//! Layout: every block has four 256-texel tiles, one per way the renderer's texel
-//! coordinates meet the face (see [`Tile`]), so the shading loop indexes all faces the same
-//! way, `tile + (tu | tv << 4)`, and side textures still come out upright.
+//! Layout: every block has six 256-texel tiles, one per face direction (see [`Tile`]), laid
+//! out so the shading loop indexes every face the same way, `tile + (tu | tv << 4)`, and side
+//! textures come out upright and unmirrored seen from outside.
 
 use crate::block::Block;
 use std::sync::OnceLock;
@@ -14,33 +14,39 @@ use std::sync::OnceLock;
 const BLOCKS: usize = 32;
 const TILE: usize = 256;
 
-/// Which tile of a block a face uses. The renderer's texel coordinates `(tu, tv)` of a face
-/// with normal axis `a` run along world axes `(a+1) % 3` and `(a+2) % 3`: for x faces `tu` is
-/// up and `tv` along z; for z faces `tu` is along x and `tv` up; for y faces `tu` is along z,
-/// `tv` along x.
+/// Which tile of a block a face uses: one per face direction, in the renderer's order
+/// `axis * 2 + positive`. The renderer's texel coordinates `(tu, tv)` of a face with normal
+/// axis `a` run along world axes `(a+1) % 3` and `(a+2) % 3`: for x faces `tu` is up and `tv`
+/// along z; for z faces `tu` is along x and `tv` up; for y faces `tu` is along z, `tv` along
+/// x. Seen from outside, the viewer's right is −z on the +x face, +z on −x, +x on +z and −x
+/// on −z (the view basis of [`crate::render`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tile {
-    Top = 0,
-    Bottom = 1,
-    /// ±x faces.
-    SideX = 2,
-    /// ±z faces.
-    SideZ = 3,
+    NegX = 0,
+    PosX = 1,
+    Bottom = 2,
+    Top = 3,
+    NegZ = 4,
+    PosZ = 5,
 }
+
+const TILES: usize = 6;
 
 impl Tile {
     /// The tile of a face direction `axis * 2 + positive`.
     pub fn of_dir(dir: u8) -> Tile {
         match dir {
-            0 | 1 => Tile::SideX,
+            0 => Tile::NegX,
+            1 => Tile::PosX,
             2 => Tile::Bottom,
             3 => Tile::Top,
-            _ => Tile::SideZ,
+            4 => Tile::NegZ,
+            _ => Tile::PosZ,
         }
     }
 }
 
-/// The atlas: `BLOCKS × 4` tiles of 256 RGB texels.
+/// The atlas: `BLOCKS × 6` tiles of 256 RGB texels.
 pub struct Atlas {
     pub texels: Vec<[u8; 3]>,
 }
@@ -49,7 +55,7 @@ impl Atlas {
     /// Start of `block`'s tile `t` in [`Atlas::texels`].
     #[inline]
     pub fn offset(block: Block, t: Tile) -> u32 {
-        ((block as usize * 4 + t as usize) * TILE) as u32
+        ((block as usize * TILES + t as usize) * TILE) as u32
     }
 }
 
@@ -407,24 +413,26 @@ fn textures(b: Block) -> (Tex, Tex, Tex) {
 }
 
 fn build() -> Atlas {
-    let mut texels = vec![[0u8; 3]; BLOCKS * 4 * TILE];
+    let mut texels = vec![[0u8; 3]; BLOCKS * TILES * TILE];
     for id in 0..BLOCKS as u8 {
         let b = Block::from_u8(id);
         if b as u8 != id {
             continue; // not a block id
         }
         let (top, bottom, side) = textures(b);
-        let base = |t: Tile| (b as usize * 4 + t as usize) * TILE;
+        let base = |t: Tile| Atlas::offset(b, t) as usize;
         for tu in 0..16usize {
             for tv in 0..16usize {
                 let k = tu | tv << 4;
                 // Top and bottom: any orientation (col = tv, row = tu).
                 texels[base(Tile::Top) + k] = top[tu * 16 + tv];
                 texels[base(Tile::Bottom) + k] = bottom[tu * 16 + tv];
-                // x faces: tu is up (row 15 − tu), tv along z (column).
-                texels[base(Tile::SideX) + k] = side[(15 - tu) * 16 + tv];
-                // z faces: tu along x (column), tv is up.
-                texels[base(Tile::SideZ) + k] = side[(15 - tv) * 16 + tu];
+                // x faces: tu is up (row 15 − tu); the column runs toward the viewer's right.
+                texels[base(Tile::NegX) + k] = side[(15 - tu) * 16 + tv];
+                texels[base(Tile::PosX) + k] = side[(15 - tu) * 16 + (15 - tv)];
+                // z faces: tv is up (row 15 − tv).
+                texels[base(Tile::PosZ) + k] = side[(15 - tv) * 16 + tu];
+                texels[base(Tile::NegZ) + k] = side[(15 - tv) * 16 + (15 - tu)];
             }
         }
     }

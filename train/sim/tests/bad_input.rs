@@ -85,3 +85,17 @@ fn absurd_velocities_are_limited_not_fatal() {
         "no NaN velocity left"
     );
 }
+
+#[test]
+fn a_nan_corner_selects_no_mobs() {
+    let mut env = flat_env();
+    env.summon(MobKind::Cow, [0.5, 4.0, 3.5]);
+    let half_nan = ([f64::NAN, 0.0, 0.0], [10.0, 10.0, 10.0]);
+    assert_eq!(env.mobs_in_box(half_nan.0, half_nan.1).count(), 0);
+    assert_eq!(env.kill(None, Some(half_nan)), 0);
+    assert_eq!(env.mobs.len(), 1);
+    assert_eq!(
+        env.mobs_in_box([-5.0, 0.0, -5.0], [5.0, 10.0, 5.0]).count(),
+        1
+    );
+}

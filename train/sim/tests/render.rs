@@ -455,3 +455,55 @@ fn covered_ground_is_darker_than_open_ground() {
     assert!(covered < 0.6 * open, "covered {covered} vs open {open}");
     assert!(covered > 0.3 * open, "not black: {covered} vs {open}");
 }
+
+/// Side textures are not mirrored: the crafting table's saw (left half of its side texture)
+/// is on the viewer's left from all four sides.
+#[test]
+fn side_textures_read_the_same_from_every_side() {
+    let mut env = Env::new(0, EnvConfig::flat());
+    env.world.set(0, 6, 0, Block::CraftingTable);
+    let c = [0.5, 6.5, 0.5];
+    // (eye offset from the centre, yaw facing the block)
+    for (off, yaw) in [
+        ([2.0, 0.0, 0.0], 90.0),
+        ([-2.0, 0.0, 0.0], -90.0),
+        ([0.0, 0.0, 2.0], 180.0),
+        ([0.0, 0.0, -2.0], 0.0),
+    ] {
+        let mut r = Renderer::new(Camera::minerl(96, 96));
+        let view = View {
+            eye: [c[0] + off[0], c[1], c[2] + off[2]],
+            yaw,
+            pitch: 0.0,
+        };
+        let (mut rgb, mut ids) = (vec![0u8; 3 * 96 * 96], vec![0u32; 96 * 96]);
+        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        let table = |k: usize| {
+            matches!(
+                PixelId::decode(ids[k]),
+                PixelId::Block {
+                    block: Block::CraftingTable,
+                    ..
+                }
+            )
+        };
+        let cols: Vec<usize> = (0..96 * 96).filter(|&k| table(k)).map(|k| k % 96).collect();
+        let mid = (cols.iter().min().unwrap() + cols.iter().max().unwrap()) as f64 / 2.0;
+        // The saw's grey texels (150 × the side shade, equal channels).
+        let saw: Vec<f64> = (0..96 * 96)
+            .filter(|&k| {
+                table(k)
+                    && rgb[3 * k] == rgb[3 * k + 1]
+                    && rgb[3 * k] == rgb[3 * k + 2]
+                    && rgb[3 * k] > 60
+            })
+            .map(|k| (k % 96) as f64)
+            .collect();
+        assert!(saw.len() > 10, "yaw {yaw}: {} saw pixels", saw.len());
+        let mean = saw.iter().sum::<f64>() / saw.len() as f64;
+        assert!(
+            mean < mid,
+            "yaw {yaw}: saw at column {mean}, face centre {mid}"
+        );
+    }
+}

@@ -176,12 +176,72 @@ pub struct Room {
     ball: usize,
 }
 
+/// The room's inner extent: x ∈ [X0, X1], y ∈ [Y0, Y1], height H (metres, room frame).
+const X0: f64 = -1.5;
+const X1: f64 = 4.5;
+const Y0: f64 = -2.5;
+const Y1: f64 = 2.5;
+const H: f64 = 2.5;
+/// Wall thickness (outside the inner faces), skirting depth and height.
+const T: f64 = 0.1;
+const S: f64 = 0.02;
+const SH: f64 = 0.1;
+const WHITE: [u8; 3] = [240, 240, 236];
+const TEAL: [u8; 3] = [40, 95, 105];
+const WOOD: [u8; 3] = [110, 70, 40];
+
+/// One fixed box: name, role, min and max corners, colour.
+type Furnishing = (&'static str, Role, [f64; 3], [f64; 3], [u8; 3]);
+
+/// Ceiling, walls (each its own colour), skirting boards, door, window, the rug and the sofa.
+#[rustfmt::skip]
+const ROOM: &[Furnishing] = &[
+    ("ceiling", Role::Surface, [X0, Y0, H], [X1, Y1, H + 0.1], [235, 235, 230]),
+    ("wall +x", Role::Wall, [X1, Y0 - T, 0.0], [X1 + T, Y1 + T, H], [170, 190, 215]),
+    ("wall -x", Role::Wall, [X0 - T, Y0 - T, 0.0], [X0, Y1 + T, H], [225, 210, 180]),
+    ("wall +y", Role::Wall, [X0, Y1, 0.0], [X1, Y1 + T, H], [185, 215, 180]),
+    ("wall -y", Role::Wall, [X0, Y0 - T, 0.0], [X1, Y0, H], [225, 190, 195]),
+    ("skirting", Role::Wall, [X1 - S, Y0, 0.0], [X1, Y1, SH], WHITE),
+    ("skirting", Role::Wall, [X0, Y0, 0.0], [X0 + S, Y1, SH], WHITE),
+    ("skirting", Role::Wall, [X0, Y1 - S, 0.0], [X1, Y1, SH], WHITE),
+    ("skirting", Role::Wall, [X0, Y0, 0.0], [X1, Y0 + S, SH], WHITE),
+    ("door", Role::Wall, [X0, -1.9, 0.0], [X0 + 0.04, -1.0, 2.0], [120, 80, 50]),
+    ("window", Role::Wall, [0.5, Y1 - 0.03, 1.0], [2.0, Y1, 2.0], [150, 200, 240]),
+    ("window frame", Role::Wall, [0.45, Y1 - 0.04, 0.95], [2.05, Y1 - 0.03, 1.0], WHITE),
+    ("rug", Role::Surface, [0.8, -0.8, 0.0], [3.0, 0.8, 0.01], [150, 40, 45]),
+    ("rug border", Role::Surface, [0.9, -0.7, 0.01], [2.9, 0.7, 0.012], [185, 150, 70]),
+    ("rug", Role::Surface, [1.0, -0.6, 0.012], [2.8, 0.6, 0.014], [150, 40, 45]),
+    ("sofa", Role::Furniture, [1.0, 1.7, 0.0], [2.8, 2.5, 0.42], TEAL),
+    ("sofa", Role::Furniture, [1.0, 2.25, 0.42], [2.8, 2.5, 0.85], [35, 85, 95]),
+    ("sofa", Role::Furniture, [1.0, 1.7, 0.42], [1.2, 2.25, 0.6], TEAL),
+    ("sofa", Role::Furniture, [2.6, 1.7, 0.42], [2.8, 2.25, 0.6], TEAL),
+];
+
+/// The coffee table's top (its legs follow).
+const TABLE_TOP: &[Furnishing] = &[(
+    "table",
+    Role::Furniture,
+    [1.4, 0.9, 0.40],
+    [2.4, 1.4, 0.45],
+    WOOD,
+)];
+
+/// A low cabinet against the −y wall and a plant in the far corner.
+#[rustfmt::skip]
+const CORNERS: &[Furnishing] = &[
+    ("cabinet", Role::Furniture, [2.5, -2.5, 0.0], [3.7, -2.05, 0.8], [205, 205, 200]),
+    ("cabinet handle", Role::Furniture, [2.9, -2.07, 0.6], [3.3, -2.04, 0.63], [60, 60, 60]),
+    ("plant pot", Role::Furniture, [3.9, 1.9, 0.0], [4.3, 2.3, 0.35], [175, 90, 55]),
+    ("plant", Role::Furniture, [3.95, 1.95, 0.35], [4.25, 2.25, 1.1], [55, 125, 50]),
+    ("plant", Role::Furniture, [3.85, 1.85, 0.7], [4.35, 2.35, 0.95], [70, 145, 60]),
+];
+
 impl Room {
     /// The room with `layout`, camera at [`DEFAULT_CAMERA_HEIGHT`].
     pub fn new(layout: Layout) -> Room {
-        let (min, max) = ([-1.5, -2.5, 0.0], [4.5, 2.5, 2.5]);
+        let (min, max) = ([X0, Y0, 0.0], [X1, Y1, H]);
         let mut o = Vec::new();
-        let mut add = |name, role, min: [f64; 3], max: [f64; 3], colour| {
+        let mut add = |(name, role, min, max, colour): Furnishing| {
             o.push(Object {
                 name,
                 role,
@@ -194,183 +254,24 @@ impl Room {
         let mut y = min[1];
         let mut k = 0;
         while y < max[1] - 1e-9 {
-            add(
-                "floor",
-                Role::Surface,
-                [min[0], y, -0.02],
-                [max[0], y + 0.25, 0.0],
-                PLANKS[k % 3],
-            );
+            let (lo, hi) = ([min[0], y, -0.02], [max[0], y + 0.25, 0.0]);
+            add(("floor", Role::Surface, lo, hi, PLANKS[k % 3]));
             y += 0.25;
             k += 1;
         }
-        add(
-            "ceiling",
-            Role::Surface,
-            [min[0], min[1], max[2]],
-            [max[0], max[1], max[2] + 0.1],
-            [235, 235, 230],
-        );
-        // Walls (0.1 m thick, outside the inner faces), each its own colour.
-        let (t, h) = (0.1, max[2]);
-        add(
-            "wall +x",
-            Role::Wall,
-            [max[0], min[1] - t, 0.0],
-            [max[0] + t, max[1] + t, h],
-            [170, 190, 215],
-        );
-        add(
-            "wall -x",
-            Role::Wall,
-            [min[0] - t, min[1] - t, 0.0],
-            [min[0], max[1] + t, h],
-            [225, 210, 180],
-        );
-        add(
-            "wall +y",
-            Role::Wall,
-            [min[0], max[1], 0.0],
-            [max[0], max[1] + t, h],
-            [185, 215, 180],
-        );
-        add(
-            "wall -y",
-            Role::Wall,
-            [min[0], min[1] - t, 0.0],
-            [max[0], min[1], h],
-            [225, 190, 195],
-        );
-        // Skirting boards, a door and a window.
-        let (s, sh) = (0.02, 0.1);
-        let white = [240, 240, 236];
-        add(
-            "skirting",
-            Role::Wall,
-            [max[0] - s, min[1], 0.0],
-            [max[0], max[1], sh],
-            white,
-        );
-        add(
-            "skirting",
-            Role::Wall,
-            [min[0], min[1], 0.0],
-            [min[0] + s, max[1], sh],
-            white,
-        );
-        add(
-            "skirting",
-            Role::Wall,
-            [min[0], max[1] - s, 0.0],
-            [max[0], max[1], sh],
-            white,
-        );
-        add(
-            "skirting",
-            Role::Wall,
-            [min[0], min[1], 0.0],
-            [max[0], min[1] + s, sh],
-            white,
-        );
-        add(
-            "door",
-            Role::Wall,
-            [min[0], -1.9, 0.0],
-            [min[0] + 0.04, -1.0, 2.0],
-            [120, 80, 50],
-        );
-        add(
-            "window",
-            Role::Wall,
-            [0.5, max[1] - 0.03, 1.0],
-            [2.0, max[1], 2.0],
-            [150, 200, 240],
-        );
-        add(
-            "window frame",
-            Role::Wall,
-            [0.45, max[1] - 0.04, 0.95],
-            [2.05, max[1] - 0.03, 1.0],
-            white,
-        );
-        // Rug in the middle.
-        add(
-            "rug",
-            Role::Surface,
-            [0.8, -0.8, 0.0],
-            [3.0, 0.8, 0.01],
-            [150, 40, 45],
-        );
-        add(
-            "rug border",
-            Role::Surface,
-            [0.9, -0.7, 0.01],
-            [2.9, 0.7, 0.012],
-            [185, 150, 70],
-        );
-        add(
-            "rug",
-            Role::Surface,
-            [1.0, -0.6, 0.012],
-            [2.8, 0.6, 0.014],
-            [150, 40, 45],
-        );
-        // Sofa against the +y wall.
-        let teal = [40, 95, 105];
-        add(
-            "sofa",
-            Role::Furniture,
-            [1.0, 1.7, 0.0],
-            [2.8, 2.5, 0.42],
-            teal,
-        );
-        add(
-            "sofa",
-            Role::Furniture,
-            [1.0, 2.25, 0.42],
-            [2.8, 2.5, 0.85],
-            [35, 85, 95],
-        );
-        add(
-            "sofa",
-            Role::Furniture,
-            [1.0, 1.7, 0.42],
-            [1.2, 2.25, 0.6],
-            teal,
-        );
-        add(
-            "sofa",
-            Role::Furniture,
-            [2.6, 1.7, 0.42],
-            [2.8, 2.25, 0.6],
-            teal,
-        );
-        // Coffee table in front of it.
-        let wood = [110, 70, 40];
-        add(
-            "table",
-            Role::Furniture,
-            [1.4, 0.9, 0.40],
-            [2.4, 1.4, 0.45],
-            wood,
-        );
+        ROOM.iter().chain(TABLE_TOP).copied().for_each(&mut add);
         for (lx, ly) in [(1.42, 0.92), (2.33, 0.92), (1.42, 1.33), (2.33, 1.33)] {
-            add(
-                "table",
-                Role::Furniture,
-                [lx, ly, 0.0],
-                [lx + 0.05, ly + 0.05, 0.40],
-                wood,
-            );
+            let (lo, hi) = ([lx, ly, 0.0], [lx + 0.05, ly + 0.05, 0.40]);
+            add(("table", Role::Furniture, lo, hi, WOOD));
         }
-        // Bookshelf against the +x wall, with rows of books.
-        add(
+        // Bookshelf against the +x wall, with four rows of seven books.
+        add((
             "bookshelf",
             Role::Furniture,
             [4.15, -1.2, 0.0],
             [4.5, 0.2, 1.8],
             [95, 65, 40],
-        );
+        ));
         const BOOKS: [[u8; 3]; 6] = [
             [160, 40, 40],
             [40, 70, 150],
@@ -384,51 +285,11 @@ impl Room {
             for b in 0..7 {
                 let y0 = -1.15 + 0.19 * b as f64;
                 let tall = 0.26 + 0.03 * ((row * 7 + b) % 3) as f64;
-                add(
-                    "books",
-                    Role::Furniture,
-                    [4.12, y0, z0],
-                    [4.15, y0 + 0.17, z0 + tall],
-                    BOOKS[(row * 5 + b) % 6],
-                );
+                let (lo, hi) = ([4.12, y0, z0], [4.15, y0 + 0.17, z0 + tall]);
+                add(("books", Role::Furniture, lo, hi, BOOKS[(row * 5 + b) % 6]));
             }
         }
-        // A low cabinet against the −y wall and a plant in the far corner.
-        add(
-            "cabinet",
-            Role::Furniture,
-            [2.5, -2.5, 0.0],
-            [3.7, -2.05, 0.8],
-            [205, 205, 200],
-        );
-        add(
-            "cabinet handle",
-            Role::Furniture,
-            [2.9, -2.07, 0.6],
-            [3.3, -2.04, 0.63],
-            [60, 60, 60],
-        );
-        add(
-            "plant pot",
-            Role::Furniture,
-            [3.9, 1.9, 0.0],
-            [4.3, 2.3, 0.35],
-            [175, 90, 55],
-        );
-        add(
-            "plant",
-            Role::Furniture,
-            [3.95, 1.95, 0.35],
-            [4.25, 2.25, 1.1],
-            [55, 125, 50],
-        );
-        add(
-            "plant",
-            Role::Furniture,
-            [3.85, 1.85, 0.7],
-            [4.35, 2.35, 0.95],
-            [70, 145, 60],
-        );
+        CORNERS.iter().copied().for_each(&mut add);
 
         // The cardboard box (with a tape stripe) and the ball, by layout.
         let (box_min, box_max, ball) = match layout {
@@ -436,21 +297,14 @@ impl Room {
             Layout::Hard => ([1.3, -0.3, 0.0], [1.7, 0.3, 0.4], [2.6, 0.0]),
             Layout::Open => ([2.8, 0.6, 0.0], [3.2, 1.2, 0.4], [2.0, 0.0]),
         };
-        add(
-            "cardboard box",
-            Role::CardboardBox,
-            box_min,
-            box_max,
-            [176, 136, 88],
-        );
+        let cardboard = ("cardboard box", Role::CardboardBox);
+        add((cardboard.0, cardboard.1, box_min, box_max, [176, 136, 88]));
         let cx = 0.5 * (box_min[0] + box_max[0]);
-        add(
-            "cardboard box",
-            Role::CardboardBox,
+        let tape = (
             [cx - 0.03, box_min[1], box_max[2]],
             [cx + 0.03, box_max[1], box_max[2] + 0.004],
-            [205, 180, 135],
         );
+        add((cardboard.0, cardboard.1, tape.0, tape.1, [205, 180, 135]));
         let ball_index = o.len();
         o.push(Object {
             name: "yellow ball",

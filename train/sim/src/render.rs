@@ -774,8 +774,9 @@ impl Renderer {
 
     /// Pixel range `(x0, x1, y0, y1)` (half-open) whose centres may lie in the quad with
     /// view-space corners `corners` (in order round it), clipped to the near plane; `None`
-    /// when it is empty or wholly behind the near plane. The same computation as in
-    /// [`Renderer::draw_face`], which keeps its own inlined copy: it is the hot path.
+    /// when it is empty or wholly behind the near plane. Shared by [`Renderer::draw_face`]
+    /// (the hot path, hence always inlined) and [`Renderer::draw_quad`].
+    #[inline(always)]
     fn screen_rect(
         &self,
         corners: &[[f32; 3]; 4],
@@ -856,7 +857,6 @@ impl Renderer {
 
         // Screen rectangle of the face, clipped to the near plane. Corners in view space: the
         // images of the world axes are the columns of `basis`.
-        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
         let col = |a: usize| [basis[0][a], basis[1][a], basis[2][a]];
         let (ba, bu, bv) = (col(axis), col(ua), col(va));
         let c0 = [0, 1, 2].map(|i| plane * ba[i] + u[0] * bu[i] + v[0] * bv[i]);
@@ -873,47 +873,7 @@ impl Renderer {
             ],
             [c0[0] + ev[0], c0[1] + ev[1], c0[2] + ev[2]],
         ];
-        let (kx, ky) = (0.5 * w / th, 0.5 * h / tv);
-        let (mut x0, mut x1, mut y0, mut y1) =
-            (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
-        let mut add = |c: [f32; 3]| {
-            let iz = 1.0 / c[2];
-            let sx = 0.5 * w + c[0] * iz * kx;
-            let sy = 0.5 * h - c[1] * iz * ky;
-            x0 = x0.min(sx);
-            x1 = x1.max(sx);
-            y0 = y0.min(sy);
-            y1 = y1.max(sy);
-        };
-        if corners.iter().all(|c| c[2] >= NEAR) {
-            corners.iter().for_each(|&c| add(c));
-        } else {
-            let mut any = false;
-            for k in 0..4 {
-                let (a, b) = (corners[k], corners[(k + 1) % 4]);
-                if a[2] >= NEAR {
-                    add(a);
-                    any = true;
-                }
-                if (a[2] >= NEAR) != (b[2] >= NEAR) {
-                    let s = (NEAR - a[2]) / (b[2] - a[2]);
-                    add([a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), NEAR]);
-                }
-            }
-            if !any {
-                return None;
-            }
-        }
-        // Pixels whose centre (i + ½) lies in the rectangle, with a margin far above the
-        // float error of the corner projection; the per-pixel test below is the exact one.
-        const EPS: f32 = 0.01;
-        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
-        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
-        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
-        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
-        if px0 >= px1 || py0 >= py1 {
-            return None;
-        }
+        let (px0, px1, py0, py1) = self.screen_rect(&corners, th, tv)?;
 
         let k = self.faces.len() as u32;
         let wu = self.camera.width;

@@ -122,17 +122,9 @@ fn dir_source_errors_name_the_directory_or_file() {
 /// Centroid `(column, row)` of the ball's pixels in the last frame (from the exact id
 /// buffer), and how many there are.
 fn ball_centroid(cam: &MockCamera) -> Option<(f32, f32, usize)> {
-    let ball = voxel_sim::render::entity_id(cam.room().ball_index());
     let w = cam.size().0 as usize;
-    let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
-    for (i, &id) in cam.ids().iter().enumerate() {
-        if id == ball {
-            sx += (i % w) as f32 + 0.5;
-            sy += (i / w) as f32 + 0.5;
-            n += 1;
-        }
-    }
-    (n > 0).then(|| (sx / n as f32, sy / n as f32, n))
+    let (x, y, n) = cam.room().ball_centroid(cam.ids(), w)?;
+    Some((x as f32, y as f32, n))
 }
 
 fn mock_frame(cam: &mut MockCamera) -> Frame {

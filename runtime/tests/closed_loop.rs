@@ -44,15 +44,8 @@ impl Rig {
     fn look(&mut self) -> Option<(f32, usize)> {
         follow_mock_car(&mut self.cam, &self.server);
         assert!(self.cam.next_frame_into(&mut self.frame).unwrap());
-        let ball = voxel_sim::render::entity_id(self.cam.room().ball_index());
-        let (mut sx, mut n) = (0.0, 0usize);
-        for (i, &id) in self.cam.ids().iter().enumerate() {
-            if id == ball {
-                sx += (i % W as usize) as f32 + 0.5;
-                n += 1;
-            }
-        }
-        (n > 0).then(|| (sx / n as f32, n))
+        let (x, _, n) = self.cam.room().ball_centroid(self.cam.ids(), W as usize)?;
+        Some((x as f32, n))
     }
 }
 

@@ -412,6 +412,19 @@ impl Room {
         ids.iter().filter(|&&i| i == id).count()
     }
 
+    /// Centroid `(column, row)` of the ball's pixels (pixel centres at `i + ½`) in an id
+    /// buffer `width` pixels wide, and their count; `None` when the ball is not in it.
+    pub fn ball_centroid(&self, ids: &[u32], width: usize) -> Option<(f64, f64, usize)> {
+        let id = entity_id(self.ball);
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
+        for (k, _) in ids.iter().enumerate().filter(|&(_, &i)| i == id) {
+            sx += (k % width) as f64 + 0.5;
+            sy += (k / width) as f64 + 0.5;
+            n += 1;
+        }
+        (n > 0).then(|| (sx / n as f64, sy / n as f64, n))
+    }
+
     /// The obstacle a car of footprint radius `radius` at `(x, y)` touches (walls, furniture,
     /// the cardboard box and the ball), if any.
     pub fn collision(&self, x: f64, y: f64, radius: f64) -> Option<&Object> {

@@ -380,8 +380,7 @@ fn block_faces_are_textured() {
             yaw: 0.0,
             pitch: 0.0,
         };
-        let (mut rgb, mut ids) = (vec![0u8; 3 * 64 * 64], vec![0u32; 64 * 64]);
-        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        let (rgb, ids) = frame(&mut r, &env.world, &view, &[]);
         // The block right ahead fills the centre of the frame.
         let k = 32 * 64 + 32;
         assert_eq!(
@@ -433,8 +432,7 @@ fn covered_ground_is_darker_than_open_ground() {
             yaw: 0.0,
             pitch: 45.0,
         };
-        let (mut rgb, mut ids) = (vec![0u8; 3 * 32 * 32], vec![0u32; 32 * 32]);
-        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        let (rgb, ids) = frame(&mut r, &env.world, &view, &[]);
         let k = 16 * 32 + 16;
         let lum: f32 = rgb[3 * k..3 * k + 3].iter().map(|&c| c as f32).sum();
         (lum, ids[k])
@@ -476,8 +474,7 @@ fn side_textures_read_the_same_from_every_side() {
             yaw,
             pitch: 0.0,
         };
-        let (mut rgb, mut ids) = (vec![0u8; 3 * 96 * 96], vec![0u32; 96 * 96]);
-        r.render(&env.world, &view, &[], &mut rgb, &mut ids);
+        let (rgb, ids) = frame(&mut r, &env.world, &view, &[]);
         let table = |k: usize| {
             matches!(
                 PixelId::decode(ids[k]),

@@ -28,16 +28,7 @@ fn renderer() -> Renderer {
 
 /// Centroid (column, row) and count of the ball's pixels.
 fn ball_centroid(room: &Room, f: &Frame) -> Option<(f64, f64, usize)> {
-    let id = entity_id(room.ball_index());
-    let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
-    for (k, &i) in f.ids.iter().enumerate() {
-        if i == id {
-            sx += (k % W) as f64 + 0.5;
-            sy += (k / W) as f64 + 0.5;
-            n += 1;
-        }
-    }
-    (n > 0).then(|| (sx / n as f64, sy / n as f64, n))
+    room.ball_centroid(&f.ids, W)
 }
 
 fn yaw(deg: f64) -> CarPose {

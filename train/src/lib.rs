@@ -6,8 +6,11 @@
 //!
 //! * [`model`]: ROCKET-2 `CrossViewRocket` with reference parameter names.
 //! * [`checkpoint`]: safetensors load/save with key/shape checking and inference.
+//! * [`cli`]: the `rocket-train` subcommands (task synthesis and its gallery, from
+//!   `rocket-tasks`).
 
 pub mod checkpoint;
+pub mod cli;
 pub mod model;
 
 pub use tch;

@@ -44,8 +44,10 @@ pub enum Event {
         block: Block,
         pos: [i32; 3],
     },
+    /// The player broke the block at `pos`.
     MineBlock {
         block: Block,
+        pos: [i32; 3],
         count: u32,
     },
     Pickup {
@@ -59,8 +61,11 @@ pub enum Event {
         item: Item,
         count: u32,
     },
+    /// The player killed the mob with this uid, by melee or with one of its arrows.
     KillEntity {
         mob: MobKind,
+        uid: u32,
+        by: KillCause,
     },
     /// The held tool wore out and vanished.
     BreakItem {
@@ -81,6 +86,13 @@ pub enum Event {
         uid: u32,
         amount: u32,
     },
+}
+
+/// How the player killed a mob.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum KillCause {
+    Melee,
+    Arrow,
 }
 
 /// What hurt the player.
@@ -115,19 +127,14 @@ pub struct Info {
     pub health: f32,
 }
 
+/// A step's outcome. There is no reward here: the simulator knows no task. Tasks (and their
+/// outcome rewards, which may need state such as the target's identity or the rendered
+/// frame) wrap the env, as `rocket-tasks`' `TaskEnv` does.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepResult {
-    pub reward: f32,
     pub terminated: bool,
     pub truncated: bool,
     pub info: Info,
-}
-
-/// Task reward from a step's events; the default gives 0 (tasks plug their own in).
-pub type RewardFn = fn(&[Event]) -> f32;
-
-fn zero_reward(_: &[Event]) -> f32 {
-    0.0
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -141,7 +148,6 @@ pub struct EnvConfig {
     pub mobs: usize,
     /// Hostile mobs spawned around the player at reset (cycling through `MobKind::HOSTILE`).
     pub hostile_mobs: usize,
-    pub reward: RewardFn,
 }
 
 impl Default for EnvConfig {
@@ -152,7 +158,6 @@ impl Default for EnvConfig {
             spawn_radius: 64.0,
             mobs: 0,
             hostile_mobs: 0,
-            reward: zero_reward,
         }
     }
 }
@@ -227,8 +232,13 @@ impl Env {
         self.reset()
     }
 
-    /// Fresh world from the seed, player spread near the origin, empty inventory.
-    pub fn reset(&mut self) -> Info {
+    /// A fresh world from `seed` with nothing in it yet: no mobs, no arrows, an empty
+    /// inventory, step 0, uids from 1, and the player at `(0.5, 0, 0.5)` in the air (nothing
+    /// is generated: teleport it where it belongs). For callers that build the scene
+    /// themselves, such as a task replaying its record; the rng is seeded from `seed` as in
+    /// [`Env::reset`], so the same seed and the same setup give the same episode.
+    pub fn reset_blank(&mut self, seed: u64) {
+        self.seed = seed;
         self.world = World::new(WorldGen {
             seed: self.seed,
             kind: self.config.gen,
@@ -241,6 +251,11 @@ impl Env {
         self.next_uid = 1;
         self.attack_key = false;
         self.player = Player::new([0.5, 0.0, 0.5]);
+    }
+
+    /// Fresh world from the seed, player spread near the origin, empty inventory.
+    pub fn reset(&mut self) -> Info {
+        self.reset_blank(self.seed);
         let r = self.config.spawn_radius;
         let spawn = self
             .world
@@ -385,7 +400,6 @@ impl Env {
         self.tick_projectiles();
         self.steps += 1;
         StepResult {
-            reward: (self.config.reward)(&self.events),
             terminated: self.player.is_dead(),
             truncated: self.steps >= self.config.max_steps,
             info: self.info(),
@@ -461,7 +475,11 @@ impl Env {
                 }
                 ArrowHit::Mob(j) => {
                     let damage = p.damage(&mut self.rng);
-                    self.damage_mob(j, damage, p.shooter == Shooter::Player);
+                    self.damage_mob(
+                        j,
+                        damage,
+                        (p.shooter == Shooter::Player).then_some(KillCause::Arrow),
+                    );
                     true
                 }
             };
@@ -473,9 +491,9 @@ impl Env {
         }
     }
 
-    /// Damages `mobs[i]`; on death removes it and, when the player killed it, gives its
-    /// drops and records `KillEntity`.
-    fn damage_mob(&mut self, i: usize, damage: f32, by_player: bool) {
+    /// Damages `mobs[i]`; on death removes it and, when the player killed it (`by_player`
+    /// names how), gives its drops and records `KillEntity`.
+    fn damage_mob(&mut self, i: usize, damage: f32, by_player: Option<KillCause>) {
         let m = &mut self.mobs[i];
         let dealt = m.hurt(damage);
         if dealt <= 0.0 {
@@ -489,12 +507,12 @@ impl Env {
         if !m.is_dead() {
             return;
         }
-        let mob = m.kind;
+        let (mob, uid) = (m.kind, m.uid);
         self.mobs.remove(i);
-        if !by_player {
+        let Some(by) = by_player else {
             return;
-        }
-        self.events.push(Event::KillEntity { mob });
+        };
+        self.events.push(Event::KillEntity { mob, uid, by });
         for (item, n) in mob.drops(&mut self.rng) {
             if n == 0 {
                 continue;
@@ -522,7 +540,7 @@ impl Env {
         if let Some(item) = self.player.inventory.wear_selected(uses) {
             self.events.push(Event::BreakItem { item });
         }
-        self.damage_mob(i, damage, true);
+        self.damage_mob(i, damage, Some(KillCause::Melee));
     }
 
     /// Renders (or otherwise observes) the current state through `obs`.

@@ -30,7 +30,7 @@ pub mod worldgen;
 
 pub use action::Action;
 pub use block::{Block, ToolKind};
-pub use env::{DamageSource, Env, EnvConfig, Event, Info, Pose, StepResult, VecEnv};
+pub use env::{DamageSource, Env, EnvConfig, Event, Info, KillCause, Pose, StepResult, VecEnv};
 pub use item::{Inventory, Item, Tier};
 pub use world::World;
 pub use worldgen::{Biome, GenKind, WorldGen};

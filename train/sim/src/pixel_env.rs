@@ -103,6 +103,15 @@ impl PixelEnv {
         (self.obs(), info)
     }
 
+    /// [`Env::reset_blank`] with `seed`, then `setup` builds the scene (teleport, setblock,
+    /// summon, give…), then the first frame is rendered.
+    pub fn reset_with<F: FnOnce(&mut Env) -> R, R>(&mut self, seed: u64, setup: F) -> R {
+        self.env.reset_blank(seed);
+        let r = setup(&mut self.env);
+        self.render();
+        r
+    }
+
     pub fn step(&mut self, a: &Action) -> (Obs<'_>, StepResult) {
         let r = self.env.step(a);
         self.render();

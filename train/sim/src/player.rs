@@ -341,7 +341,11 @@ impl Player {
         }
         self.mining = None;
         world.set(hit.pos[0], hit.pos[1], hit.pos[2], Block::Air);
-        events.push(Event::MineBlock { block, count: 1 });
+        events.push(Event::MineBlock {
+            block,
+            pos: hit.pos,
+            count: 1,
+        });
         if block.hardness() != Some(0.0) {
             let uses = if matches!(held, Some(Item::Tool(crate::block::ToolKind::Sword, _))) {
                 2

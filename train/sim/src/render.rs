@@ -26,8 +26,10 @@
 //! A face rasterizer with exact per-pixel ray–plane depth:
 //!
 //! - Per chunk, a list of the block faces that touch a transparent neighbour (air, water,
-//!   leaves, flowers…) is built once and cached with the edit stamps of the chunk and its four
-//!   neighbours ([`World::chunk_stamp`]); an edit invalidates only those meshes. Chunks the
+//!   leaves, flowers…) is built once and cached with the edit stamps of the chunk and of its
+//!   four neighbours' facing edges ([`World::chunk_stamp`], [`World::edge_stamp`]); an edit
+//!   invalidates its chunk's mesh, and a neighbour's only when it is within
+//!   [`crate::world::EDGE`] columns of their shared side. Chunks the
 //!   world has not generated yet are generated into a private cache from the world's
 //!   generator (identical content, since unedited chunks are a pure function of the seed).
 //! - Each frame: chunks that come within [`Renderer::far`] of the eye, front to back, frustum
@@ -239,7 +241,8 @@ struct MeshFace {
 
 #[derive(Debug)]
 struct Mesh {
-    /// Stamps of the chunk and its −x, +x, −z, +z neighbours when built.
+    /// Stamps of the chunk and of the facing edges of its −x, +x, −z, +z neighbours when
+    /// built.
     stamps: [u64; 5],
     faces: Vec<MeshFace>,
     /// Water faces, drawn in a second, translucent pass.
@@ -513,7 +516,55 @@ impl Renderer {
         rgb: &mut [u8],
         ids: &mut [u32],
     ) {
-        let (basis, th, tv) = self.begin_frame(view, rgb, ids);
+        assert_eq!(rgb.len(), 3 * ids.len(), "rgb buffer is W·H·3");
+        self.rasterize(world, view, mobs, arrows, ids);
+        self.shade(rgb, ids);
+        if self.water_drawn {
+            self.shade_water(rgb, ids);
+        }
+    }
+
+    /// The id buffer alone, exactly as [`Renderer::render_with_arrows`] writes it, without
+    /// shading a colour: for callers that only need to know what each pixel shows (task
+    /// synthesis checks its targets' masks this way and renders RGB on demand).
+    pub fn render_ids(
+        &mut self,
+        world: &World,
+        view: &View,
+        mobs: &[Mob],
+        arrows: &[Projectile],
+        ids: &mut [u32],
+    ) {
+        self.rasterize(world, view, mobs, arrows, ids);
+        for (id, &k) in ids.iter_mut().zip(&self.face_of) {
+            *id = if k == NO_FACE {
+                0
+            } else if k >= QUAD_BIT {
+                self.quads[(k & !QUAD_BIT) as usize].id
+            } else {
+                self.faces[k as usize].id
+            };
+        }
+        if self.water_drawn {
+            for (id, &wf) in ids.iter_mut().zip(&self.wface) {
+                if wf != NO_FACE {
+                    *id = self.faces[wf as usize].id;
+                }
+            }
+        }
+    }
+
+    /// Everything before shading: the z-buffer and the winning face of every pixel (opaque
+    /// scene, mobs, arrows, then the water pass), and the cache upkeep.
+    fn rasterize(
+        &mut self,
+        world: &World,
+        view: &View,
+        mobs: &[Mob],
+        arrows: &[Projectile],
+        ids: &[u32],
+    ) {
+        let (basis, th, tv) = self.begin_frame(view, ids);
         if self.gen != Some(*world.generator()) {
             self.gen = Some(*world.generator());
             self.meshes.clear();
@@ -585,11 +636,6 @@ impl Renderer {
         self.wet = wet;
         self.order = order;
 
-        self.shade(rgb, ids);
-        if self.water_drawn {
-            self.shade_water(rgb, ids);
-        }
-
         // Forget chunks well outside the view distance so the caches stay bounded.
         let keep = rd + 2;
         let near = |&(cx, cz): &(i32, i32)| (cx - ecx).abs() <= keep && (cz - ecz).abs() <= keep;
@@ -601,19 +647,13 @@ impl Renderer {
         }
     }
 
-    /// Starts a frame: checks the buffer sizes, resizes the scratch buffers to the camera,
+    /// Starts a frame: checks the id buffer's size, resizes the scratch buffers to the camera,
     /// sets up the per-pixel rays for `view`, clears the z-buffer to [`Renderer::far`] and the
     /// face list. Returns the view basis (rows right, up, forward) and `tan` of the half
     /// fields of view, as the face drawing takes them.
-    pub(crate) fn begin_frame(
-        &mut self,
-        view: &View,
-        rgb: &[u8],
-        ids: &[u32],
-    ) -> ([[f32; 3]; 3], f32, f32) {
+    pub(crate) fn begin_frame(&mut self, view: &View, ids: &[u32]) -> ([[f32; 3]; 3], f32, f32) {
         let (w, h) = (self.camera.width, self.camera.height);
         let n = w * h;
-        assert_eq!(rgb.len(), 3 * n, "rgb buffer is W·H·3");
         assert_eq!(ids.len(), n, "id buffer is W·H");
         if self.depth.len() != n {
             *self = Renderer {
@@ -744,7 +784,15 @@ impl Renderer {
             (cx, cz - 1),
             (cx, cz + 1),
         ];
-        let stamps = keys.map(|k| world.chunk_stamp(k.0, k.1));
+        // The chunk's own edits, and each neighbour's edits near the shared side (all that
+        // its mesh reads of them).
+        let stamps = [
+            world.chunk_stamp(cx, cz),
+            world.edge_stamp(cx - 1, cz, 1),
+            world.edge_stamp(cx + 1, cz, 0),
+            world.edge_stamp(cx, cz - 1, 3),
+            world.edge_stamp(cx, cz + 1, 2),
+        ];
         if self
             .meshes
             .get(&(cx, cz))

@@ -451,7 +451,8 @@ impl Renderer {
     /// car's view.
     pub fn render_room(&mut self, room: &Room, pose: &CarPose, rgb: &mut [u8], ids: &mut [u32]) {
         let view = room.view(pose);
-        let (basis, th, tv) = self.begin_frame(&view, rgb, ids);
+        assert_eq!(rgb.len(), 3 * ids.len(), "rgb buffer is W·H·3");
+        let (basis, th, tv) = self.begin_frame(&view, ids);
         let eye = view.eye;
         // At most six faces per box: after the first frame the face list never grows.
         self.faces.reserve(6 * room.objects.len());

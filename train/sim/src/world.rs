@@ -31,6 +31,7 @@ impl Hasher for KeyHasher {
 
 type ChunkMap = HashMap<(i32, i32), Chunk, BuildHasherDefault<KeyHasher>>;
 type StampMap = HashMap<(i32, i32), u64, BuildHasherDefault<KeyHasher>>;
+type EdgeMap = HashMap<(i32, i32), [u64; 4], BuildHasherDefault<KeyHasher>>;
 
 /// Edit stamps are unique across every world in the process, so a cache keyed by
 /// `(chunk, stamp)` (the renderer's meshes) can never confuse two worlds' edits; the stamps
@@ -75,7 +76,14 @@ pub struct World {
     /// Stamp of the last edit per chunk; chunks never edited are absent (stamp 0) and hold
     /// exactly what the generator makes.
     stamps: StampMap,
+    /// Stamp of the last edit within [`EDGE`] columns of each side (−x, +x, −z, +z): what a
+    /// neighbour's mesh reads of this chunk.
+    edge_stamps: EdgeMap,
 }
+
+/// How many columns in from a side a neighbour's mesh looks (face culling and the sky
+/// light's two-column border, see the renderer).
+pub const EDGE: i32 = 2;
 
 #[inline]
 fn split(x: i32, z: i32) -> ((i32, i32), i32, i32) {
@@ -92,6 +100,7 @@ impl World {
             gen,
             chunks: ChunkMap::default(),
             stamps: StampMap::default(),
+            edge_stamps: EdgeMap::default(),
         }
     }
 
@@ -143,6 +152,13 @@ impl World {
         self.stamps.get(&(cx, cz)).copied().unwrap_or(0)
     }
 
+    /// The stamp of the last edit within [`EDGE`] columns of side `side` of the chunk (0 −x,
+    /// 1 +x, 2 −z, 3 +z); 0 if there was none. An edit in the middle of a chunk leaves its
+    /// neighbours' meshes valid.
+    pub fn edge_stamp(&self, cx: i32, cz: i32, side: usize) -> u64 {
+        self.edge_stamps.get(&(cx, cz)).map_or(0, |e| e[side])
+    }
+
     /// Sets a block (`/setblock`); writes outside `0..HEIGHT` are ignored and return false.
     pub fn set(&mut self, x: i32, y: i32, z: i32, b: Block) -> bool {
         if !(0..HEIGHT).contains(&y) {
@@ -150,8 +166,17 @@ impl World {
         }
         let (key, lx, lz) = split(x, z);
         self.chunk_mut(key).set(lx, y, lz, b);
-        self.stamps
-            .insert(key, NEXT_STAMP.fetch_add(1, Ordering::Relaxed));
+        let stamp = NEXT_STAMP.fetch_add(1, Ordering::Relaxed);
+        self.stamps.insert(key, stamp);
+        let sides = [lx < EDGE, lx >= CHUNK - EDGE, lz < EDGE, lz >= CHUNK - EDGE];
+        if sides.iter().any(|&s| s) {
+            let e = self.edge_stamps.entry(key).or_insert([0; 4]);
+            for (e, on) in e.iter_mut().zip(sides) {
+                if on {
+                    *e = stamp;
+                }
+            }
+        }
         true
     }
 

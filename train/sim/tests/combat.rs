@@ -4,7 +4,9 @@ use common::flat_env;
 use voxel_sim::mob::{Mob, MobKind};
 use voxel_sim::projectile::{Projectile, Shooter};
 use voxel_sim::rng::Rng;
-use voxel_sim::{Action, Block, DamageSource, Env, EnvConfig, Event, Item, Tier, ToolKind};
+use voxel_sim::{
+    Action, Block, DamageSource, Env, EnvConfig, Event, Item, KillCause, Tier, ToolKind,
+};
 
 /// Flat world, player at (0.5, 4, 0.5) facing +z holding a bow with 8 arrows.
 fn archer() -> Env {
@@ -59,7 +61,10 @@ fn cow_hit(events: &[Event]) -> bool {
             Event::EntityHurt {
                 mob: MobKind::Cow,
                 ..
-            } | Event::KillEntity { mob: MobKind::Cow }
+            } | Event::KillEntity {
+                mob: MobKind::Cow,
+                ..
+            }
         )
     })
 }
@@ -75,7 +80,11 @@ fn a_full_draw_hits_a_cow_fifteen_blocks_away() {
     // Full power: ceil(~2.9 · 2) = 6, plus a critical 0..=4; a cow has 10.
     match env.mob(uid) {
         Some(cow) => assert!(cow.health <= 4.0, "health {}", cow.health),
-        None => assert!(events.contains(&Event::KillEntity { mob: MobKind::Cow })),
+        None => assert!(events.contains(&Event::KillEntity {
+            mob: MobKind::Cow,
+            uid,
+            by: KillCause::Arrow
+        })),
     }
     assert_eq!(env.player.inventory.count(Item::Arrow), 7);
     assert_eq!(env.player.inventory.slots[0].unwrap().damage, 1, "bow wear");
@@ -312,8 +321,13 @@ fn killing_a_cow_gives_leather_and_beef() {
             .events,
         );
     }
-    // 7 + 7 ≥ 10: dead on the second hit.
-    assert!(events.contains(&Event::KillEntity { mob: MobKind::Cow }));
+    // 7 + 7 ≥ 10: dead on the second hit. The cow pushed into `mobs` got uid 1 on the
+    // first step.
+    assert!(events.contains(&Event::KillEntity {
+        mob: MobKind::Cow,
+        uid: 1,
+        by: KillCause::Melee
+    }));
     assert!(env.mobs.is_empty());
     let mut beef = 0;
     for e in &events {

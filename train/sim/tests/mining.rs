@@ -47,6 +47,7 @@ fn stone_with_a_wooden_pickaxe_takes_23_ticks_and_drops_cobblestone() {
         vec![
             Event::MineBlock {
                 block: Block::Stone,
+                pos: [0, 5, 2],
                 count: 1
             },
             Event::Pickup {
@@ -71,6 +72,7 @@ fn stone_by_hand_takes_150_ticks_and_drops_nothing() {
         events,
         vec![Event::MineBlock {
             block: Block::Stone,
+            pos: [0, 5, 2],
             count: 1
         }]
     );
@@ -194,8 +196,14 @@ fn sheep_dies_in_two_wooden_sword_hits() {
     let mut killed_at = None;
     for t in 1..=40 {
         let r = env.step(&click(t));
-        if r.info.events.contains(&Event::KillEntity {
-            mob: MobKind::Sheep,
+        if r.info.events.iter().any(|e| {
+            matches!(
+                e,
+                Event::KillEntity {
+                    mob: MobKind::Sheep,
+                    ..
+                }
+            )
         }) {
             killed_at = Some(t);
             break;
@@ -247,8 +255,14 @@ fn sheep_takes_eight_hits_by_hand_and_holding_attack_hits_once() {
         if hurts(&r.info.events) > 0 {
             landed.push(t);
         }
-        if r.info.events.contains(&Event::KillEntity {
-            mob: MobKind::Sheep,
+        if r.info.events.iter().any(|e| {
+            matches!(
+                e,
+                Event::KillEntity {
+                    mob: MobKind::Sheep,
+                    ..
+                }
+            )
         }) {
             killed_at = Some(t);
             break;

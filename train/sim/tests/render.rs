@@ -504,3 +504,108 @@ fn side_textures_read_the_same_from_every_side() {
         );
     }
 }
+
+#[test]
+fn render_ids_writes_exactly_the_ids_of_a_full_render() {
+    // Terrain with water at sea level, mobs and the horizon: every kind of id (sky, blocks,
+    // water surfaces, entities) in a few views, cold and warm caches.
+    let mut world = World::new(WorldGen::new(11));
+    // A pond in front of the cameras.
+    let y = world.top_y(0, 12);
+    world.fill([-6, y - 1, 8], [6, y, 16], Block::Water);
+    let mut full = Renderer::new(Camera::minerl(160, 90));
+    let mut only = Renderer::new(Camera::minerl(160, 90));
+    let mut rng = Rng::new(5);
+    let mobs: Vec<Mob> = (0..4)
+        .map(|i| Mob::new(MobKind::ALL[i * 3], [2.0 + i as f64 * 2.0, 64.0, 6.0]))
+        .collect();
+    let mut kinds = [false; 4];
+    for k in 0..8 {
+        let view = View {
+            eye: [
+                rng.range_f64(-4.0, 4.0),
+                y as f64 + 3.0 + k as f64,
+                rng.range_f64(0.0, 4.0),
+            ],
+            yaw: rng.range_f64(-40.0, 40.0),
+            pitch: rng.range_f64(-5.0, 40.0),
+        };
+        let (_, ids) = frame(&mut full, &world, &view, &mobs);
+        let mut got = vec![7u32; ids.len()];
+        only.render_ids(&world, &view, &mobs, &[], &mut got);
+        assert_eq!(got, ids, "view {k}");
+        for &id in &ids {
+            match PixelId::decode(id) {
+                PixelId::Sky => kinds[0] = true,
+                PixelId::Block {
+                    block: Block::Water,
+                    ..
+                } => kinds[1] = true,
+                PixelId::Block { .. } => kinds[2] = true,
+                _ => kinds[3] = true,
+            }
+        }
+    }
+    assert!(
+        kinds[0] && kinds[1] && kinds[2],
+        "sky, water and blocks were seen: {kinds:?}"
+    );
+}
+
+#[test]
+fn after_edits_anywhere_a_warm_renderer_draws_what_a_cold_one_does() {
+    // Edits in the middle of a chunk leave the neighbours' meshes cached; edits within two
+    // columns of a side (face culling and the sky light's border) must rebuild the
+    // neighbour. Either way the warm renderer's frame equals a fresh renderer's, pixel for
+    // pixel, including roofs that shade cells across a chunk side.
+    // First the sharpest case: the −x face of a wall in chunk 1 faces a covered cell in
+    // chunk 0 (x = 15); that face's light counts the open neighbours of that cell, so a roof
+    // over x = 14 — two columns in from chunk 0's side — must rebuild chunk 1's mesh.
+    let mut flat = World::new(WorldGen::flat());
+    flat.set(16, 5, 5, Block::Stone);
+    flat.set(15, 8, 5, Block::Stone);
+    let mut warm = Renderer::new(Camera::minerl(96, 64));
+    let side = View {
+        eye: [13.5, 5.5, 5.5],
+        yaw: -90.0,
+        pitch: 0.0,
+    };
+    let (before, _) = frame(&mut warm, &flat, &side, &[]);
+    flat.set(14, 8, 5, Block::Stone);
+    let (rgb_w, _) = frame(&mut warm, &flat, &side, &[]);
+    let (rgb_c, _) = frame(
+        &mut Renderer::new(Camera::minerl(96, 64)),
+        &flat,
+        &side,
+        &[],
+    );
+    assert_ne!(before, rgb_c, "the roof darkens the wall's face");
+    assert_eq!(rgb_w, rgb_c, "the neighbour's mesh was rebuilt");
+
+    let mut world = World::new(WorldGen::new(21));
+    let mut warm = Renderer::new(Camera::minerl(96, 64));
+    let mut rng = Rng::new(8);
+    let y = world.top_y(16, 16) + 1;
+    let view = View {
+        eye: [8.0, y as f64 + 6.0, 8.0],
+        yaw: -45.0,
+        pitch: 35.0,
+    };
+    frame(&mut warm, &world, &view, &[]);
+    for k in 0..24 {
+        // Columns 0, 1, 2, 13, 14, 15 and the middle of chunks around x, z = 16.
+        let cols = [14, 15, 16, 17, 18, 29, 30, 31, 32, 33, 8, 24];
+        let x = cols[rng.below(cols.len() as u64) as usize];
+        let z = cols[rng.below(cols.len() as u64) as usize];
+        let top = world.top_y(x, z);
+        let block = [Block::Stone, Block::Planks, Block::Air, Block::Leaves][k % 4];
+        // A block on the surface, or a roof slab three cells up that shades its neighbours.
+        let dy = if k % 3 == 0 { 3 } else { 1 };
+        world.set(x, top + dy, z, block);
+        let (rgb_w, ids_w) = frame(&mut warm, &world, &view, &[]);
+        let mut cold = Renderer::new(Camera::minerl(96, 64));
+        let (rgb_c, ids_c) = frame(&mut cold, &world, &view, &[]);
+        assert_eq!(ids_w, ids_c, "edit {k} at ({x}, {}, {z})", top + dy);
+        assert_eq!(rgb_w, rgb_c, "edit {k} at ({x}, {}, {z})", top + dy);
+    }
+}

@@ -1,0 +1,141 @@
+//! The `rocket-train` subcommands' implementations (the binary only parses arguments).
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rocket_tasks::store::Manifest;
+use rocket_tasks::synth::Progress;
+use rocket_tasks::{synthesize, Difficulty, Family, SynthConfig, TaskStore};
+use std::path::Path;
+use std::time::Instant;
+
+/// Parses `approach=1,break=2,...` into family weights (families not named get 0).
+pub fn parse_mix(s: &str) -> Result<Vec<(Family, f64)>> {
+    let mut mix = Vec::new();
+    for part in s.split(',').filter(|p| !p.trim().is_empty()) {
+        let (name, w) = part
+            .split_once('=')
+            .with_context(|| format!("--mix: `{part}` must be FAMILY=WEIGHT, e.g. approach=1"))?;
+        let family = Family::from_name(name.trim()).with_context(|| {
+            format!("--mix: unknown family `{name}` (expected approach, break, interact, melee_hunt or archery)")
+        })?;
+        let w: f64 = w
+            .trim()
+            .parse()
+            .with_context(|| format!("--mix: weight of {name} must be a number, got `{w}`"))?;
+        if !(w.is_finite() && w >= 0.0) {
+            bail!("--mix: weight of {name} must be finite and ≥ 0, got {w}");
+        }
+        if mix.iter().any(|(f, _)| *f == family) {
+            bail!("--mix: {name} is given twice");
+        }
+        mix.push((family, w));
+    }
+    if mix.iter().map(|(_, w)| w).sum::<f64>() <= 0.0 {
+        bail!("--mix: at least one family needs a positive weight");
+    }
+    Ok(mix)
+}
+
+/// Parses `easy,medium,hard`.
+pub fn parse_difficulties(s: &str) -> Result<Vec<Difficulty>> {
+    let mut out = Vec::new();
+    for name in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let d = Difficulty::from_name(name).with_context(|| {
+            format!("--difficulty: unknown level `{name}` (expected easy, medium or hard)")
+        })?;
+        if !out.contains(&d) {
+            out.push(d);
+        }
+    }
+    if out.is_empty() {
+        bail!("--difficulty: name at least one of easy, medium, hard");
+    }
+    Ok(out)
+}
+
+struct Bar(ProgressBar);
+
+impl Progress for Bar {
+    fn task_done(&self) {
+        self.0.inc(1);
+    }
+}
+
+/// `rocket-train synth`: synthesizes `count` tasks into `out` and reports rates and
+/// rejections.
+pub fn synth(
+    config: SynthConfig,
+    count: u64,
+    threads: usize,
+    out: &Path,
+    quiet: bool,
+) -> Result<()> {
+    config.validate()?;
+    if count == 0 {
+        bail!("--count must be at least 1");
+    }
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(count)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} synth [{bar:40}] {pos}/{len} tasks  {per_sec}  eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let t = Instant::now();
+    let (tasks, rejections) = synthesize(&config, count, threads, &Bar(bar.clone()))?;
+    bar.finish_and_clear();
+    let dt = t.elapsed().as_secs_f64();
+    let manifest = Manifest::new(&config, &tasks, rejections);
+    TaskStore::write(out, &tasks, &manifest)?;
+    println!(
+        "{} tasks in {:.1} s: {:.0} tasks/s on {} threads ({:.0} per thread) -> {}",
+        tasks.len(),
+        dt,
+        tasks.len() as f64 / dt,
+        threads,
+        tasks.len() as f64 / dt / threads as f64,
+        out.display()
+    );
+    let fams: Vec<String> = manifest
+        .families
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    let diffs: Vec<String> = manifest
+        .difficulties
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    println!("families: {}", fams.join(", "));
+    println!("difficulties: {}", diffs.join(", "));
+    let rej: Vec<String> = rejections
+        .pairs()
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    println!(
+        "rejected candidates: {} ({})",
+        rejections.total(),
+        rej.join(", ")
+    );
+    Ok(())
+}
+
+/// `rocket-train tasks-gallery`.
+pub fn tasks_gallery(dir: &Path, out: &Path, per_sheet: usize) -> Result<()> {
+    let store = TaskStore::open(dir)?;
+    if store.tasks.is_empty() {
+        bail!("{}: the store has no tasks", dir.display());
+    }
+    let files = rocket_tasks::gallery::contact_sheets(&store, out, per_sheet)?;
+    for f in &files {
+        println!("{}", f.display());
+    }
+    println!("{} contact sheets in {}", files.len(), out.display());
+    Ok(())
+}

@@ -1,0 +1,293 @@
+//! [`TaskEnv`]: a [`PixelEnv`] that replays a task's record and scores it with the task's
+//! binary outcome reward.
+//!
+//! `reset(&task)` rebuilds the situation exactly: the world from the seed, the blocks
+//! `/setblock` placed and the mobs `/summon`ed in record order (uids 1, 2, …, checked),
+//! the inventory, the selected slot and the start pose, then renders the first frame.
+//! The same task gives bit-identical frames under the same actions.
+//!
+//! Success (reward 1, the episode ends as terminated), from the step's simulator events:
+//!
+//! | family | success |
+//! |---|---|
+//! | approach | the agent's eye within [`APPROACH_DISTANCE`] of the target's box and at least one target pixel in its own frame (the room's rule: near and in view) |
+//! | break | `MineBlock` at the target's position |
+//! | interact | `InteractBlock` at the target's position (`use` opened it) |
+//! | melee_hunt | `KillEntity` of the target's uid, by melee |
+//! | archery | `KillEntity` of the target's uid, by one of the agent's arrows |
+//!
+//! Anything else gives 0: breaking, using or killing another entity (counted in
+//! [`TaskStep::wrong_target`]) does not end the episode. The agent's death ends it as
+//! terminated with 0; the time limit ends it as truncated.
+
+use crate::scene::{target_pixel_id, GoalRenderer, GoalView};
+use crate::task::{Entity, Family, Target, Task};
+use crate::TaskError;
+use voxel_sim::item::Stack;
+use voxel_sim::physics::Aabb;
+use voxel_sim::pixel_env::{Obs, ObsConfig, PixelEnv};
+use voxel_sim::{Action, Env, EnvConfig, Event, Info, KillCause};
+
+/// The approach radius: from the agent's eye to the nearest point of the target's box.
+pub const APPROACH_DISTANCE: f64 = 2.5;
+
+/// One step of a task episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskStep {
+    /// 1 on the success step, else 0.
+    pub reward: f32,
+    pub success: bool,
+    /// Success or the agent's death.
+    pub terminated: bool,
+    /// The time limit was reached.
+    pub truncated: bool,
+    /// The agent broke, used or killed an entity of the task that is not the target.
+    pub wrong_target: bool,
+    pub info: Info,
+}
+
+/// A task-aware env (see the module docs).
+#[derive(Debug)]
+pub struct TaskEnv {
+    pe: PixelEnv,
+    task: Option<Task>,
+    done: bool,
+}
+
+impl TaskEnv {
+    /// An env rendering `obs.width × obs.height` frames (the id buffer is always drawn:
+    /// the approach rule reads it).
+    pub fn new(obs: ObsConfig) -> Self {
+        let obs = ObsConfig { ids: true, ..obs };
+        let config = EnvConfig {
+            spawn_radius: 0.0,
+            ..EnvConfig::default()
+        };
+        TaskEnv {
+            pe: PixelEnv::new(0, config, obs),
+            task: None,
+            done: false,
+        }
+    }
+
+    /// Rebuilds `task` (see the module docs) and returns the first frame O₁.
+    pub fn reset(&mut self, task: &Task) -> Result<Obs<'_>, TaskError> {
+        task.validate()
+            .map_err(|(field, expected)| TaskError::Invalid {
+                task: task.id,
+                field,
+                expected,
+            })?;
+        self.pe.env.config.max_steps = task.time_limit;
+        self.pe.reset_with(task.seed, |env| setup(env, task))?;
+        self.task = Some(task.clone());
+        self.done = false;
+        Ok(self.pe.obs())
+    }
+
+    pub fn task(&self) -> Option<&Task> {
+        self.task.as_ref()
+    }
+
+    /// The simulator, for privileged readers (experts, tests).
+    pub fn env(&self) -> &Env {
+        &self.pe.env
+    }
+
+    /// The simulator, for privileged controllers (teleports); the frame is redrawn on the
+    /// next step.
+    pub fn env_mut(&mut self) -> &mut Env {
+        &mut self.pe.env
+    }
+
+    pub fn obs(&self) -> Obs<'_> {
+        self.pe.obs()
+    }
+
+    /// Whether the episode has ended (success, death or the time limit).
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// The current task's goal view at `width × height`.
+    pub fn goal(
+        &self,
+        renderer: &mut GoalRenderer,
+        width: usize,
+        height: usize,
+    ) -> Result<GoalView, TaskError> {
+        let task = self.task.as_ref().ok_or(TaskError::NoTask)?;
+        renderer.goal(task, width, height)
+    }
+
+    /// Steps the simulator and scores the step. Panics before the first `reset`.
+    pub fn step(&mut self, a: &Action) -> (Obs<'_>, TaskStep) {
+        let task = self.task.as_ref().expect("TaskEnv::step before reset");
+        let r = self.pe.step(a).1;
+        let ids = self.pe.obs().ids.expect("ids are always drawn");
+        let (success, wrong_target) = outcome(task, &r.info.events, &self.pe.env, ids);
+        let step = TaskStep {
+            reward: success as u8 as f32,
+            success,
+            terminated: success || r.terminated,
+            truncated: r.truncated && !success && !r.terminated,
+            wrong_target,
+            info: r.info,
+        };
+        self.done = step.terminated || step.truncated;
+        (self.pe.obs(), step)
+    }
+}
+
+/// Builds the task's scene in an emptied env.
+fn setup(env: &mut Env, task: &Task) -> Result<(), TaskError> {
+    let invalid = |field, expected: String| TaskError::Invalid {
+        task: task.id,
+        field,
+        expected,
+    };
+    for e in &task.entities {
+        match *e {
+            Entity::Block { block, pos } => {
+                if !env.setblock(pos[0], pos[1], pos[2], block) {
+                    return Err(invalid(
+                        "entities.pos",
+                        format!("a block inside the world's height (got {pos:?})"),
+                    ));
+                }
+            }
+            Entity::Mob { mob, pos, yaw, uid } => {
+                if !voxel_sim::commands::valid_position(pos) || !yaw.is_finite() {
+                    return Err(invalid(
+                        "entities.pos",
+                        format!("a finite position within the world border (got {pos:?})"),
+                    ));
+                }
+                let got = env.summon(mob, pos);
+                if got != uid {
+                    return Err(invalid(
+                        "entities.uid",
+                        format!("{got}, the uid /summon gave (got {uid})"),
+                    ));
+                }
+                env.mob_mut(got).expect("just summoned").body.yaw = yaw;
+            }
+        }
+    }
+    for s in &task.inventory {
+        let slot = env
+            .player
+            .inventory
+            .slots
+            .get_mut(s.slot as usize)
+            .ok_or_else(|| invalid("inventory.slot", format!("0–35 (got {})", s.slot)))?;
+        if s.count == 0 || s.count > s.item.max_stack() {
+            return Err(invalid(
+                "inventory.count",
+                format!(
+                    "1..={} for {}",
+                    s.item.max_stack(),
+                    crate::names::item_name(s.item)
+                ),
+            ));
+        }
+        *slot = Some(Stack {
+            item: s.item,
+            count: s.count,
+            damage: 0,
+        });
+    }
+    env.player.inventory.selected = task.selected as usize;
+    let p = task.start;
+    if !env.teleport(p.pos[0], p.pos[1], p.pos[2], p.yaw, p.pitch) {
+        return Err(invalid(
+            "start.pos",
+            "a finite position within the world border".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `(success, wrong_target)` of one step.
+fn outcome(task: &Task, events: &[Event], env: &Env, ids: &[u32]) -> (bool, bool) {
+    let mut success = false;
+    let mut wrong = false;
+    let is_target_block =
+        |pos: [i32; 3]| matches!(task.target, Target::Block { pos: p, .. } if p == pos);
+    let is_task_block = |pos: [i32; 3]| {
+        task.entities
+            .iter()
+            .any(|e| matches!(e, Entity::Block { pos: p, .. } if *p == pos))
+    };
+    let is_task_mob = |uid: u32| {
+        task.entities
+            .iter()
+            .any(|e| matches!(e, Entity::Mob { uid: u, .. } if *u == uid))
+    };
+    let target_uid = match task.target {
+        Target::Mob { uid, .. } => Some(uid),
+        Target::Block { .. } => None,
+    };
+    for e in events {
+        match (*e, task.family) {
+            (Event::MineBlock { pos, .. }, f) => {
+                if f == Family::Break && is_target_block(pos) {
+                    success = true;
+                } else if is_task_block(pos) {
+                    wrong = true;
+                }
+            }
+            (Event::InteractBlock { pos, .. }, f) => {
+                if f == Family::Interact && is_target_block(pos) {
+                    success = true;
+                } else if is_task_block(pos) {
+                    wrong = true;
+                }
+            }
+            (Event::KillEntity { uid, by, .. }, f) => {
+                let right_way = matches!(
+                    (f, by),
+                    (Family::MeleeHunt, KillCause::Melee) | (Family::Archery, KillCause::Arrow)
+                );
+                if right_way && Some(uid) == target_uid {
+                    success = true;
+                } else if is_task_mob(uid) {
+                    wrong = true;
+                }
+            }
+            _ => {}
+        }
+    }
+    if task.family == Family::Approach && !success {
+        success = approached(task, env, ids);
+    }
+    (success, wrong)
+}
+
+/// The approach rule: near the target's box and the target in the agent's frame.
+fn approached(task: &Task, env: &Env, ids: &[u32]) -> bool {
+    let bounds = match task.target {
+        Target::Block { block, pos } => {
+            if env.world.get_loaded(pos[0], pos[1], pos[2]) != Some(block) {
+                return false;
+            }
+            let (min, max) = block.bounds_at(pos[0], pos[1], pos[2]);
+            Aabb { min, max }
+        }
+        Target::Mob { uid, .. } => match env.mob(uid) {
+            Some(m) => m.body.aabb(),
+            None => return false,
+        },
+    };
+    let eye = env.player.eye();
+    let d2: f64 = (0..3)
+        .map(|i| (eye[i] - eye[i].clamp(bounds.min[i], bounds.max[i])).powi(2))
+        .sum();
+    if d2 > APPROACH_DISTANCE * APPROACH_DISTANCE {
+        return false;
+    }
+    let Some(id) = target_pixel_id(&task.target, &env.mobs) else {
+        return false;
+    };
+    ids.contains(&id)
+}

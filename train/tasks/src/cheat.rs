@@ -11,7 +11,8 @@ use crate::task::{Family, Target};
 use voxel_sim::physics::{raycast, EYE_HEIGHT};
 use voxel_sim::Action;
 
-/// The target's current centre and, for blocks, its cell.
+/// Where to aim at the target now (a block's centre, a mob's upper body) and, for blocks,
+/// its cell.
 fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
     let task = env.task()?;
     match task.target {
@@ -20,32 +21,39 @@ fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
             Some(([0, 1, 2].map(|i| (lo[i] + hi[i]) / 2.0), Some(pos)))
         }
         Target::Mob { uid, .. } => {
+            // The upper body: from a standing eye the line to it clears small bumps in
+            // the ground that hide a low mob's centre.
             let m = env.env().mob(uid)?;
             let p = m.body.pos;
-            Some(([p[0], p[1] + m.body.height / 2.0, p[2]], None))
+            Some(([p[0], p[1] + m.body.height * 0.8, p[2]], None))
         }
     }
 }
 
-/// Stand distance range for the family.
-fn stand_range(f: Family) -> (i32, i32) {
+/// Stand distance rings for the family, tried in order.
+fn stand_rings(f: Family) -> &'static [(i32, i32)] {
     match f {
-        Family::Archery => (4, 7),
-        Family::MeleeHunt => (1, 3),
-        _ => (1, 3),
+        Family::Archery => &[(4, 7), (2, 3), (8, 10)],
+        _ => &[(1, 3), (4, 5)],
     }
 }
 
-/// Teleports to the nearest standable spot in the family's ring around the target from
-/// which the straight line to the target is clear; returns whether one was found.
+/// Teleports to the nearest standable spot in the first of the family's rings around the
+/// target that has one from which the straight line to the target is clear; returns
+/// whether one was found.
 fn teleport_near(env: &mut TaskEnv) -> bool {
     let Some(family) = env.task().map(|t| t.family) else {
         return false;
     };
+    stand_rings(family)
+        .iter()
+        .any(|&(lo, hi)| teleport_in_ring(env, lo, hi))
+}
+
+fn teleport_in_ring(env: &mut TaskEnv, lo: i32, hi: i32) -> bool {
     let Some((c, cell)) = target_now(env) else {
         return false;
     };
-    let (lo, hi) = stand_range(family);
     let (tx, tz) = (c[0].floor() as i32, c[2].floor() as i32);
     let mut best: Option<(f64, [f64; 3])> = None;
     for dz in -hi..=hi {

@@ -9,7 +9,8 @@
 //!    ground, or a bird's-eye one above the entities, aimed at one of them with jitter.
 //!    O_g and its id buffer are rendered at 640×360; the target is drawn among the entities
 //!    the family accepts that show at least [`SynthConfig::min_pixels`] pixels with their
-//!    projected centre in the frame. M_g is exactly the target's pixels.
+//!    projected centre inside their mask's bounding box (in the frame, and not hidden with
+//!    only an edge showing). M_g is exactly the target's pixels.
 //! 5. **Start** by `spreadplayers` around the target within the difficulty's distance d
 //!    (its square and safety rule), redrawn until the horizontal start-to-target distance
 //!    lies in the difficulty's band ([`Difficulty::band`]).
@@ -321,10 +322,10 @@ fn q_pos(v: f64) -> f64 {
     (v * 16.0).round() / 16.0
 }
 
-/// Quantises to 1/64 degree, yaw wrapped into [−180, 180).
+/// Quantises to 1/8 degree, yaw wrapped into [−180, 180).
 fn q_yaw(v: f64) -> f64 {
     let y = (v + 180.0).rem_euclid(360.0) - 180.0;
-    let q = (y * 64.0).round() / 64.0;
+    let q = (y * 8.0).round() / 8.0;
     if q >= 180.0 {
         q - 360.0
     } else {
@@ -333,7 +334,12 @@ fn q_yaw(v: f64) -> f64 {
 }
 
 fn q_pitch(v: f64) -> f64 {
-    ((v.clamp(-90.0, 90.0)) * 64.0).round() / 64.0
+    ((v.clamp(-90.0, 90.0)) * 8.0).round() / 8.0
+}
+
+/// A random heading in whole degrees (mob bodies, starts).
+fn random_yaw(rng: &mut Rng) -> f64 {
+    rng.below(360) as f64 - 180.0
 }
 
 fn q_unit(v: f64) -> f64 {
@@ -520,13 +526,18 @@ impl Synthesizer {
         let camera = self.renderer.camera;
         let visible: Vec<usize> = (0..entities.len())
             .filter(|&i| family.accepts(&entities[i].kind()))
-            .filter(|&i| stats[i].is_some_and(|s| s.pixels >= cfg.min_pixels))
             .filter(|&i| {
-                camera
-                    .project(&view, entities[i].centre())
-                    .is_some_and(|[u, v]| {
-                        (0.0..w as f64).contains(&u) && (0.0..h as f64).contains(&v)
-                    })
+                // Enough pixels, and the projected centre inside the mask's box (so in the
+                // frame, and not hidden behind something with only an edge showing).
+                stats[i].is_some_and(|s| {
+                    s.pixels >= cfg.min_pixels
+                        && camera
+                            .project(&view, entities[i].centre())
+                            .is_some_and(|[u, v]| {
+                                (s.bbox[0]..=s.bbox[2]).contains(&u)
+                                    && (s.bbox[1]..=s.bbox[3]).contains(&v)
+                            })
+                })
             })
             .collect();
         if visible.is_empty() {
@@ -568,7 +579,7 @@ impl Synthesizer {
             target: target.target(),
             start: PoseRecord {
                 pos: start,
-                yaw: q_yaw(rng.range_f64(-180.0, 180.0)),
+                yaw: random_yaw(rng),
                 pitch: 0.0,
             },
             inventory,
@@ -648,7 +659,7 @@ fn entity_at(kind: EntityKind, cell: [i32; 3], rng: &mut Rng) -> Entity {
         EntityKind::Mob(mob) => Entity::Mob {
             mob,
             pos: [cell[0] as f64 + 0.5, cell[1] as f64, cell[2] as f64 + 0.5],
-            yaw: q_yaw(rng.range_f64(-180.0, 180.0)),
+            yaw: random_yaw(rng),
             uid: 0,
         },
     }
@@ -873,7 +884,7 @@ const FILLER: [Item; 12] = [
     Item::Tool(ToolKind::Pickaxe, Tier::Wood),
 ];
 
-/// The family's prerequisites, selected in the hotbar, plus 0–4 random items; returns the
+/// The family's prerequisites, selected in the hotbar, plus 0–3 random items; returns the
 /// slots and the selected hotbar slot.
 fn inventory(family: Family, target: &Entity, rng: &mut Rng) -> (Vec<SlotRecord>, u8) {
     let mut need: Vec<(Item, u32)> = Vec::new();
@@ -917,7 +928,7 @@ fn inventory(family: Family, target: &Entity, rng: &mut Rng) -> (Vec<SlotRecord>
         .into_iter()
         .chain(HOTBAR_SLOTS as u8..SLOTS as u8)
         .collect();
-    for _ in 0..rng.below(5) {
+    for _ in 0..rng.below(4) {
         let item = pick(rng, &FILLER);
         let count = if item.max_stack() == 1 {
             1

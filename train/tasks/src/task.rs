@@ -3,7 +3,7 @@
 //!
 //! Coordinates are the simulator's (x east, y up, z south; yaw 0 faces +z, positive pitch
 //! looks down). Poses are feet positions; the eye is [`voxel_sim::physics::EYE_HEIGHT`] above.
-//! Synthesis quantises every position to 1/16 block and every angle to 1/64°, values that
+//! Synthesis quantises every position to 1/16 block and every angle to 1/8°, values that
 //! are exact in binary and short in decimal, so a record survives its JSON text bit for bit
 //! and a replay rebuilds exactly the scene that was checked.
 
@@ -126,7 +126,7 @@ pub const MIN_START_DISTANCE: f64 = 8.0;
 
 /// Where the entities were generated: around p₀ (the usual case) or on unoccluded voxels in
 /// the goal view (the paper's "occasionally").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SpawnAt {
     P0,
@@ -134,7 +134,7 @@ pub enum SpawnAt {
 }
 
 /// The goal camera: at a standing eye height on the ground, or high above looking down.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ViewKind {
     EyeLevel,

@@ -75,8 +75,8 @@ fn overlay_mask(img: &mut RgbImage, mask: &[u8], tint: bool) {
             if edge {
                 p.0 = OUTLINE;
             } else if tint {
-                for c in 0..3 {
-                    p.0[c] = ((p.0[c] as u16 + MASK[c] as u16) / 2) as u8;
+                for (v, m) in p.0.iter_mut().zip(MASK) {
+                    *v = ((*v as u16 + m as u16) / 2) as u8;
                 }
             }
         }

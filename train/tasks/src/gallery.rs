@@ -229,7 +229,7 @@ fn target_label(t: &Target) -> String {
 }
 
 /// Writes one sheet per family × difficulty present in the store, with up to `per_sheet`
-/// tasks each (the first by id); returns the files written.
+/// tasks each (evenly spaced through the store); returns the files written.
 pub fn contact_sheets(
     store: &TaskStore,
     out: &Path,
@@ -253,7 +253,9 @@ pub fn contact_sheets(
             if tasks.is_empty() {
                 continue;
             }
-            let shown = &tasks[..tasks.len().min(per_sheet.max(1))];
+            // Spread over the store (evenly spaced ids), so a sheet shows many sites.
+            let k = tasks.len().min(per_sheet.max(1));
+            let shown: Vec<&Task> = (0..k).map(|i| tasks[i * tasks.len() / k]).collect();
             let height = HEADER + 14 + shown.len() as u32 * row_h + PAD;
             let mut sheet = RgbImage::from_pixel(width, height, Rgb(BG));
             let title = format!(

@@ -63,9 +63,7 @@ pub fn project(
     height: usize,
     fov_y_deg: f64,
 ) -> Option<[f64; 2]> {
-    let (w, h) = (width as f64, height as f64);
-    let (nx, ny) = ndc(g, eye, yaw, pitch, w, h, fov_y_deg)?;
-    Some([(1.0 - nx) / 2.0 * w, (1.0 - ny) / 2.0 * h])
+    pixels(g, eye, yaw, pitch, width, height, fov_y_deg, true)
 }
 
 /// The formula exactly as printed (`u = (n_x + 1)/2 · W`).
@@ -78,7 +76,22 @@ pub fn project_as_printed(
     height: usize,
     fov_y_deg: f64,
 ) -> Option<[f64; 2]> {
+    pixels(g, eye, yaw, pitch, width, height, fov_y_deg, false)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn pixels(
+    g: [f64; 3],
+    eye: [f64; 3],
+    yaw: f64,
+    pitch: f64,
+    width: usize,
+    height: usize,
+    fov_y_deg: f64,
+    fixed: bool,
+) -> Option<[f64; 2]> {
     let (w, h) = (width as f64, height as f64);
     let (nx, ny) = ndc(g, eye, yaw, pitch, w, h, fov_y_deg)?;
+    let nx = if fixed { -nx } else { nx };
     Some([(nx + 1.0) / 2.0 * w, (1.0 - ny) / 2.0 * h])
 }

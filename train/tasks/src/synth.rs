@@ -38,6 +38,7 @@ use voxel_sim::mob::MobKind;
 use voxel_sim::physics::{raycast, EYE_HEIGHT};
 use voxel_sim::render::{Camera, Renderer};
 use voxel_sim::rng::{hash3, Rng};
+use voxel_sim::world::CHUNK;
 use voxel_sim::worldgen::SEA_LEVEL;
 use voxel_sim::{Biome, Block, Item, Tier, World, WorldGen};
 
@@ -363,6 +364,8 @@ pub struct Synthesizer {
     renderer: Renderer,
     world: Option<(Site, World)>,
     ids: Vec<u32>,
+    /// The renderer's own view distance (chunks): what goal images are drawn with.
+    full_view: i32,
     pub rejections: Rejections,
 }
 
@@ -370,9 +373,11 @@ impl Synthesizer {
     pub fn new(config: SynthConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         let (w, h) = GOAL_REF_SIZE;
+        let renderer = Renderer::new(Camera::minerl(w, h));
         Ok(Synthesizer {
             config,
-            renderer: Renderer::new(Camera::minerl(w, h)),
+            full_view: renderer.render_distance,
+            renderer,
             world: None,
             ids: vec![0; w * h],
             rejections: Rejections::default(),
@@ -516,7 +521,24 @@ impl Synthesizer {
         let undo = scene::place_blocks(world, &entities).map_err(|_| Reject::EntitySpot)?;
         let mobs = scene::spawn_mobs(&entities);
         let view = goal_pose.view();
-        // The id buffer is the whole check; RGB is drawn on demand from the record.
+        // The id buffer is the whole check; RGB is drawn on demand from the record. Only
+        // what lies nearer than an entity can cover it, so the view distance needs to reach
+        // just past the farthest entity: the masks are exactly those of the full 4-chunk
+        // view (the store test re-renders every goal in full and compares), at a fraction
+        // of the chunks.
+        let reach = entities
+            .iter()
+            .map(|e| {
+                let c = e.centre();
+                ((c[0] - view.eye[0]).powi(2)
+                    + (c[1] - view.eye[1]).powi(2)
+                    + (c[2] - view.eye[2]).powi(2))
+                .sqrt()
+            })
+            .fold(0.0, f64::max)
+            + 3.0;
+        self.renderer.render_distance =
+            ((reach / CHUNK as f64).ceil() as i32).clamp(1, self.full_view);
         self.renderer
             .render_ids(world, &view, &mobs, &[], &mut self.ids);
         scene::undo_blocks(world, &undo);
@@ -758,6 +780,45 @@ fn eye_free(world: &mut World, eye: [f64; 3]) -> bool {
     world.get(c[0], c[1], c[2]) == Block::Air
 }
 
+/// Feet of a bird's-eye camera: its eye a drawn height above `over`, offset sideways, in
+/// open air.
+fn birds_eye_feet(
+    world: &mut World,
+    over: [f64; 3],
+    v: &ViewRanges,
+    rng: &mut Rng,
+) -> Result<[f64; 3], Reject> {
+    let h = rng.range_f64(v.birds_height[0], v.birds_height[1]);
+    let ox = rng.range_f64(-v.birds_offset, v.birds_offset);
+    let oz = rng.range_f64(-v.birds_offset, v.birds_offset);
+    let feet = [
+        q_pos(over[0] + ox),
+        q_pos(over[1] + h - EYE_HEIGHT),
+        q_pos(over[2] + oz),
+    ];
+    if !eye_free(world, [feet[0], feet[1] + EYE_HEIGHT, feet[2]]) {
+        return Err(Reject::GoalSpot);
+    }
+    Ok(feet)
+}
+
+/// Feet of an eye-level camera: a standable spot at a drawn distance in `[lo, hi)` and a
+/// random direction from `around`.
+fn eye_level_feet(
+    world: &mut World,
+    around: [f64; 3],
+    lo: f64,
+    hi: f64,
+    rng: &mut Rng,
+) -> Result<[f64; 3], Reject> {
+    let a = rng.range_f64(0.0, std::f64::consts::TAU);
+    let r = rng.range_f64(lo, hi);
+    let x = (around[0] + r * a.cos()).floor() as i32;
+    let z = (around[2] + r * a.sin()).floor() as i32;
+    let y = world.safe_spot(x, z).ok_or(Reject::GoalSpot)?;
+    Ok([x as f64 + 0.5, y as f64, z as f64 + 0.5])
+}
+
 /// A goal pose aimed at `aim` (with jitter): eye level on a standable spot around it, or a
 /// bird's eye above it.
 fn aimed_pose(
@@ -768,25 +829,9 @@ fn aimed_pose(
     rng: &mut Rng,
 ) -> Result<PoseRecord, Reject> {
     let pos = if birds_eye {
-        let h = rng.range_f64(v.birds_height[0], v.birds_height[1]);
-        let ox = rng.range_f64(-v.birds_offset, v.birds_offset);
-        let oz = rng.range_f64(-v.birds_offset, v.birds_offset);
-        let feet = [
-            q_pos(aim[0] + ox),
-            q_pos(aim[1] + h - EYE_HEIGHT),
-            q_pos(aim[2] + oz),
-        ];
-        if !eye_free(world, [feet[0], feet[1] + EYE_HEIGHT, feet[2]]) {
-            return Err(Reject::GoalSpot);
-        }
-        feet
+        birds_eye_feet(world, aim, v, rng)?
     } else {
-        let a = rng.range_f64(0.0, std::f64::consts::TAU);
-        let r = rng.range_f64(v.eye_distance[0], v.eye_distance[1]);
-        let x = (aim[0] + r * a.cos()).floor() as i32;
-        let z = (aim[2] + r * a.sin()).floor() as i32;
-        let y = world.safe_spot(x, z).ok_or(Reject::GoalSpot)?;
-        [x as f64 + 0.5, y as f64, z as f64 + 0.5]
+        eye_level_feet(world, aim, v.eye_distance[0], v.eye_distance[1], rng)?
     };
     let (yaw, pitch) = look_at([pos[0], pos[1] + EYE_HEIGHT, pos[2]], aim);
     Ok(PoseRecord {
@@ -807,24 +852,13 @@ fn free_pose(
 ) -> Result<PoseRecord, Reject> {
     let yaw = rng.range_f64(-180.0, 180.0);
     let (pos, pitch) = if birds_eye {
-        let h = rng.range_f64(v.birds_height[0], v.birds_height[1]);
-        let feet = [
-            q_pos(p0[0] + rng.range_f64(-v.birds_offset, v.birds_offset)),
-            q_pos(p0[1] + h - EYE_HEIGHT),
-            q_pos(p0[2] + rng.range_f64(-v.birds_offset, v.birds_offset)),
-        ];
-        if !eye_free(world, [feet[0], feet[1] + EYE_HEIGHT, feet[2]]) {
-            return Err(Reject::GoalSpot);
-        }
-        (feet, rng.range_f64(50.0, 85.0))
-    } else {
-        let a = rng.range_f64(0.0, std::f64::consts::TAU);
-        let r = rng.range_f64(0.0, v.eye_distance[0]);
-        let x = (p0[0] + r * a.cos()).floor() as i32;
-        let z = (p0[2] + r * a.sin()).floor() as i32;
-        let y = world.safe_spot(x, z).ok_or(Reject::GoalSpot)?;
         (
-            [x as f64 + 0.5, y as f64, z as f64 + 0.5],
+            birds_eye_feet(world, p0, v, rng)?,
+            rng.range_f64(50.0, 85.0),
+        )
+    } else {
+        (
+            eye_level_feet(world, p0, 0.0, v.eye_distance[0], rng)?,
             rng.range_f64(15.0, 45.0),
         )
     };

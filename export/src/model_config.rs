@@ -77,6 +77,8 @@ pub enum ModelConfigError {
     },
     #[error("unknown model preset `{0}`; presets: {1}")]
     UnknownPreset(String, String),
+    #[error("weights {path}: cannot infer the architecture: {message}")]
+    Infer { path: PathBuf, message: String },
 }
 
 /// Presets shipped in `configs/models/`, embedded.
@@ -395,6 +397,92 @@ impl ModelConfig {
     }
 }
 
+/// What [`infer_config`] starts from when no config is given: what the weights cannot tell
+/// — the backbones (timm ViT-B/16 for the view, ViT-Ti/16 for the mask), the image size
+/// (224) and `timesteps` — from `rocket2-1x`, named `inferred`.
+pub fn inference_base() -> ModelConfig {
+    let mut c = ModelConfig::preset("rocket2-1x").expect("the embedded preset is valid");
+    c.file.name = "inferred".into();
+    c
+}
+
+/// Reads the recurrent architecture from a state dict's key → shape map, starting from
+/// `base` for what the weights cannot tell (backbones, image size, `timesteps`, the name):
+///
+/// | field | from |
+/// |---|---|
+/// | `hiddim` | `final_ln.weight` length |
+/// | `num_view_tokens` | `view_cls_tokens` (1, nv, H) |
+/// | `use_prev_action` | any `action_embedding_layer.*` key |
+/// | `num_layers` | `recurrent.blocks.N.pre_r_ln.weight` count |
+/// | `num_heads` | `recurrent.blocks.0.r.orc_block.r_layer.weight` rows / 10 |
+/// | `mem_len` | `recurrent.blocks.0.r.orc_block.b_nd` columns / tokens per step |
+///
+/// `origin` names the weights in errors. The result is validated; whether every key then
+/// matches (backbones included) is [`crate::graph::Weights::check`]'s job.
+pub fn infer_config(
+    base: &ModelConfig,
+    shapes: &std::collections::BTreeMap<String, Vec<usize>>,
+    origin: &Path,
+) -> Result<ModelConfig, ModelConfigError> {
+    let err = |message: String| ModelConfigError::Infer {
+        path: origin.into(),
+        message,
+    };
+    let need = |key: &str| {
+        shapes
+            .get(key)
+            .ok_or_else(|| err(format!("key `{key}` is missing")))
+    };
+    let mut file = base.file.clone();
+    let final_ln = need("final_ln.weight")?;
+    if final_ln.len() != 1 {
+        return Err(err(format!(
+            "`final_ln.weight` has shape {final_ln:?}, expected (H,)"
+        )));
+    }
+    file.hiddim = final_ln[0];
+    let cls = need("view_cls_tokens")?;
+    if cls.len() != 3 {
+        return Err(err(format!(
+            "`view_cls_tokens` has shape {cls:?}, expected (1, nv, H)"
+        )));
+    }
+    file.num_view_tokens = cls[1];
+    file.use_prev_action = shapes
+        .keys()
+        .any(|k| k.starts_with("action_embedding_layer."));
+    let blocks = (0..)
+        .take_while(|i| shapes.contains_key(&format!("recurrent.blocks.{i}.pre_r_ln.weight")))
+        .count();
+    if blocks == 0 {
+        return Err(err("no `recurrent.blocks.0.*` keys".into()));
+    }
+    file.num_layers = blocks;
+    let r = need("recurrent.blocks.0.r.orc_block.r_layer.weight")?;
+    if r.len() != 2 || r[0] % 10 != 0 {
+        return Err(err(format!(
+            "`recurrent.blocks.0.r.orc_block.r_layer.weight` has shape {r:?}, expected (10·heads, H)"
+        )));
+    }
+    file.num_heads = r[0] / 10;
+    let b_nd = need("recurrent.blocks.0.r.orc_block.b_nd")?;
+    if b_nd.len() != 2 {
+        return Err(err(format!(
+            "`recurrent.blocks.0.r.orc_block.b_nd` has shape {b_nd:?}, expected (heads, maxlen)"
+        )));
+    }
+    let n = file.num_view_tokens + 1 + usize::from(file.use_prev_action);
+    let maxlen = b_nd[1];
+    if maxlen % n != 0 {
+        return Err(err(format!(
+            "b_nd has {maxlen} columns, not a multiple of {n} tokens per step"
+        )));
+    }
+    file.mem_len = maxlen / n;
+    ModelConfig::validate(file, origin)
+}
+
 /// Module-name suffixes of the previous-action binary tables (`act_<suffix>`): the env keys of
 /// [`crate::vpt::BINARY_KEYS`] with `.` replaced by `_`, same order (tested).
 pub const PREV_ACTION_MODULES: [&str; PREV_ACTION_BINARY_KEYS] = [
@@ -450,6 +538,83 @@ mod tests {
         for (m, k) in PREV_ACTION_MODULES.iter().zip(crate::vpt::BINARY_KEYS) {
             assert_eq!(*m, k.replace('.', "_"));
         }
+    }
+
+    fn spec_shapes(c: &ModelConfig) -> std::collections::BTreeMap<String, Vec<usize>> {
+        c.state_dict_spec().into_iter().collect()
+    }
+
+    #[test]
+    fn the_1_5x_preset_is_config_xl_with_16_heads() {
+        let c = ModelConfig::preset("rocket2-1.5x").unwrap();
+        assert_eq!(
+            (
+                c.hiddim(),
+                c.num_heads(),
+                c.head_dim(),
+                c.num_layers(),
+                c.num_view_tokens(),
+                c.use_prev_action()
+            ),
+            (1536, 16, 96, 4, 9, true)
+        );
+    }
+
+    #[test]
+    fn every_preset_is_inferred_back_from_its_own_key_layout() {
+        for (name, _) in PRESETS {
+            let c = ModelConfig::preset(name).unwrap();
+            let got = infer_config(&c, &spec_shapes(&c), Path::new("w.safetensors")).unwrap();
+            assert_eq!(got, c, "{name}");
+        }
+        // The published layouts with no config: only the name differs.
+        for name in ["rocket2-1x", "rocket2-1.5x"] {
+            let c = ModelConfig::preset(name).unwrap();
+            let mut got =
+                infer_config(&inference_base(), &spec_shapes(&c), Path::new("w")).unwrap();
+            assert_eq!(got.name(), "inferred");
+            got.file.name = c.file.name.clone();
+            assert_eq!(got, c, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_variant_layout_is_inferred_with_the_default_backbones() {
+        let mut f = inference_base().file;
+        (
+            f.hiddim,
+            f.num_heads,
+            f.num_view_tokens,
+            f.use_prev_action,
+            f.mem_len,
+        ) = (512, 8, 1, false, 32);
+        let want = ModelConfig::validate(f, Path::new("<variant>")).unwrap();
+        let got = infer_config(&inference_base(), &spec_shapes(&want), Path::new("w")).unwrap();
+        assert_eq!(got, want);
+        assert_eq!(got.tokens_per_step(), 2);
+    }
+
+    #[test]
+    fn weights_without_the_telltale_keys_name_the_key() {
+        let c = ModelConfig::preset("rocket2-window").unwrap();
+        let mut shapes = spec_shapes(&c);
+        shapes.remove("recurrent.blocks.0.r.orc_block.b_nd");
+        let err = infer_config(&c, &shapes, Path::new("m.safetensors"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("m.safetensors") && err.contains("b_nd"),
+            "{err}"
+        );
+        let mut shapes = spec_shapes(&c);
+        shapes.insert(
+            "recurrent.blocks.0.r.orc_block.r_layer.weight".into(),
+            vec![33, 256],
+        );
+        let err = infer_config(&c, &shapes, Path::new("m"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("10·heads"), "{err}");
     }
 
     #[test]

@@ -184,6 +184,14 @@ impl Weights {
         Ok(Self { tensors })
     }
 
+    /// Key → shape of every tensor (what [`crate::model_config::infer_config`] reads).
+    pub fn shapes(&self) -> BTreeMap<String, Vec<usize>> {
+        self.tensors
+            .iter()
+            .map(|(k, (s, _))| (k.clone(), s.clone()))
+            .collect()
+    }
+
     /// Every key of `cfg` present with its shape, nothing extra; one error listing all.
     pub fn check(&self, cfg: &ModelConfig, path: &Path) -> Result<(), ExportError> {
         let spec: BTreeMap<String, Vec<usize>> = cfg.state_dict_spec().into_iter().collect();

@@ -1,10 +1,9 @@
 //! Checkpoints: safetensors with the reference state-dict names.
 //!
 //! * Loads files with or without the Lightning `mine_policy.` prefix.
-//! * [`infer_config`] reads the architecture from the weights: hiddim (`final_ln.weight`),
-//!   blocks (`recurrent.blocks.N`), heads (`r_layer` rows / 10), view tokens
-//!   (`view_cls_tokens`), previous-action token (presence of `action_embedding_layer.*`),
-//!   memory length (`b_nd` columns / tokens per step).
+//! * [`infer_config`] reads the architecture from the weights (the rule lives once, in
+//!   `export::model_config::infer_config`: hiddim, blocks, heads, view tokens,
+//!   previous-action token, memory length).
 //! * [`load_into`] checks names and shapes against the VarStore and fails with one error
 //!   listing every missing, unexpected and mis-shaped key; nothing is copied unless all match.
 //! * [`save`] writes a state dict the reference code can `load_state_dict` (same names,
@@ -123,54 +122,20 @@ impl StateDict {
 }
 
 /// Read the architecture from the weights, starting from `base` for what weights cannot tell
-/// (backbones, image size, `timesteps`).
+/// (backbones, image size, `timesteps`): [`export::model_config::infer_config`] on the
+/// file's key → shape map.
 pub fn infer_config(base: &ModelConfig, sd: &StateDict) -> Result<ModelConfig, CheckpointError> {
-    let err = |message: String| CheckpointError::Infer {
-        path: sd.path.clone(),
-        message,
-    };
-    let mut file = base.file.clone();
-    let need = |key: &str| {
-        sd.shape(key)
-            .ok_or_else(|| err(format!("key `{key}` is missing")))
-    };
-    let final_ln = need("final_ln.weight")?;
-    file.hiddim = final_ln[0] as usize;
-    let cls = need("view_cls_tokens")?;
-    if cls.len() != 3 {
-        return Err(err(format!(
-            "`view_cls_tokens` has shape {cls:?}, expected (1, nv, H)"
-        )));
-    }
-    file.num_view_tokens = cls[1] as usize;
-    file.use_prev_action = sd
+    let shapes: BTreeMap<String, Vec<usize>> = sd
         .tensors
-        .keys()
-        .any(|k| k.starts_with("action_embedding_layer."));
-    let blocks = (0..)
-        .take_while(|i| {
-            sd.tensors
-                .contains_key(&format!("recurrent.blocks.{i}.pre_r_ln.weight"))
-        })
-        .count();
-    if blocks == 0 {
-        return Err(err("no `recurrent.blocks.0.*` keys".into()));
-    }
-    file.num_layers = blocks;
-    let r = need("recurrent.blocks.0.r.orc_block.r_layer.weight")?;
-    file.num_heads = (r[0] / 10) as usize;
-    let b_nd = need("recurrent.blocks.0.r.orc_block.b_nd")?;
-    let n = file.num_view_tokens + 1 + usize::from(file.use_prev_action);
-    let maxlen = b_nd[1] as usize;
-    if maxlen % n != 0 {
-        return Err(err(format!(
-            "b_nd has {maxlen} columns, not a multiple of {n} tokens per step"
-        )));
-    }
-    file.mem_len = maxlen / n;
-    ModelConfig::validate(file, &sd.path).map_err(|source| CheckpointError::Config {
-        path: sd.path.clone(),
-        source,
+        .iter()
+        .map(|(k, t)| (k.clone(), t.size().iter().map(|&d| d as usize).collect()))
+        .collect();
+    export::model_config::infer_config(base, &shapes, &sd.path).map_err(|e| match e {
+        ModelConfigError::Infer { path, message } => CheckpointError::Infer { path, message },
+        source => CheckpointError::Config {
+            path: sd.path.clone(),
+            source,
+        },
     })
 }
 

@@ -1,12 +1,16 @@
 //! `export`: checkpoint → ONNX graphs + manifest. Needs no libtorch.
 //!
-//! `export --config rocket2-1x --weights model.safetensors --out models/rocket2-1x [--precision int8]`
-//! `--weights r2fix` exports the fixtures' deterministic weights (for tests and the demo).
+//! `export [--config rocket2-1x] --weights model.safetensors --out models/rocket2-1x [--precision int8]`
+//! Without `--config` the architecture is inferred from the weights
+//! (`export::model_config::infer_config`; backbones and image size default to ViT-B/16 and
+//! ViT-Ti/16 at 224). With it, every disagreement with the weights is listed in one error.
+//! `--weights r2fix` exports the fixtures' deterministic weights (for tests and the demo;
+//! it needs `--config`).
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Parser;
 use export::graph::{Precision, Weights};
-use export::model_config::ModelConfig;
+use export::model_config::{infer_config, inference_base, ModelConfig};
 use export::package::export_policy;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -14,9 +18,10 @@ use std::time::Instant;
 #[derive(Parser)]
 #[command(about = "Export a ROCKET-2 checkpoint to ONNX graphs and a manifest")]
 struct Cli {
-    /// Preset name (rocket2-1x, rocket2-1.5x, rocket2-window, rocket2-cpu-small) or a TOML file
+    /// Preset name (rocket2-1x, rocket2-1.5x, rocket2-window, rocket2-cpu-small) or a TOML
+    /// file; without it the architecture is inferred from the weights
     #[arg(long)]
-    config: String,
+    config: Option<String>,
     /// safetensors state dict (reference key names, `mine_policy.` prefix allowed), or `r2fix`
     #[arg(long)]
     weights: String,
@@ -37,18 +42,33 @@ fn main() {
 
 fn run() -> Result<()> {
     let cli = Cli::parse();
-    let cfg = ModelConfig::preset_or_file(&cli.config)?;
     let t = Instant::now();
-    let (weights, source) = if cli.weights == "r2fix" {
-        (
-            Weights::r2fix(&cfg),
-            "r2fix-v1 (synthetic fixture weights)".to_string(),
-        )
+    let (cfg, weights, source) = if cli.weights == "r2fix" {
+        let Some(spec) = &cli.config else {
+            bail!(
+                "--weights r2fix needs --config: synthetic weights have no architecture to infer"
+            );
+        };
+        let cfg = ModelConfig::preset_or_file(spec)?;
+        let w = Weights::r2fix(&cfg);
+        (cfg, w, "r2fix-v1 (synthetic fixture weights)".to_string())
     } else {
         let path = PathBuf::from(&cli.weights);
         let w = Weights::from_safetensors(&path)?;
+        let cfg = match &cli.config {
+            Some(spec) => ModelConfig::preset_or_file(spec)?,
+            None => {
+                let cfg = infer_config(&inference_base(), &w.shapes(), &path)?;
+                let f = &cfg.file;
+                println!(
+                    "inferred from the weights: hiddim {}, {} heads, {} blocks, {} view tokens, previous action {}, mem_len {}",
+                    f.hiddim, f.num_heads, f.num_layers, f.num_view_tokens, f.use_prev_action, f.mem_len
+                );
+                cfg
+            }
+        };
         w.check(&cfg, &path)?;
-        (w, path.display().to_string())
+        (cfg, w, path.display().to_string())
     };
     let manifest = export_policy(&cfg, &weights, cli.precision, &cli.out, &source)
         .with_context(|| format!("exporting into {}", cli.out.display()))?;

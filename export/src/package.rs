@@ -25,12 +25,13 @@ pub enum ExportError {
         config: String,
         details: String,
     },
-    #[error("writing {path}: {source}")]
+    // The io error is the `source`, printed by the error chain; not repeated here.
+    #[error("writing {path}")]
     Write {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("reading {path}: {source}")]
+    #[error("reading {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,

@@ -90,19 +90,8 @@ pub struct RunSummary {
     pub room_success: Option<bool>,
 }
 
-/// Points the mock camera where the mock car is: its odometry pose and camera pitch. Called
-/// before every capture, this closes the loop: what the policy commands moves the car, which
-/// moves the view.
-pub fn follow_mock_car(cam: &mut camera::MockCamera, mock: &MockCarServer) {
-    let car = mock.car();
-    let p = car.pose();
-    cam.set_pose(
-        p.x as f32,
-        p.y as f32,
-        p.yaw as f32,
-        (car.camera_pitch_deg() as f32).to_radians(),
-    );
-}
+#[cfg(feature = "mock-camera")]
+pub use crate::camera::follow_mock_car;
 
 /// A running edge loop.
 pub struct EdgeRun {
@@ -163,10 +152,8 @@ impl EdgeRun {
         };
         let mut source = camera::open_source(&opts.camera, &SourceOptions::default())
             .with_context(|| format!("opening --camera {}", opts.camera))?;
-        if let Some(cam) = source.as_mock_mut() {
-            // The simulated camera sits where the car config says the real one does.
-            cam.room_mut().camera_height = car_cfg.geometry.camera_height_m;
-        }
+        // The simulated camera sits where the car config says the real one does.
+        source.set_mock_camera_height(car_cfg.geometry.camera_height_m);
         let (transport, mock) = open_endpoint(&opts.bridge, &car_cfg)
             .with_context(|| format!("opening --bridge {:?}", opts.bridge))?;
         let link = CarLink::connect_with_cancel(transport, car_cfg, shutdown.clone())
@@ -258,8 +245,8 @@ impl EdgeRun {
         let mut tm = StageTimings::default();
 
         // Capture. The mock camera sees the mock car's pose (closed loop).
-        if let (Some(mock), Some(cam)) = (&self.mock, self.source.as_mock_mut()) {
-            follow_mock_car(cam, mock);
+        if let Some(mock) = &self.mock {
+            self.source.follow_mock_car(mock);
         }
         let got = match self.source.next_frame_into(&mut self.frame) {
             Ok(got) => got,
@@ -392,12 +379,9 @@ impl EdgeRun {
 
     /// Stop the car, close the recording.
     pub fn finish(mut self, end: EndReason) -> Result<RunSummary> {
-        let room_success = match (&self.mock, self.source.as_mock_mut()) {
-            (Some(mock), Some(cam)) => {
-                follow_mock_car(cam, mock);
-                Some(cam.success())
-            }
-            _ => None,
+        let room_success = match &self.mock {
+            Some(mock) => self.source.mock_room_success(mock),
+            None => None,
         };
         let EdgeRun {
             link,

@@ -388,6 +388,8 @@ pub enum RecordError {
         #[source]
         source: image::ImageError,
     },
+    #[error("{value:?} is not a plain ASCII word (letters, digits, `_`, `/`): it would need JSON escaping")]
+    NotJsonSafe { value: String },
     #[error("cannot serialize the {topic} message")]
     Json {
         topic: &'static str,
@@ -777,16 +779,14 @@ impl Recorder {
         format: &str,
     ) -> Result<(), RecordError> {
         let t = Time::from_ns(log_time_ns);
+        let (frame_id, format) = (json_safe(frame_id)?, json_safe(format)?);
         let j = &mut self.json_buf;
         j.clear();
         // Writing to a Vec cannot fail.
         let _ = write!(
             j,
             r#"{{"timestamp":{{"sec":{},"nsec":{}}},"frame_id":"{}","format":"{}","data":""#,
-            t.sec,
-            t.nsec,
-            json_safe(frame_id),
-            json_safe(format)
+            t.sec, t.nsec, frame_id, format
         );
         base64_encode_into(&self.image_buf, j);
         j.extend_from_slice(b"\"}");
@@ -840,14 +840,15 @@ impl Recorder {
 }
 
 /// Our own frame ids and formats are plain ASCII words; refuse anything that would need JSON
-/// escaping rather than escape it on the hot path.
-fn json_safe(s: &str) -> &str {
-    debug_assert!(
-        s.bytes()
-            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'/'),
-        "{s:?} needs JSON escaping"
-    );
-    s
+/// escaping (in every build) rather than escape it on the hot path.
+fn json_safe(s: &str) -> Result<&str, RecordError> {
+    if s.bytes()
+        .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'/')
+    {
+        Ok(s)
+    } else {
+        Err(RecordError::NotJsonSafe { value: s.into() })
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1185,6 +1186,15 @@ mod base64_field {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn json_safe_refuses_what_would_need_escaping_in_every_build() {
+        assert_eq!(super::json_safe("camera/rgb_0").unwrap(), "camera/rgb_0");
+        for bad in ["a\"b", "new\nline", "back\\slash", "é"] {
+            let err = super::json_safe(bad).unwrap_err().to_string();
+            assert!(err.contains("JSON escaping"), "{bad:?}: {err}");
+        }
+    }
     use super::*;
 
     /// RFC 4648 section 10 test vectors.

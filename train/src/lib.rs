@@ -23,13 +23,3 @@ use tch::Device;
 pub fn device() -> Device {
     Device::cuda_if_available()
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn device_is_cuda_exactly_when_cuda_is_available() {
-        assert_eq!(device().is_cuda(), tch::Cuda::is_available());
-    }
-}

@@ -76,6 +76,70 @@ fn max_excess(a: &Tensor, b: &Tensor) -> f64 {
         .double_value(&[])
 }
 
+/// Stepping with the cache equals the whole-sequence forward (every head, the final memory);
+/// `Err` names the first step and head that differ.
+fn stepping_matches_whole(
+    h_heads: (usize, usize),
+    layers: usize,
+    nv: usize,
+    prev: bool,
+    mem_len: usize,
+    len_frac: f64,
+    seed: i64,
+) -> Result<(), String> {
+    let cfg = tiny(h_heads.0, h_heads.1, layers, nv, prev, mem_len);
+    // Lengths from 1 to three times the window (in steps).
+    let t = 1 + (len_frac * (3 * mem_len) as f64) as i64;
+    let (_vs, model) = build(&cfg);
+    let _g = tch::no_grad_guard();
+    let ep = episode(&cfg, 2, t, seed);
+    let cross = model.encode_goal(&ep.goal, &ep.mask);
+    let input = PolicyInput {
+        image: &ep.image,
+        obj_id: &ep.obj_id,
+        prev_buttons: &ep.buttons,
+        prev_camera: &ep.camera,
+    };
+    let mut s_full = PolicyState::initial(&cfg, 2, Device::Cpu);
+    let full = model.forward(&input, &cross, &mut s_full);
+    let mut s_step = PolicyState::initial(&cfg, 2, Device::Cpu);
+    for i in 0..t {
+        let sl = |x: &Tensor| x.narrow(1, i, 1);
+        let (im, o, bt, c) = (
+            sl(&ep.image),
+            sl(&ep.obj_id),
+            sl(&ep.buttons),
+            sl(&ep.camera),
+        );
+        let step = model.forward(
+            &PolicyInput {
+                image: &im,
+                obj_id: &o,
+                prev_buttons: &bt,
+                prev_camera: &c,
+            },
+            &cross,
+            &mut s_step,
+        );
+        for (what, a, b) in [
+            ("buttons", &step.buttons_logp, &full.buttons_logp),
+            ("camera", &step.camera_logp, &full.camera_logp),
+            ("value", &step.vpred, &full.vpred),
+            ("aux", &step.aux_vis, &full.aux_vis),
+        ] {
+            if max_excess(a, &sl(b)) > 0.0 {
+                return Err(format!("{what}, step {i}"));
+            }
+        }
+    }
+    for (a, b) in s_step.blocks.iter().zip(&s_full.blocks) {
+        if (&a.k - &b.k).abs().max().double_value(&[]) > 1e-4 || !a.valid.equal(&b.valid) {
+            return Err("final memory".into());
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 10, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -85,31 +149,17 @@ proptest! {
         layers in 1usize..=2, nv in 1usize..=3, prev in any::<bool>(), mem_len in 1usize..=3,
         len_frac in 0.0f64..1.0, seed in 0i64..1000,
     ) {
-        let cfg = tiny(h_heads.0, h_heads.1, layers, nv, prev, mem_len);
-        // Lengths from 1 to three times the window (in steps).
-        let t = 1 + (len_frac * (3 * mem_len) as f64) as i64;
-        let (_vs, model) = build(&cfg);
-        let _g = tch::no_grad_guard();
-        let ep = episode(&cfg, 2, t, seed);
-        let cross = model.encode_goal(&ep.goal, &ep.mask);
-        let input = PolicyInput { image: &ep.image, obj_id: &ep.obj_id, prev_buttons: &ep.buttons, prev_camera: &ep.camera };
-        let mut s_full = PolicyState::initial(&cfg, 2, Device::Cpu);
-        let full = model.forward(&input, &cross, &mut s_full);
-        let mut s_step = PolicyState::initial(&cfg, 2, Device::Cpu);
-        for i in 0..t {
-            let sl = |x: &Tensor| x.narrow(1, i, 1);
-            let (im, o, bt, c) = (sl(&ep.image), sl(&ep.obj_id), sl(&ep.buttons), sl(&ep.camera));
-            let step = model.forward(&PolicyInput { image: &im, obj_id: &o, prev_buttons: &bt, prev_camera: &c }, &cross, &mut s_step);
-            prop_assert!(max_excess(&step.buttons_logp, &sl(&full.buttons_logp)) <= 0.0, "buttons, step {}", i);
-            prop_assert!(max_excess(&step.camera_logp, &sl(&full.camera_logp)) <= 0.0, "camera, step {}", i);
-            prop_assert!(max_excess(&step.vpred, &sl(&full.vpred)) <= 0.0, "value, step {}", i);
-            prop_assert!(max_excess(&step.aux_vis, &sl(&full.aux_vis)) <= 0.0, "aux, step {}", i);
-        }
-        for (a, b) in s_step.blocks.iter().zip(&s_full.blocks) {
-            prop_assert!((&a.k - &b.k).abs().max().double_value(&[]) <= 1e-4);
-            prop_assert!(a.valid.equal(&b.valid));
-        }
+        let r = stepping_matches_whole(h_heads, layers, nv, prev, mem_len, len_frac, seed);
+        prop_assert!(r.is_ok(), "{:?}", r);
     }
+}
+
+/// The case proptest once shrank a failure to (kept here because persistence is off, so a
+/// regressions file would never be replayed): one block, one view token, no previous action,
+/// a one-step window and a one-step episode.
+#[test]
+fn stepping_equals_the_whole_sequence_for_a_one_step_window_and_episode() {
+    stepping_matches_whole((16, 2), 1, 1, false, 1, 0.0, 0).unwrap();
 }
 
 #[test]

@@ -172,7 +172,8 @@ pub const INVENTORY_BUTTON: u16 = 8640;
 const GROUP_SIZES: [u16; 9] = [10, 3, 3, 3, 2, 2, 2, 2, 2];
 
 /// The environment's action dict (MineRL keys). `camera` is `[pitch, yaw]` in degrees.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Serialized with the MineRL key names (`use` for `use_`): the recording's `env_action`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnvAction {
     pub forward: bool,
     pub back: bool,
@@ -183,6 +184,7 @@ pub struct EnvAction {
     pub sprint: bool,
     pub attack: bool,
     /// Env key `use`.
+    #[serde(rename = "use")]
     pub use_: bool,
     pub drop: bool,
     pub inventory: bool,
@@ -443,8 +445,8 @@ impl ButtonChoice {
     }
 }
 
-/// The policy's two categorical outputs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// The policy's two categorical outputs (serialized as the recording's `agent_action`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct AgentAction {
     /// Joint button class, 0..8641.
     pub buttons: u16,

@@ -13,7 +13,7 @@ use crate::policy::EdgePolicy;
 use crate::preprocess::{self, Preprocessor};
 use crate::record::{
     ActionSelection, CameraEncoding, PolicyStep, Recorder, RecorderOptions, RunMeta, StageTimings,
-    TelemetryRecord, Visibility,
+    Visibility,
 };
 use anyhow::{bail, Context, Result};
 use export::vpt::{self, AgentAction, EnvAction, Sampler};
@@ -344,8 +344,8 @@ impl EdgeRun {
                 step: self.steps,
                 frame_seq: self.frame.seq,
                 frame_stamp_ns: self.frame.stamp_ns,
-                agent_action: action.into(),
-                env_action: (&env).into(),
+                agent_action: action,
+                env_action: env,
                 selection,
                 visibility,
                 timings_ms: tm,
@@ -358,7 +358,7 @@ impl EdgeRun {
             let t = now_ns();
             r.write_step(t, &step)?;
             if let Some((tel, _)) = self.link.telemetry() {
-                r.write_telemetry(t, &TelemetryRecord::from(&tel))?;
+                r.write_telemetry(t, &tel)?;
             }
         }
         self.actions.push(action);

@@ -6,7 +6,7 @@
 //! | `/goal/image`    | `foxglove.CompressedImage` | the S×S goal image (PNG), once            |
 //! | `/goal/mask`     | `foxglove.CompressedImage` | the S×S goal mask (PNG, 0/255), once      |
 //! | `/policy/step`   | `rocket.PolicyStep`        | [`PolicyStep`]: actions, aux head, timings|
-//! | `/car/telemetry` | `rocket.CarTelemetry`      | [`TelemetryRecord`]                       |
+//! | `/car/telemetry` | `rocket.CarTelemetry`      | [`Telemetry`] (`car_protocol`'s, serde) |
 //! | `/run/meta`      | `rocket.RunMeta`           | [`RunMeta`]: model, seed, flags, once     |
 //!
 //! Every channel is JSON (`message_encoding = "json"`, schema encoding `jsonschema`); image
@@ -164,91 +164,8 @@ pub struct CompressedImage {
     pub format: String,
 }
 
-/// The policy's two categorical outputs (mirror of `export::vpt::AgentAction`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct AgentActionRecord {
-    pub buttons: u16,
-    pub camera: u8,
-}
-
-impl From<export::vpt::AgentAction> for AgentActionRecord {
-    fn from(a: export::vpt::AgentAction) -> Self {
-        Self {
-            buttons: a.buttons,
-            camera: a.camera,
-        }
-    }
-}
-
-impl From<AgentActionRecord> for export::vpt::AgentAction {
-    fn from(a: AgentActionRecord) -> Self {
-        Self {
-            buttons: a.buttons,
-            camera: a.camera,
-        }
-    }
-}
-
-/// The env action dict (mirror of `export::vpt::EnvAction`, MineRL key names).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EnvActionRecord {
-    pub forward: bool,
-    pub back: bool,
-    pub left: bool,
-    pub right: bool,
-    pub jump: bool,
-    pub sneak: bool,
-    pub sprint: bool,
-    pub attack: bool,
-    #[serde(rename = "use")]
-    pub use_: bool,
-    pub drop: bool,
-    pub inventory: bool,
-    /// `hotbar[i]` is env key `hotbar.{i+1}`.
-    pub hotbar: [bool; 9],
-    /// `[pitch, yaw]` in degrees.
-    pub camera: [f32; 2],
-}
-
-impl From<&export::vpt::EnvAction> for EnvActionRecord {
-    fn from(a: &export::vpt::EnvAction) -> Self {
-        Self {
-            forward: a.forward,
-            back: a.back,
-            left: a.left,
-            right: a.right,
-            jump: a.jump,
-            sneak: a.sneak,
-            sprint: a.sprint,
-            attack: a.attack,
-            use_: a.use_,
-            drop: a.drop,
-            inventory: a.inventory,
-            hotbar: a.hotbar,
-            camera: a.camera,
-        }
-    }
-}
-
-impl From<&EnvActionRecord> for export::vpt::EnvAction {
-    fn from(a: &EnvActionRecord) -> Self {
-        Self {
-            forward: a.forward,
-            back: a.back,
-            left: a.left,
-            right: a.right,
-            jump: a.jump,
-            sneak: a.sneak,
-            sprint: a.sprint,
-            attack: a.attack,
-            use_: a.use_,
-            drop: a.drop,
-            inventory: a.inventory,
-            hotbar: a.hotbar,
-            camera: a.camera,
-        }
-    }
-}
+pub use car_protocol::Telemetry;
+pub use export::vpt::{AgentAction, EnvAction};
 
 /// How the action was chosen from the heads' distributions.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -297,48 +214,14 @@ pub struct PolicyStep {
     pub frame_seq: u64,
     /// Capture stamp of that frame, ns (matches the `/camera` log time).
     pub frame_stamp_ns: u64,
-    pub agent_action: AgentActionRecord,
-    pub env_action: EnvActionRecord,
+    pub agent_action: AgentAction,
+    pub env_action: EnvAction,
     pub selection: ActionSelection,
     pub visibility: Visibility,
     pub timings_ms: StageTimings,
     /// The car commands the action map made of this step, in words (empty when none).
     #[serde(default)]
     pub car_plan: Vec<String>,
-}
-
-/// One record on `/car/telemetry` (mirror of `car_protocol::Telemetry`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TelemetryRecord {
-    pub time_ms: u32,
-    pub wheel_rad_s: [f32; 4],
-    pub x_m: f32,
-    pub y_m: f32,
-    pub yaw_rad: f32,
-    pub camera_pitch_deg: f32,
-    pub battery_mv: u16,
-    pub faults: u16,
-    pub active_move_seq: u16,
-    pub last_done_move_seq: u16,
-    pub rx_errors: u16,
-}
-
-impl From<&car_protocol::Telemetry> for TelemetryRecord {
-    fn from(t: &car_protocol::Telemetry) -> Self {
-        Self {
-            time_ms: t.time_ms,
-            wheel_rad_s: t.wheel_rad_s,
-            x_m: t.x_m,
-            y_m: t.y_m,
-            yaw_rad: t.yaw_rad,
-            camera_pitch_deg: t.camera_pitch_deg,
-            battery_mv: t.battery_mv,
-            faults: t.faults,
-            active_move_seq: t.active_move_seq,
-            last_done_move_seq: t.last_done_move_seq,
-            rx_errors: t.rx_errors,
-        }
-    }
 }
 
 /// The record on `/run/meta`, written once at the start.
@@ -669,7 +552,7 @@ impl Recorder {
     pub fn write_telemetry(
         &mut self,
         log_time_ns: u64,
-        telemetry: &TelemetryRecord,
+        telemetry: &Telemetry,
     ) -> Result<(), RecordError> {
         self.write_json(
             self.channels.telemetry,
@@ -914,7 +797,7 @@ pub enum ReplayEvent {
     },
     Telemetry {
         log_time_ns: u64,
-        telemetry: TelemetryRecord,
+        telemetry: Telemetry,
     },
     Meta(RunMeta),
     /// A topic this reader does not know (a newer writer); skipped, not an error.
@@ -1029,7 +912,7 @@ pub struct Recording {
     pub goal_mask: Option<(Vec<u8>, u32, u32)>,
     pub frames: Vec<ReplayFrame>,
     pub steps: Vec<PolicyStep>,
-    pub telemetry: Vec<(u64, TelemetryRecord)>,
+    pub telemetry: Vec<(u64, Telemetry)>,
 }
 
 /// Read and decode a whole recording.
@@ -1260,16 +1143,99 @@ mod tests {
     }
 
     #[test]
-    fn env_action_record_round_trips_through_export() {
-        let mut a = export::vpt::EnvAction::noop();
+    fn env_action_serializes_with_the_minerl_key_names() {
+        let mut a = EnvAction::noop();
         a.forward = true;
         a.use_ = true;
         a.hotbar[3] = true;
         a.camera = [-2.5, 10.0];
-        let r = EnvActionRecord::from(&a);
-        let json = serde_json::to_value(r).unwrap();
+        let json = serde_json::to_value(a).unwrap();
         assert_eq!(json["use"], true);
-        let back: EnvActionRecord = serde_json::from_value(json).unwrap();
-        assert_eq!(export::vpt::EnvAction::from(&back), a);
+        assert!(json.get("use_").is_none());
+        let back: EnvAction = serde_json::from_value(json).unwrap();
+        assert_eq!(back, a);
+    }
+
+    /// The property names of a JSON schema object (recursing into nested `properties`), as
+    /// dotted paths.
+    fn schema_keys(v: &serde_json::Value, prefix: &str, out: &mut Vec<String>) {
+        if let Some(props) = v.get("properties").and_then(|p| p.as_object()) {
+            for (k, sub) in props {
+                let path = format!("{prefix}{k}");
+                out.push(path.clone());
+                schema_keys(sub, &format!("{path}."), out);
+            }
+        }
+    }
+
+    /// The keys of a serialized value down to the depth the schema describes.
+    fn value_keys(
+        v: &serde_json::Value,
+        schema: &serde_json::Value,
+        prefix: &str,
+        out: &mut Vec<String>,
+    ) {
+        let (Some(obj), Some(props)) = (
+            v.as_object(),
+            schema.get("properties").and_then(|p| p.as_object()),
+        ) else {
+            return;
+        };
+        for (k, sub) in obj {
+            let path = format!("{prefix}{k}");
+            out.push(path.clone());
+            if let Some(s) = props.get(k) {
+                value_keys(sub, s, &format!("{path}."), out);
+            }
+        }
+    }
+
+    #[test]
+    fn the_json_schemas_describe_exactly_what_the_structs_serialize() {
+        let step = PolicyStep {
+            step: 3,
+            frame_seq: 4,
+            frame_stamp_ns: 5,
+            agent_action: AgentAction::noop(),
+            env_action: EnvAction::noop(),
+            selection: ActionSelection::Greedy,
+            visibility: Visibility {
+                exist_prob: 0.5,
+                point_yx: [0.1, 0.2],
+                bbox: [0.0, 0.1, 0.2, 0.3],
+            },
+            timings_ms: StageTimings::default(),
+            car_plan: vec!["forward 0.1 m".into()],
+        };
+        let tel = Telemetry {
+            time_ms: 1,
+            wheel_rad_s: [0.0; 4],
+            x_m: 0.0,
+            y_m: 0.0,
+            yaw_rad: 0.0,
+            camera_pitch_deg: 0.0,
+            battery_mv: 7400,
+            faults: 0,
+            active_move_seq: 0,
+            last_done_move_seq: 0,
+            rx_errors: 0,
+        };
+        let cases = [
+            (POLICY_STEP_SCHEMA, serde_json::to_value(&step).unwrap()),
+            (TELEMETRY_SCHEMA, serde_json::to_value(tel).unwrap()),
+            (
+                RUN_META_SCHEMA,
+                serde_json::to_value(RunMeta::default()).unwrap(),
+            ),
+        ];
+        for (schema, value) in cases {
+            let schema: serde_json::Value = serde_json::from_str(schema).unwrap();
+            let (mut want, mut got) = (Vec::new(), Vec::new());
+            schema_keys(&schema, "", &mut want);
+            value_keys(&value, &schema, "", &mut got);
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "{}", schema["title"]);
+        }
     }
 }

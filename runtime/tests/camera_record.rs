@@ -12,9 +12,9 @@ use runtime::preprocess::{
     load_goal_image, load_goal_mask, mask_from_box, parse_goal_box, GoalError, Preprocessor,
 };
 use runtime::record::{
-    read_recording, tmp_path_for, ActionSelection, AgentActionRecord, CameraEncoding,
-    EnvActionRecord, PolicyStep, RecordError, Recorder, RecorderOptions, Replay, ReplayEvent,
-    RunMeta, StageTimings, TelemetryRecord, Visibility,
+    read_recording, tmp_path_for, ActionSelection, AgentAction, CameraEncoding, PolicyStep,
+    RecordError, Recorder, RecorderOptions, Replay, ReplayEvent, RunMeta, StageTimings, Telemetry,
+    Visibility,
 };
 use voxel_sim::room::Layout as RoomLayout;
 
@@ -362,11 +362,11 @@ fn toy_policy(input: &[u8], step: u64, frame: &Frame) -> PolicyStep {
         step,
         frame_seq: frame.seq,
         frame_stamp_ns: frame.stamp_ns,
-        agent_action: AgentActionRecord {
+        agent_action: AgentAction {
             buttons: u16::from(env.forward),
             camera,
         },
-        env_action: EnvActionRecord::from(&env),
+        env_action: env,
         selection: ActionSelection::Greedy,
         visibility: Visibility {
             exist_prob: (left + right) as f32 / (224.0 * 224.0),
@@ -382,8 +382,8 @@ fn toy_policy(input: &[u8], step: u64, frame: &Frame) -> PolicyStep {
     }
 }
 
-fn telemetry(i: u32) -> TelemetryRecord {
-    TelemetryRecord {
+fn telemetry(i: u32) -> Telemetry {
+    Telemetry {
         time_ms: 1000 + i * 50,
         wheel_rad_s: [0.1, 0.2, 0.3, 0.4],
         x_m: 0.01 * i as f32,

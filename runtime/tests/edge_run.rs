@@ -110,9 +110,9 @@ fn edge_run_drives_the_mock_car_over_a_pty_with_exactly_the_mapped_commands_and_
     let map = ActionMap::robot_car_default();
     let mut expected = Vec::new();
     for s in &recording.steps {
-        let env: export::vpt::EnvAction = (&s.env_action).into();
+        let env = s.env_action;
         assert_eq!(
-            export::vpt::agent_to_env(&s.agent_action.into()),
+            export::vpt::agent_to_env(&s.agent_action),
             env,
             "recorded env action = decoded agent action"
         );

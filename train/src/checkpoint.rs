@@ -115,10 +115,6 @@ impl StateDict {
         }
         Ok(Self { path, tensors })
     }
-
-    fn shape(&self, key: &str) -> Option<Vec<i64>> {
-        self.tensors.get(key).map(|t| t.size())
-    }
 }
 
 /// Read the architecture from the weights, starting from `base` for what weights cannot tell

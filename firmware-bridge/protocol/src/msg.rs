@@ -20,6 +20,7 @@ pub struct Twist {
 
 /// Periodic state report from the car.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Telemetry {
     /// Car clock, ms since boot (wraps after ~49 days).
     pub time_ms: u32,

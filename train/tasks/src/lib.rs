@@ -11,7 +11,7 @@
 //! `manifest.json`); [`scene`] (building a record's scene, masks) is shared by synthesis,
 //! [`GoalRenderer`] and [`env`] ([`TaskEnv`]); [`projection`] is the paper's pixel formula;
 //! [`cheat`] is the privileged controller that proves every family solvable; [`gallery`]
-//! draws contact sheets. docs/TASKS.md has the rules and defaults.
+//! draws contact sheets; [`vpt`] converts between the simulator's action and the VPT one. docs/TASKS.md has the rules and defaults.
 
 pub mod cheat;
 pub mod env;
@@ -23,6 +23,7 @@ pub mod scene;
 pub mod store;
 pub mod synth;
 pub mod task;
+pub mod vpt;
 
 pub use env::{TaskEnv, TaskStep, APPROACH_DISTANCE};
 pub use scene::{GoalRenderer, GoalView, MaskStats, GOAL_REF_SIZE};

@@ -18,6 +18,8 @@ use crate::model_config::{
 };
 use crate::onnx::{self, AttributeProto, DataType, GraphBuilder, ModelProto, OperatorSetIdProto};
 
+/// ImageNet mean/std of the view backbone's input (timm's data config of
+/// `vit_base_patch16_224.dino`); the one definition (the tch model and the manifest use it).
 pub const RGB_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
 pub const RGB_STD: [f32; 3] = [0.229, 0.224, 0.225];
 

@@ -26,9 +26,9 @@ use tch::nn::{self, Module};
 use tch::{Device, Kind, Tensor};
 use vit::Vit;
 
-/// ImageNet mean/std, from timm's data config of `vit_base_patch16_224.dino`.
-pub const RGB_MEAN: [f64; 3] = [0.485, 0.456, 0.406];
-pub const RGB_STD: [f64; 3] = [0.229, 0.224, 0.225];
+/// ImageNet mean/std (timm's data config of `vit_base_patch16_224.dino`), defined once in the
+/// model contract: the exported graphs and the manifest use the same values.
+pub use export::policy_onnx::{RGB_MEAN, RGB_STD};
 
 /// Per-episode recurrent memory, one [`BlockState`] per block.
 #[derive(Debug)]

@@ -7,7 +7,7 @@
 //! start the recording) → [`EdgeRun::tick`] per step → [`EdgeRun::finish`] (stop the car,
 //! close the recording).
 
-use crate::action_map::{self, ActionMap, CarActionMap, CarPlan};
+use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
 use crate::camera::{self, AnySource, Frame, FrameSource, SourceOptions};
 use crate::policy::EdgePolicy;
 use crate::preprocess::{self, Preprocessor};
@@ -17,7 +17,9 @@ use crate::record::{
 };
 use anyhow::{bail, Context, Result};
 use export::vpt::{self, AgentAction, EnvAction, Sampler};
-use firmware_bridge::{open_endpoint, CarConfig, CarLink, Endpoint, LinkStatus, MockCarServer};
+use firmware_bridge::{
+    open_endpoint, CarConfig, CarLink, Endpoint, LinkError, LinkStatus, MockCarServer,
+};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -92,6 +94,80 @@ pub struct RunSummary {
 
 #[cfg(feature = "mock-camera")]
 pub use crate::camera::follow_mock_car;
+
+// ---------------------------------------------------------------------------------------------
+// Running a car plan (the blocking half of the action map, next to the loop that uses it)
+
+/// How close (degrees) the camera must come to its target for a pitch command to count as
+/// done.
+pub const CAMERA_PITCH_TOLERANCE_DEG: f64 = 1.0;
+
+/// Run `plan` on the car, one command after another, each after the previous completed:
+/// `translate`/`rotate` return on the car's `MoveDone`; a camera pitch waits until telemetry
+/// shows the camera within [`CAMERA_PITCH_TOLERANCE_DEG`] of the (clamped) target, or fails
+/// with [`LinkError::MoveTimeout`] (seq 0: pitch is not a numbered move); a beep is done when
+/// acknowledged (it sounds while the next command runs). On the first error the rest is
+/// skipped and `stop()` is sent (best effort) before the error is returned.
+pub fn execute(plan: &CarPlan, link: &CarLink) -> Result<(), LinkError> {
+    for cmd in plan {
+        let done = match *cmd {
+            CarCommand::Translate { dx_m, dy_m } => link.translate(dx_m, dy_m),
+            CarCommand::Rotate { deg } => link.rotate(deg),
+            CarCommand::CameraPitch { abs_deg } => link
+                .camera_pitch(abs_deg)
+                .and_then(|()| wait_camera_pitch(link, abs_deg)),
+            CarCommand::Beep {
+                freq_hz,
+                duration_ms,
+            } => link.beep(freq_hz, Duration::from_millis(u64::from(duration_ms))),
+        };
+        if let Err(e) = done {
+            if let Err(stop) = link.stop() {
+                tracing::warn!("stop after a failed car command failed too: {stop}");
+            }
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
+fn wait_camera_pitch(link: &CarLink, abs_deg: f64) -> Result<(), LinkError> {
+    let l = &link.config().limits;
+    // What `CarLink::camera_pitch` sent.
+    let target = if abs_deg.is_finite() {
+        abs_deg.clamp(l.camera_pitch_min_deg, l.camera_pitch_max_deg)
+    } else {
+        0.0
+    };
+    // A full sweep at the servo's rate, twice, plus slack for telemetry.
+    let sweep_s = (l.camera_pitch_max_deg - l.camera_pitch_min_deg) / l.camera_pitch_rate_deg_s;
+    let timeout = Duration::from_secs_f64(2.0 * sweep_s.max(0.0) + 0.5);
+    let deadline = Instant::now() + timeout;
+    let timed_out = LinkError::MoveTimeout {
+        seq: 0,
+        timeout_ms: timeout.as_millis() as u64,
+    };
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(timed_out);
+        }
+        match link.wait_telemetry(left) {
+            Ok(t)
+                if (f64::from(t.camera_pitch_deg) - target).abs() <= CAMERA_PITCH_TOLERANCE_DEG =>
+            {
+                return Ok(())
+            }
+            Ok(_) => {}
+            // `wait_telemetry` reports its own timeout as a lost link; with the link up it
+            // was our deadline.
+            Err(LinkError::LinkLost { .. }) if link.status() == LinkStatus::Up => {
+                return Err(timed_out)
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
 
 /// A running edge loop.
 pub struct EdgeRun {
@@ -324,7 +400,7 @@ impl EdgeRun {
         if overrun {
             self.overruns += 1;
             self.stop_car("tick deadline missed before the action went out");
-        } else if let Err(e) = action_map::execute(&plan, &self.link) {
+        } else if let Err(e) = execute(&plan, &self.link) {
             if self.shutdown.load(Ordering::Relaxed) {
                 // Ctrl+C cancelled the move in flight: record the step, then end (`finish`
                 // sends the stop).

@@ -1,4 +1,4 @@
-//! ONNX export of the policy. No libtorch here (see `/work/shared/STYLE.md`, rule 1): the
+//! ONNX export of the policy. No libtorch here (docs/ARCHITECTURE.md, dependency rules): the
 //! exporter takes plain tensors (name, shape, `f32` data) and writes an ONNX `ModelProto`
 //! whose initializer names are the checkpoint keys.
 //!

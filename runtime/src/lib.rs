@@ -1,7 +1,14 @@
-//! On-car inference with ONNX Runtime. No libtorch here (see `/work/shared/STYLE.md`, rule 1):
-//! the policy arrives as an ONNX file written by `export`.
+//! On-car inference with ONNX Runtime. No libtorch here (docs/ARCHITECTURE.md, "Crates and
+//! dependency direction"): the policy arrives as ONNX graphs written by `export`.
 //!
-//! For now this holds [`ort_env`], which loads libonnxruntime at run time and opens sessions.
+//! * [`ort_env`]: loads libonnxruntime at run time and opens sessions.
+//! * [`policy`]: the exported graphs with their preallocated, bound inputs and outputs.
+//! * [`camera`]: frame sources (`dir`, `mcap`, `mock` with the default `mock-camera` feature,
+//!   `v4l2`).
+//! * [`preprocess`]: the reference's resize and goal-mask handling.
+//! * [`action_map`]: VPT env actions → robot-car plans, DMLab and Unreal actions (pure).
+//! * [`record`]: the MCAP run record and its replay.
+//! * [`edge`]: the `edge-run` loop (capture → policy → action map → car), and running a plan.
 
 pub mod action_map;
 pub mod camera;

@@ -1,5 +1,5 @@
 //! Training with tch (libtorch). This is the only crate in the workspace that links libtorch;
-//! `export` and `runtime` stay free of it (see `/work/shared/STYLE.md`, rule 1).
+//! `export` and `runtime` stay free of it (docs/ARCHITECTURE.md, dependency rules).
 //!
 //! libtorch comes from `scripts/setup.sh`, which installs the CPU half of the PyPI build into
 //! `.deps/libtorch`; `.cargo/config.toml` points `LIBTORCH` there.

@@ -69,7 +69,7 @@ fn edge_run(
         .args(if extra.contains(&"--hz") {
             &[][..]
         } else {
-            &["--hz", "0"][..]
+            &["--no-deadline"][..]
         })
         .arg("--goal")
         .arg(dir.join("goal.png"))
@@ -256,6 +256,16 @@ fn edge_run_bad_inputs_give_clear_errors() {
         &[],
     );
     assert!(err.contains("goal box") && err.contains("500"), "{err}");
+    // Rates that are not rates.
+    for hz in ["0", "-2", "NaN", "inf", "fast"] {
+        let err = edge_run_fails(
+            dir,
+            &mask_args,
+            "model",
+            &[std::ffi::OsStr::new("--hz"), std::ffi::OsStr::new(hz)],
+        );
+        assert!(err.contains("--hz") && err.contains(hz), "--hz {hz}: {err}");
+    }
 }
 
 #[test]

@@ -37,9 +37,12 @@ struct Cli {
     /// Car config TOML (default: embedded configs/car/default.toml)
     #[arg(long)]
     car_config: Option<PathBuf>,
-    /// Ticks per second (0 = no deadline)
-    #[arg(long, default_value_t = 2.0)]
+    /// Ticks per second: each tick has a deadline of 1/hz (finite, > 0)
+    #[arg(long, default_value_t = 2.0, value_parser = parse_hz, allow_hyphen_values = true)]
     hz: f64,
+    /// Run ticks back to back with no deadline (replays, offline evaluation); overrides --hz
+    #[arg(long)]
+    no_deadline: bool,
     #[arg(long)]
     max_steps: Option<u64>,
     /// Record the run to this MCAP file
@@ -88,7 +91,8 @@ fn run() -> Result<()> {
         model: cli.model,
         bridge: cli.bridge,
         car_config: cli.car_config,
-        hz: cli.hz,
+        // The loop reads 0 as no deadline.
+        hz: if cli.no_deadline { 0.0 } else { cli.hz },
         max_steps: cli.max_steps,
         record: cli.record,
         seed: cli.seed,
@@ -119,4 +123,19 @@ fn run() -> Result<()> {
         println!("recorded {}", p.display());
     }
     Ok(())
+}
+
+/// `--hz`: a finite rate above 0 (0, negatives, NaN and infinity are refused).
+fn parse_hz(s: &str) -> Result<f64, String> {
+    let hz: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number; expected ticks per second, e.g. 2"))?;
+    if hz.is_finite() && hz > 0.0 {
+        Ok(hz)
+    } else {
+        Err(format!(
+            "{s} is not a rate; expected a finite number of ticks per second above 0 \
+             (for no deadline use --no-deadline)"
+        ))
+    }
 }

@@ -6,6 +6,8 @@
 //! configs and the state-dict layout), [`vpt`] (the action space), [`r2fix`] (fixture
 //! weights), [`graph`]/[`policy_onnx`] (the graphs) and [`package`] (manifest + files).
 
+/// Where the reference fixtures are (for other crates' parity tests: feature `fixtures`).
+#[cfg(feature = "fixtures")]
 pub mod fixtures;
 pub mod graph;
 pub mod model_config;

@@ -20,6 +20,7 @@ use export::vpt::{self, AgentAction, EnvAction, Sampler};
 use firmware_bridge::{
     open_endpoint, CarConfig, CarLink, Endpoint, LinkError, LinkStatus, MockCarServer,
 };
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -77,13 +78,18 @@ pub enum EndReason {
     Interrupted,
 }
 
+/// How many of the last actions a [`RunSummary`] keeps.
+pub const RECENT_ACTIONS: usize = 16;
+
 /// What a run did.
 #[derive(Debug, Clone)]
 pub struct RunSummary {
     pub steps: u64,
     pub overruns: u64,
     pub stale_frames: u64,
-    pub actions: Vec<AgentAction>,
+    /// The last [`RECENT_ACTIONS`] actions, oldest first (the recording has them all): a
+    /// summary stays the same size however long the run.
+    pub actions: VecDeque<AgentAction>,
     pub end: EndReason,
     pub record: Option<PathBuf>,
     pub mean_tick_ms: f64,
@@ -187,7 +193,7 @@ pub struct EdgeRun {
     steps: u64,
     overruns: u64,
     stale: u64,
-    actions: Vec<AgentAction>,
+    actions: VecDeque<AgentAction>,
     tick_ms_sum: f64,
 }
 
@@ -283,7 +289,7 @@ impl EdgeRun {
             steps: 0,
             overruns: 0,
             stale: 0,
-            actions: Vec::new(),
+            actions: VecDeque::with_capacity(RECENT_ACTIONS),
             tick_ms_sum: 0.0,
             opts,
             policy,
@@ -437,7 +443,11 @@ impl EdgeRun {
                 r.write_telemetry(t, &tel)?;
             }
         }
-        self.actions.push(action);
+        // A ring of the last few: once full, a push reuses the slot it pops (no allocation).
+        if self.actions.len() == RECENT_ACTIONS {
+            self.actions.pop_front();
+        }
+        self.actions.push_back(action);
         self.prev = env;
         self.steps += 1;
         if interrupted {

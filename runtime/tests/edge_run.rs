@@ -425,3 +425,24 @@ fn edge_run_closes_the_loop_with_the_mock_room_and_the_mock_car() {
         );
     }
 }
+
+#[test]
+fn the_run_summary_keeps_only_the_last_actions() {
+    // 20 steps on the mock camera and the in-process mock car: the summary holds the last 16
+    // actions (numbered 4..=19), the recording all 20.
+    let tmp = exported_small_model();
+    let dir = tmp.path();
+    write_inputs(dir, 0);
+    let rec = dir.join("long.mcap");
+    let out = edge_run(dir, "mock:open", "mock", &rec, &["--max-steps", "20"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let numbers: Vec<u64> = stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("action "))
+        .map(|l| l.split(':').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(numbers.len(), runtime::edge::RECENT_ACTIONS, "{stdout}");
+    assert_eq!(numbers, (4..20).collect::<Vec<_>>());
+    assert_eq!(read_recording(&rec).unwrap().steps.len(), 20);
+}

@@ -106,8 +106,15 @@ fn run() -> Result<()> {
         "steps {}  end {:?}  overruns {}  stale frames {}  mean tick {:.1} ms",
         summary.steps, summary.end, summary.overruns, summary.stale_frames, summary.mean_tick_ms
     );
+    // The last few actions (the recording has every one).
+    let first = summary.steps - summary.actions.len() as u64;
     for (i, a) in summary.actions.iter().enumerate() {
-        println!("action {i}: buttons {} camera {}", a.buttons, a.camera);
+        println!(
+            "action {}: buttons {} camera {}",
+            first + i as u64,
+            a.buttons,
+            a.camera
+        );
     }
     if let Some(ok) = summary.room_success {
         println!(

@@ -435,7 +435,11 @@ fn the_run_summary_keeps_only_the_last_actions() {
     write_inputs(dir, 0);
     let rec = dir.join("long.mcap");
     let out = edge_run(dir, "mock:open", "mock", &rec, &["--max-steps", "20"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     let numbers: Vec<u64> = stdout
         .lines()

@@ -7,7 +7,7 @@ use proptest::prelude::*;
 use std::path::Path;
 use tch::{nn, Device, Kind, Tensor};
 use train::checkpoint::{self, fill_r2fix, CheckpointError, StateDict};
-use train::model::{PolicyInput, PolicyState, Rocket2};
+use train::model::{PolicyInput, PolicyOutput, PolicyState, Rocket2};
 
 fn tiny(
     hiddim: usize,
@@ -63,6 +63,32 @@ fn episode(cfg: &ModelConfig, b: i64, t: i64, seed: i64) -> Episode {
     }
 }
 
+impl Episode {
+    /// The model's forward pass on step `i` alone (T = 1), carrying `state`.
+    fn step(
+        &self,
+        model: &Rocket2,
+        cross: &Tensor,
+        state: &mut PolicyState,
+        i: i64,
+    ) -> PolicyOutput {
+        let sl = |x: &Tensor| x.narrow(1, i, 1);
+        let (im, o, bt, c) = (
+            sl(&self.image),
+            sl(&self.obj_id),
+            sl(&self.buttons),
+            sl(&self.camera),
+        );
+        let input = PolicyInput {
+            image: &im,
+            obj_id: &o,
+            prev_buttons: &bt,
+            prev_camera: &c,
+        };
+        model.forward(&input, cross, state)
+    }
+}
+
 fn build(cfg: &ModelConfig) -> (nn::VarStore, Rocket2) {
     let vs = nn::VarStore::new(Device::Cpu);
     let model = Rocket2::new(&vs, cfg);
@@ -105,22 +131,7 @@ fn stepping_matches_whole(
     let mut s_step = PolicyState::initial(&cfg, 2, Device::Cpu);
     for i in 0..t {
         let sl = |x: &Tensor| x.narrow(1, i, 1);
-        let (im, o, bt, c) = (
-            sl(&ep.image),
-            sl(&ep.obj_id),
-            sl(&ep.buttons),
-            sl(&ep.camera),
-        );
-        let step = model.forward(
-            &PolicyInput {
-                image: &im,
-                obj_id: &o,
-                prev_buttons: &bt,
-                prev_camera: &c,
-            },
-            &cross,
-            &mut s_step,
-        );
+        let step = ep.step(&model, &cross, &mut s_step, i);
         for (what, a, b) in [
             ("buttons", &step.buttons_logp, &full.buttons_logp),
             ("camera", &step.camera_logp, &full.camera_logp),
@@ -176,27 +187,7 @@ fn batch_elements_are_independent_and_reset_per_element() {
         if i == 3 {
             state.reset_where(&[false, true]);
         }
-        let sl = |x: &Tensor| x.narrow(1, i, 1);
-        let (im, o, bt, c) = (
-            sl(&ep.image),
-            sl(&ep.obj_id),
-            sl(&ep.buttons),
-            sl(&ep.camera),
-        );
-        batched.push(
-            model
-                .forward(
-                    &PolicyInput {
-                        image: &im,
-                        obj_id: &o,
-                        prev_buttons: &bt,
-                        prev_camera: &c,
-                    },
-                    &cross,
-                    &mut state,
-                )
-                .buttons_logp,
-        );
+        batched.push(ep.step(&model, &cross, &mut state, i).buttons_logp);
     }
     // The same episodes run alone, batch 1.
     for e in 0..2i64 {
@@ -233,23 +224,7 @@ fn batch_elements_are_independent_and_reset_per_element() {
     // And the reset really changed element 1 (it is not a no-op).
     let mut s = PolicyState::initial(&cfg, 2, Device::Cpu);
     for i in 0..4 {
-        let sl = |x: &Tensor| x.narrow(1, i, 1);
-        let (im, o, bt, c) = (
-            sl(&ep.image),
-            sl(&ep.obj_id),
-            sl(&ep.buttons),
-            sl(&ep.camera),
-        );
-        let out = model.forward(
-            &PolicyInput {
-                image: &im,
-                obj_id: &o,
-                prev_buttons: &bt,
-                prev_camera: &c,
-            },
-            &cross,
-            &mut s,
-        );
+        let out = ep.step(&model, &cross, &mut s, i);
         if i == 3 {
             assert!(
                 (out.buttons_logp.narrow(0, 1, 1) - batched[3].narrow(0, 1, 1))

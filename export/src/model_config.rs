@@ -61,7 +61,8 @@ pub struct ModelConfig {
 /// Why a model config was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelConfigError {
-    #[error("reading model config {path}: {source}")]
+    // The io error is the `source`, printed by the error chain; not repeated here.
+    #[error("reading model config {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,
@@ -117,9 +118,13 @@ impl ModelConfig {
         Self::from_toml_str(text, Path::new(&format!("configs/models/{name}.toml")))
     }
 
-    /// A preset name or a path to a TOML file.
+    /// A preset name or a path to a TOML file. A bare name that is neither (no `/`, no
+    /// `.toml`, no such file) is an unknown preset, and the error lists the presets.
     pub fn preset_or_file(spec: &str) -> Result<Self, ModelConfigError> {
-        if PRESETS.iter().any(|(n, _)| *n == spec) {
+        let looks_like_a_path = spec.contains('/') || spec.ends_with(".toml");
+        if PRESETS.iter().any(|(n, _)| *n == spec)
+            || (!looks_like_a_path && !Path::new(spec).exists())
+        {
             Self::preset(spec)
         } else {
             Self::from_file(spec)

@@ -137,3 +137,67 @@ fn r2fix_weights_need_a_config() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--weights r2fix needs --config"));
 }
+
+#[test]
+fn bad_export_inputs_fail_naming_what_is_wrong() {
+    let tmp = tempfile::tempdir().unwrap();
+    let junk = tmp.path().join("junk.safetensors");
+    std::fs::write(&junk, b"not a safetensors file").unwrap();
+    let bad_toml = tmp.path().join("bad.toml");
+    std::fs::write(&bad_toml, "name = 1\n").unwrap();
+    let out = tmp.path().join("out");
+    let (junk, bad_toml, out) = (
+        junk.to_str().unwrap(),
+        bad_toml.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["--config", "rocket2-9x", "--weights", "r2fix", "--out", out],
+            &["rocket2-9x", "rocket2-1x"],
+        ),
+        (
+            &["--weights", "/nonexistent/w.safetensors", "--out", out],
+            &["/nonexistent/w.safetensors"],
+        ),
+        (
+            &["--weights", junk, "--out", out],
+            &["junk.safetensors", "not a safetensors file"],
+        ),
+        (
+            &["--config", bad_toml, "--weights", "r2fix", "--out", out],
+            &["bad.toml"],
+        ),
+        (
+            &[
+                "--config",
+                "rocket2-cpu-small",
+                "--weights",
+                "r2fix",
+                "--out",
+                out,
+                "--precision",
+                "f8",
+            ],
+            &["--precision", "f8"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let o = Command::new(env!("CARGO_BIN_EXE_export"))
+            .args(*args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "{args:?}: {err}");
+        }
+        if let Some(i) = err.find("(os error") {
+            assert!(
+                !err[i + 1..].contains("(os error"),
+                "cause printed twice: {err}"
+            );
+        }
+    }
+}

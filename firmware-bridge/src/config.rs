@@ -83,7 +83,8 @@ pub struct CarConfig {
 /// Why a car config was refused. Names the file and the key.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("reading car config {path}: {source}")]
+    // The io error is the `source`, printed by the error chain; not repeated here.
+    #[error("reading car config {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,

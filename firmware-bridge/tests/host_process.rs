@@ -139,27 +139,55 @@ fn mock_car_binary_serves_a_tty_that_a_host_opens_by_path() {
 
 #[test]
 fn bad_cli_input_gets_a_clear_error() {
-    let out = Command::new(env!("CARGO_BIN_EXE_car"))
-        .args(["--link", "tcp:1.2.3.4", "info"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("expected serial:PATH"), "{err}");
-
-    let out = Command::new(env!("CARGO_BIN_EXE_car"))
-        .args(["--config", "/nonexistent/car.toml", "info"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/nonexistent/car.toml"), "{err}");
-
-    let out = Command::new(env!("CARGO_BIN_EXE_car"))
-        .args(["--link", "serial:/dev/does-not-exist", "info"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("/dev/does-not-exist"), "{err}");
+    // (binary, arguments, what the error must say), each exiting non-zero without a panic.
+    let cases: &[(&str, &[&str], &[&str])] = &[
+        (
+            env!("CARGO_BIN_EXE_car"),
+            &["--link", "tcp:1.2.3.4", "info"],
+            &["expected serial:PATH"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_car"),
+            &["--config", "/nonexistent/car.toml", "info"],
+            &["/nonexistent/car.toml"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_car"),
+            &["--link", "serial:/dev/does-not-exist", "info"],
+            &["/dev/does-not-exist"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_mock-car"),
+            &["--link", "tcp:x"],
+            &["--link", "expected pty or can:"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_mock-car"),
+            &["--config", "/nonexistent/mock.toml"],
+            &["/nonexistent/mock.toml"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_mock-car"),
+            &["--report-s", "-1"],
+            &["--report-s", "≥ 0"],
+        ),
+        (
+            env!("CARGO_BIN_EXE_mock-car"),
+            &["--report-s", "NaN"],
+            &["--report-s", "finite"],
+        ),
+    ];
+    for (bin, args, needles) in cases {
+        let out = Command::new(bin).args(*args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{bin} {args:?} succeeded");
+        assert!(!err.contains("panicked"), "{bin} {args:?}: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "{bin} {args:?}: {err}");
+        }
+        // A cause is printed once (an io error's text is not repeated by its wrapper).
+        if let Some(i) = err.find("(os error") {
+            assert!(!err[i + 1..].contains("(os error"), "{bin} {args:?}: {err}");
+        }
+    }
 }

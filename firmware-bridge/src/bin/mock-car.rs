@@ -24,7 +24,7 @@ struct Cli {
     #[arg(long)]
     watchdog_ms: Option<u32>,
     /// Print the pose every this many seconds (0 = never)
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = parse_report_s, allow_hyphen_values = true)]
     report_s: f64,
 }
 
@@ -90,4 +90,14 @@ fn run() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `--report-s`: seconds, finite and ≥ 0.
+fn parse_report_s(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "`{s}`: expected seconds between pose reports, a finite number ≥ 0 (0 = never)"
+        )),
+    }
 }

@@ -320,7 +320,8 @@ fn camera_degrees(a: &EnvAction, axis: MinecraftAction, deadband_deg: f64) -> Op
 /// Why an action map was refused. Names the file and the key.
 #[derive(Debug, thiserror::Error)]
 pub enum ActionMapError {
-    #[error("reading action map {path}: {source}")]
+    // The io error is the `source`, printed by the error chain; not repeated here.
+    #[error("reading action map {path}")]
     Read {
         path: PathBuf,
         source: std::io::Error,

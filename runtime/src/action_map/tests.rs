@@ -672,13 +672,16 @@ fn wrong_target_and_missing_file_name_the_path() {
         e,
         "action map test.toml is a dmlab map, expected a robot_car map"
     );
-    let e = ActionMap::from_file("/nonexistent/robot_car.toml")
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.starts_with("reading action map /nonexistent/robot_car.toml:"),
-        "{e}"
+    let err = ActionMap::from_file("/nonexistent/robot_car.toml").unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "reading action map /nonexistent/robot_car.toml"
     );
+    // The cause is the source (the error chain prints it once).
+    let cause = std::error::Error::source(&err)
+        .expect("the io error")
+        .to_string();
+    assert!(cause.contains("No such file"), "{cause}");
 }
 
 #[test]

@@ -199,7 +199,13 @@ fn edge_run_fails(
         !out.status.success(),
         "edge-run succeeded with {goal_args:?} {args:?}"
     );
-    String::from_utf8_lossy(&out.stderr).into_owned()
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    // Every cause is printed once (a wrapper does not repeat its source's text).
+    if let Some(i) = err.find("(os error") {
+        assert!(!err[i + 1..].contains("(os error"), "{args:?}: {err}");
+    }
+    err
 }
 
 #[test]
@@ -239,6 +245,17 @@ fn edge_run_bad_inputs_give_clear_errors() {
         &[std::ffi::OsStr::new("--action-map"), bad_map.as_os_str()],
     );
     assert!(err.contains("fly") && err.contains("bad_map.toml"), "{err}");
+    // An action map file that does not exist.
+    let err = edge_run_fails(
+        dir,
+        &mask_args,
+        "model",
+        &[
+            std::ffi::OsStr::new("--action-map"),
+            std::ffi::OsStr::new("/nonexistent/map.toml"),
+        ],
+    );
+    assert!(err.contains("/nonexistent/map.toml"), "{err}");
     // A model directory that does not exist.
     let err = edge_run_fails(dir, &mask_args, "nope", &[]);
     assert!(

@@ -20,7 +20,7 @@
 //! [`TaskStep::wrong_target`]) does not end the episode. The agent's death ends it as
 //! terminated with 0; the time limit ends it as truncated.
 
-use crate::scene::{target_pixel_id, GoalRenderer, GoalView};
+use crate::scene::{block_outside_world, place_blocks, target_pixel_id, GoalRenderer, GoalView};
 use crate::task::{Entity, Family, Target, Task};
 use crate::TaskError;
 use voxel_sim::item::Stack;
@@ -146,16 +146,12 @@ fn setup(env: &mut Env, task: &Task) -> Result<(), TaskError> {
         field,
         expected,
     };
+    // The blocks as synthesis and the goal renderer place them; the mobs by `/summon`, so
+    // the env hands out (and we check) their uids.
+    place_blocks(&mut env.world, &task.entities).map_err(|pos| block_outside_world(task, pos))?;
     for e in &task.entities {
         match *e {
-            Entity::Block { block, pos } => {
-                if !env.setblock(pos[0], pos[1], pos[2], block) {
-                    return Err(invalid(
-                        "entities.pos",
-                        format!("a block inside the world's height (got {pos:?})"),
-                    ));
-                }
-            }
+            Entity::Block { .. } => {}
             Entity::Mob { mob, pos, yaw, uid } => {
                 if !voxel_sim::commands::valid_position(pos) || !yaw.is_finite() {
                     return Err(invalid(

@@ -31,6 +31,15 @@ pub fn place_blocks(
     Ok(undo)
 }
 
+/// The error for a task whose block [`place_blocks`] could not set.
+pub fn block_outside_world(task: &Task, pos: [i32; 3]) -> TaskError {
+    TaskError::Invalid {
+        task: task.id,
+        field: "entities.pos",
+        expected: format!("a block inside the world's height (got {pos:?})"),
+    }
+}
+
 /// Restores what [`place_blocks`] changed (last first, so repeated cells end as they began).
 pub fn undo_blocks(world: &mut World, undo: &[([i32; 3], Block)]) {
     for &(p, b) in undo.iter().rev() {
@@ -230,11 +239,7 @@ impl GoalRenderer {
             return Err(TaskError::Size { width, height });
         }
         let mut world = World::new(WorldGen::new(task.seed));
-        place_blocks(&mut world, &task.entities).map_err(|pos| TaskError::Invalid {
-            task: task.id,
-            field: "entities.pos",
-            expected: format!("a block inside the world's height (got {pos:?})"),
-        })?;
+        place_blocks(&mut world, &task.entities).map_err(|pos| block_outside_world(task, pos))?;
         let mobs = spawn_mobs(&task.entities);
         let n = width * height;
         let (mut rgb, mut ids) = (vec![0u8; 3 * n], vec![0u32; n]);

@@ -98,8 +98,9 @@ fn teleport_in_ring(env: &mut TaskEnv, lo: i32, hi: i32) -> bool {
         .teleport(feet[0], feet[1], feet[2], yaw, pitch)
 }
 
-/// The camera action that turns the player to look at `p` (wrapped yaw).
-fn face(env: &TaskEnv, p: [f64; 3]) -> [f32; 2] {
+/// The camera action (`[pitch, yaw]` degrees, yaw wrapped) that turns the player to look at
+/// `p` in one step.
+pub fn face(env: &TaskEnv, p: [f64; 3]) -> [f32; 2] {
     let b = &env.env().player.body;
     let eye = env.env().player.eye();
     let (yaw, pitch) = look_at(eye, p);

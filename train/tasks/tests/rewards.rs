@@ -182,15 +182,9 @@ fn breaking_or_killing_the_wrong_entity_gives_nothing_and_the_episode_goes_on() 
             if k % 20 == 0 {
                 stand_facing(env, c.map(|v| v.floor() as i32), point);
             }
-            let eye = env.env().player.eye();
-            let b = env.env().player.body;
-            let (yaw, pitch) = look_at(eye, point);
             let s = env.step(&Action {
                 attack: k % 2 == 0,
-                camera: [
-                    (pitch - b.pitch) as f32,
-                    ((yaw - b.yaw + 180.0).rem_euclid(360.0) - 180.0) as f32,
-                ],
+                camera: rocket_tasks::cheat::face(env, point),
                 ..Action::noop()
             });
             if s.1

@@ -11,7 +11,7 @@ use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;
 use export::vpt;
-use runtime::policy::EdgePolicy;
+use runtime::policy::EdgeModel;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -61,8 +61,9 @@ fn main() {
     let mut greedy: Vec<Vec<vpt::AgentAction>> = Vec::new();
     for p in [Precision::F32, Precision::Int8] {
         let dir = model_dir(&cfg, p);
-        let mut pol = EdgePolicy::load(&dir, 2).unwrap();
-        pol.begin_episode(&goal, &mask, 6).unwrap();
+        let model = EdgeModel::load(&dir, 2).unwrap();
+        let mut st = model.new_state().unwrap();
+        model.begin_episode(&mut st, &goal, &mask, 6).unwrap();
         let (mut tv, mut ts, mut tt) = (Vec::new(), Vec::new(), Vec::new());
         let mut actions = Vec::new();
         for t in 0..steps.max(late) {
@@ -70,10 +71,10 @@ fn main() {
             // memory only depends on it; the vision output of the last frame is reused).
             let t0 = Instant::now();
             if t < steps || t + 1 == late {
-                pol.vision(&frame(s * s * 3, t)).unwrap();
+                model.vision(&mut st, &frame(s * s * 3, t)).unwrap();
             }
             let t1 = Instant::now();
-            let out = pol.step().unwrap();
+            let out = model.step(&mut st).unwrap();
             let t2 = Instant::now();
             let a = vpt::greedy(out.buttons_logp, out.camera_logp);
             let t3 = Instant::now();
@@ -90,7 +91,7 @@ fn main() {
                 );
             }
             let env = vpt::agent_to_env(&a);
-            pol.set_prev_action(&env.binary_values(), env.camera);
+            st.set_prev_action(&env.binary_values(), env.camera);
         }
         println!(
             "edge_step preset={preset} precision={p:?} steps={steps} vision_ms={:.1} step_ms={:.1} step_ms_at_t1={:.1} tick_ms={:.1}",

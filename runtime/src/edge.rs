@@ -6,17 +6,25 @@
 //! Lifecycle: [`EdgeRun::start`] (load the model, encode the goal, open camera and bridge,
 //! start the recording) → [`EdgeRun::tick`] per step → [`EdgeRun::finish`] (stop the car,
 //! close the recording).
+//!
+//! Time comes from the [`Clock`] in [`EdgeOptions`] (the cameras stamp frames with it too), so
+//! the deadline, stale-frame and rate behaviours are tested on a [`crate::clock::MockClock`].
+//! With `cfg_scale`, classifier-free guidance runs a second [`EpisodeState`] on the same
+//! [`EdgeModel`] with the unconditioned goal. Errors are [`EdgeError`]: one variant per stage,
+//! each naming the flag or file it came from.
 
 use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
-use crate::camera::{self, AnySource, Frame, FrameSource, SourceOptions};
-use crate::policy::EdgePolicy;
-use crate::preprocess::{self, Preprocessor};
+use crate::action_map::ActionMapError;
+use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, SourceOptions};
+use crate::clock::Clock;
+use crate::policy::{EdgeModel, EpisodeState, PolicyError};
+use crate::preprocess::{self, GoalError, Preprocessor, ResizeError};
 use crate::record::{
-    ActionSelection, CameraEncoding, PolicyStep, Recorder, RecorderOptions, RunMeta, StageTimings,
-    Visibility,
+    ActionSelection, CameraEncoding, PolicyStep, RecordError, Recorder, RecorderOptions, RunMeta,
+    StageTimings, Visibility,
 };
-use anyhow::{bail, Context, Result};
-use export::vpt::{self, AgentAction, EnvAction, Sampler};
+use export::vpt::{self, AgentAction, EnvAction, Sampler, BUTTON_CLASSES, CAMERA_CLASSES};
+use firmware_bridge::config::ConfigError;
 use firmware_bridge::{
     open_endpoint, CarConfig, CarLink, Endpoint, LinkError, LinkStatus, MockCarServer,
 };
@@ -25,6 +33,70 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// Why a run could not start, or stopped with an error. Each variant names where it came from;
+/// `{:#}` on an `anyhow` wrapper (the binary) prints the chain of causes, each once.
+#[derive(Debug, thiserror::Error)]
+pub enum EdgeError {
+    #[error("loading the model from {}", dir.display())]
+    Model {
+        dir: PathBuf,
+        #[source]
+        source: PolicyError,
+    },
+    #[error("{flag}")]
+    Goal {
+        flag: &'static str,
+        #[source]
+        source: GoalError,
+    },
+    #[error("give the target as --goal-mask PNG or --goal-box x0,y0,x1,y1")]
+    NoTarget,
+    #[error("give either --goal-mask or --goal-box, not both")]
+    TwoTargets,
+    #[error("--cfg-scale {0}: expected a finite guidance scale")]
+    CfgScale(f32),
+    #[error("encoding the goal")]
+    EncodeGoal(#[source] PolicyError),
+    #[error(transparent)]
+    ActionMap(#[from] ActionMapError),
+    #[error(transparent)]
+    CarConfig(#[from] ConfigError),
+    #[error("opening --camera {spec}")]
+    OpenCamera {
+        spec: String,
+        #[source]
+        source: Box<CameraError>,
+    },
+    #[error("opening --bridge {endpoint}")]
+    OpenBridge {
+        endpoint: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("connecting to the car")]
+    Connect(#[source] LinkError),
+    #[error("--record {}", path.display())]
+    CreateRecord {
+        path: PathBuf,
+        #[source]
+        source: RecordError,
+    },
+    #[error("writing the recording")]
+    Record(#[source] RecordError),
+    #[error("camera")]
+    Camera(#[source] Box<CameraError>),
+    #[error("preprocessing the frame")]
+    Preprocess(#[source] ResizeError),
+    #[error("running the policy")]
+    Policy(#[source] PolicyError),
+    #[error("link to the car lost")]
+    LinkLost,
+    #[error("driving the car")]
+    Drive(#[source] LinkError),
+    #[error("sending stop at the end of the run")]
+    Stop(#[source] LinkError),
+}
 
 /// The interaction types of the paper's tasks, as ROCKET-2 ids (launch.py SEGMENT_MAPPING).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -59,6 +131,9 @@ pub struct EdgeOptions {
     pub car_config: Option<PathBuf>,
     /// Ticks per second; 0 = no deadline (as fast as the pipeline goes).
     pub hz: f64,
+    /// Classifier-free guidance scale k: `(1 + k)·cond − k·uncond` on the log-probabilities.
+    /// `None`: no guidance (one pass a step).
+    pub cfg_scale: Option<f32>,
     pub max_steps: Option<u64>,
     pub record: Option<PathBuf>,
     /// `None`: greedy decoding; `Some(seed)`: seeded Gumbel-max sampling.
@@ -68,6 +143,8 @@ pub struct EdgeOptions {
     /// Frames older than this when the tick reads them are refused (the car is stopped).
     pub max_frame_age: Duration,
     pub argv: Vec<String>,
+    /// The loop's time, and the cameras' ([`crate::clock::system`] for real runs).
+    pub clock: Arc<dyn Clock>,
 }
 
 /// How a run ended.
@@ -175,10 +252,20 @@ fn wait_camera_pitch(link: &CarLink, abs_deg: f64) -> Result<(), LinkError> {
     }
 }
 
+/// Classifier-free guidance: the unconditioned episode and the mixed log-probabilities.
+struct Guidance {
+    scale: f32,
+    uncond: EpisodeState,
+    buttons_logp: Vec<f32>,
+    camera_logp: Vec<f32>,
+}
+
 /// A running edge loop.
 pub struct EdgeRun {
     opts: EdgeOptions,
-    policy: EdgePolicy,
+    model: EdgeModel,
+    state: EpisodeState,
+    guidance: Option<Guidance>,
     source: AnySource,
     link: CarLink,
     mock: Option<MockCarServer>,
@@ -197,32 +284,55 @@ pub struct EdgeRun {
     tick_ms_sum: f64,
 }
 
-fn now_ns() -> u64 {
-    camera::unix_now_ns()
-}
+type Result<T, E = EdgeError> = std::result::Result<T, E>;
 
 impl EdgeRun {
     /// Load everything; fails with a clear error naming the bad input.
     pub fn start(opts: EdgeOptions, shutdown: Arc<AtomicBool>) -> Result<Self> {
-        let mut policy = EdgePolicy::load(&opts.model, opts.threads)
-            .with_context(|| format!("loading the model from {}", opts.model.display()))?;
-        let s = policy.cfg.image_size() as u32;
-        let goal = preprocess::load_goal_image(&opts.goal, s).context("--goal")?;
-        let mask = match (&opts.goal_mask, &opts.goal_box) {
-            (Some(m), None) => {
-                preprocess::load_goal_mask(m, goal.source_size, s).context("--goal-mask")?
+        if let Some(k) = opts.cfg_scale {
+            if !k.is_finite() {
+                return Err(EdgeError::CfgScale(k));
             }
-            (None, Some(b)) => {
-                let [x0, y0, x1, y1] = preprocess::parse_goal_box(b).context("--goal-box")?;
-                preprocess::mask_from_box(x0, y0, x1, y1, goal.source_size.0, goal.source_size.1, s)
-                    .context("--goal-box")?
-            }
-            (None, None) => bail!("give the target as --goal-mask PNG or --goal-box x0,y0,x1,y1"),
-            (Some(_), Some(_)) => bail!("give either --goal-mask or --goal-box, not both"),
+        }
+        let model_err = |source| EdgeError::Model {
+            dir: opts.model.clone(),
+            source,
         };
-        policy
-            .begin_episode(&goal.rgb, &mask, opts.interaction.obj_id())
-            .context("encoding the goal")?;
+        let model = EdgeModel::load(&opts.model, opts.threads).map_err(model_err)?;
+        let mut state = model.new_state().map_err(model_err)?;
+        let s = model.cfg.image_size() as u32;
+        let goal_err = |flag| move |source| EdgeError::Goal { flag, source };
+        let goal = preprocess::load_goal_image(&opts.goal, s).map_err(goal_err("--goal"))?;
+        let mask = match (&opts.goal_mask, &opts.goal_box) {
+            (Some(m), None) => preprocess::load_goal_mask(m, goal.source_size, s)
+                .map_err(goal_err("--goal-mask"))?,
+            (None, Some(b)) => {
+                let [x0, y0, x1, y1] =
+                    preprocess::parse_goal_box(b).map_err(goal_err("--goal-box"))?;
+                preprocess::mask_from_box(x0, y0, x1, y1, goal.source_size.0, goal.source_size.1, s)
+                    .map_err(goal_err("--goal-box"))?
+            }
+            (None, None) => return Err(EdgeError::NoTarget),
+            (Some(_), Some(_)) => return Err(EdgeError::TwoTargets),
+        };
+        model
+            .begin_episode(&mut state, &goal.rgb, &mask, opts.interaction.obj_id())
+            .map_err(EdgeError::EncodeGoal)?;
+        let guidance = match opts.cfg_scale {
+            Some(scale) => {
+                let mut uncond = model.new_state().map_err(model_err)?;
+                model
+                    .begin_unconditioned(&mut uncond)
+                    .map_err(EdgeError::EncodeGoal)?;
+                Some(Guidance {
+                    scale,
+                    uncond,
+                    buttons_logp: vec![0.0; BUTTON_CLASSES],
+                    camera_logp: vec![0.0; CAMERA_CLASSES],
+                })
+            }
+            None => None,
+        };
 
         let map = match &opts.action_map {
             Some(p) => ActionMap::from_file(p)?.into_car()?,
@@ -232,14 +342,25 @@ impl EdgeRun {
             Some(p) => CarConfig::from_file(p)?,
             None => CarConfig::embedded_default(),
         };
-        let mut source = camera::open_source(&opts.camera, &SourceOptions::default())
-            .with_context(|| format!("opening --camera {}", opts.camera))?;
+        let source_opts = SourceOptions {
+            clock: opts.clock.clone(),
+            ..SourceOptions::default()
+        };
+        let mut source = camera::open_source(&opts.camera, &source_opts).map_err(|source| {
+            EdgeError::OpenCamera {
+                spec: opts.camera.clone(),
+                source: Box::new(source),
+            }
+        })?;
         // The simulated camera sits where the car config says the real one does.
         source.set_mock_camera_height(car_cfg.geometry.camera_height_m);
-        let (transport, mock) = open_endpoint(&opts.bridge, &car_cfg)
-            .with_context(|| format!("opening --bridge {:?}", opts.bridge))?;
+        let (transport, mock) =
+            open_endpoint(&opts.bridge, &car_cfg).map_err(|source| EdgeError::OpenBridge {
+                endpoint: format!("{:?}", opts.bridge),
+                source,
+            })?;
         let link = CarLink::connect_with_cancel(transport, car_cfg, shutdown.clone())
-            .context("connecting to the car")?;
+            .map_err(EdgeError::Connect)?;
 
         let mut recorder = match &opts.record {
             Some(path) => {
@@ -249,14 +370,16 @@ impl EdgeRun {
                     ..RecorderOptions::default()
                 };
                 Some(
-                    Recorder::create(path, ropts)
-                        .with_context(|| format!("--record {}", path.display()))?,
+                    Recorder::create(path, ropts).map_err(|source| EdgeError::CreateRecord {
+                        path: path.clone(),
+                        source,
+                    })?,
                 )
             }
             None => None,
         };
         if let Some(r) = recorder.as_mut() {
-            let t = now_ns();
+            let t = opts.clock.unix_ns();
             let mut flags = std::collections::BTreeMap::new();
             flags.insert(
                 "interaction".into(),
@@ -264,6 +387,9 @@ impl EdgeRun {
             );
             flags.insert("hz".into(), opts.hz.to_string());
             flags.insert("bridge".into(), format!("{:?}", opts.bridge));
+            if let Some(k) = opts.cfg_scale {
+                flags.insert("cfg_scale".into(), k.to_string());
+            }
             let meta = RunMeta {
                 model_dir: opts.model.display().to_string(),
                 seed: opts.seed.unwrap_or(0),
@@ -272,12 +398,15 @@ impl EdgeRun {
                 argv: opts.argv.clone(),
                 version: env!("CARGO_PKG_VERSION").into(),
             };
-            r.write_meta(t, &meta)?;
-            r.write_goal_image(t, &goal.rgb, s, s)?;
-            r.write_goal_mask(t, &mask, s, s)?;
+            (|| {
+                r.write_meta(t, &meta)?;
+                r.write_goal_image(t, &goal.rgb, s, s)?;
+                r.write_goal_mask(t, &mask, s, s)
+            })()
+            .map_err(EdgeError::Record)?;
         }
         let sampler = opts.seed.map(Sampler::new);
-        let n = policy.cfg.image_size();
+        let n = model.cfg.image_size();
         Ok(Self {
             pre: Preprocessor::new(s),
             input: vec![0; n * n * 3],
@@ -292,12 +421,24 @@ impl EdgeRun {
             actions: VecDeque::with_capacity(RECENT_ACTIONS),
             tick_ms_sum: 0.0,
             opts,
-            policy,
+            model,
+            state,
+            guidance,
             source,
             link,
             mock,
             map,
         })
+    }
+
+    /// The link to the car (for its counters and sent log).
+    pub fn link(&self) -> &CarLink {
+        &self.link
+    }
+
+    /// The in-process mock car, with `--bridge mock`.
+    pub fn mock_car(&self) -> Option<&MockCarServer> {
+        self.mock.as_ref()
     }
 
     fn stop_car(&self, why: &str) {
@@ -319,9 +460,10 @@ impl EdgeRun {
         }
         if self.link.status() == LinkStatus::Lost {
             self.stop_car("link lost");
-            bail!("link to the car lost");
+            return Err(EdgeError::LinkLost);
         }
-        let t0 = Instant::now();
+        let clock = &*self.opts.clock;
+        let t0 = clock.now();
         let deadline =
             (self.opts.hz > 0.0).then(|| t0 + Duration::from_secs_f64(1.0 / self.opts.hz));
         let mut tm = StageTimings::default();
@@ -334,13 +476,13 @@ impl EdgeRun {
             Ok(got) => got,
             Err(e) => {
                 self.stop_car("camera lost");
-                return Err(e).context("camera");
+                return Err(EdgeError::Camera(Box::new(e)));
             }
         };
         if !got {
             return Ok(Some(EndReason::CameraEnded));
         }
-        let t1 = Instant::now();
+        let t1 = clock.now();
         tm.capture = StageTimings::ms(t1 - t0);
         if self.frame.check_fresh(t1, self.opts.max_frame_age).is_err() {
             self.stale += 1;
@@ -348,11 +490,11 @@ impl EdgeRun {
             return Ok(None);
         }
         if let Some(r) = self.recorder.as_mut() {
-            r.write_camera(&self.frame)?;
+            r.write_camera(&self.frame).map_err(EdgeError::Record)?;
         }
 
-        // Preprocess, vision, step.
-        let t1 = Instant::now();
+        // Preprocess, vision, step (twice with guidance, on one vision output).
+        let t1 = clock.now();
         self.pre
             .run(
                 &self.frame.rgb,
@@ -360,21 +502,38 @@ impl EdgeRun {
                 self.frame.height,
                 &mut self.input,
             )
-            .context("preprocessing the frame")?;
-        let t2 = Instant::now();
-        self.policy
-            .set_prev_action(&self.prev.binary_values(), self.prev.camera);
-        self.policy.vision(&self.input)?;
-        let t3 = Instant::now();
-        let out = self.policy.step()?;
-        let t4 = Instant::now();
+            .map_err(EdgeError::Preprocess)?;
+        let t2 = clock.now();
+        let (buttons, camera) = (self.prev.binary_values(), self.prev.camera);
+        self.state.set_prev_action(&buttons, camera);
+        self.model
+            .vision(&mut self.state, &self.input)
+            .map_err(EdgeError::Policy)?;
+        if let Some(g) = self.guidance.as_mut() {
+            g.uncond.set_prev_action(&buttons, camera);
+            g.uncond
+                .copy_vision_from(&self.state)
+                .map_err(EdgeError::Policy)?;
+        }
+        let t3 = clock.now();
+        let out = self
+            .model
+            .step(&mut self.state)
+            .map_err(EdgeError::Policy)?;
+        let (buttons_logp, camera_logp) = match self.guidance.as_mut() {
+            Some(g) => {
+                let u = self.model.step(&mut g.uncond).map_err(EdgeError::Policy)?;
+                vpt::cfg_mix(out.buttons_logp, u.buttons_logp, g.scale, &mut g.buttons_logp);
+                vpt::cfg_mix(out.camera_logp, u.camera_logp, g.scale, &mut g.camera_logp);
+                (&g.buttons_logp[..], &g.camera_logp[..])
+            }
+            None => (out.buttons_logp, out.camera_logp),
+        };
+        let t4 = clock.now();
         let (action, selection) = match self.sampler.as_mut() {
-            Some(s) => (
-                s.sample(out.buttons_logp, out.camera_logp),
-                ActionSelection::Sampled,
-            ),
+            Some(s) => (s.sample(buttons_logp, camera_logp), ActionSelection::Sampled),
             None => (
-                vpt::greedy(out.buttons_logp, out.camera_logp),
+                vpt::greedy(buttons_logp, camera_logp),
                 ActionSelection::Greedy,
             ),
         };
@@ -385,14 +544,14 @@ impl EdgeRun {
             bbox: [aux[3], aux[4], aux[5], aux[6]],
         };
         let env = vpt::agent_to_env(&action);
-        let t5 = Instant::now();
+        let t5 = clock.now();
         let pitch_now = self
             .link
             .telemetry()
             .map(|(t, _)| t.camera_pitch_deg as f64)
             .unwrap_or(0.0);
         let plan: CarPlan = self.map.car_commands(&env, pitch_now);
-        let t6 = Instant::now();
+        let t6 = clock.now();
         tm.preprocess = StageTimings::ms(t2 - t1);
         tm.vision = StageTimings::ms(t3 - t2);
         tm.step = StageTimings::ms(t4 - t3);
@@ -401,7 +560,7 @@ impl EdgeRun {
 
         // Bridge: sequential, each command waits for completion, unless the tick already
         // missed its deadline, in which case the (stale) action is dropped and the car stopped.
-        let overrun = deadline.is_some_and(|d| Instant::now() > d);
+        let overrun = deadline.is_some_and(|d| clock.now() > d);
         let mut interrupted = false;
         if overrun {
             self.overruns += 1;
@@ -413,10 +572,10 @@ impl EdgeRun {
                 interrupted = true;
             } else {
                 self.stop_car("command failed");
-                return Err(e).context("driving the car");
+                return Err(EdgeError::Drive(e));
             }
         }
-        let t7 = Instant::now();
+        let t7 = clock.now();
         tm.bridge = StageTimings::ms(t7 - t6);
         tm.tick = StageTimings::ms(t7 - t0);
         self.tick_ms_sum += tm.tick as f64;
@@ -437,10 +596,10 @@ impl EdgeRun {
                     plan.iter().map(|c| format!("{c:?}")).collect()
                 },
             };
-            let t = now_ns();
-            r.write_step(t, &step)?;
+            let t = clock.unix_ns();
+            r.write_step(t, &step).map_err(EdgeError::Record)?;
             if let Some((tel, _)) = self.link.telemetry() {
-                r.write_telemetry(t, &tel)?;
+                r.write_telemetry(t, &tel).map_err(EdgeError::Record)?;
             }
         }
         // A ring of the last few: once full, a push reuses the slot it pops (no allocation).
@@ -455,10 +614,7 @@ impl EdgeRun {
         }
         // Hold the rate: wait out the rest of the period.
         if let Some(d) = deadline {
-            let left = d.saturating_duration_since(Instant::now());
-            if !left.is_zero() {
-                std::thread::sleep(left);
-            }
+            clock.sleep_until(d);
         }
         Ok(None)
     }
@@ -482,11 +638,11 @@ impl EdgeRun {
         } = self;
         let stopped = link.shutdown();
         let record = match recorder {
-            Some(r) => Some(r.finish()?),
+            Some(r) => Some(r.finish().map_err(EdgeError::Record)?),
             None => None,
         };
         drop(mock);
-        stopped.context("sending stop at the end of the run")?;
+        stopped.map_err(EdgeError::Stop)?;
         Ok(RunSummary {
             steps,
             overruns,

@@ -3,6 +3,7 @@
 //!
 //! * [`ort_env`]: loads libonnxruntime at run time and opens sessions.
 //! * [`policy`]: the exported graphs with their preallocated, bound inputs and outputs.
+//! * [`clock`]: the time source the loop and the cameras read (real, or virtual in tests).
 //! * [`camera`]: frame sources (`dir`, `mcap`, `mock` with the default `mock-camera` feature,
 //!   `v4l2`).
 //! * [`preprocess`]: the reference's resize and goal-mask handling.
@@ -12,6 +13,7 @@
 
 pub mod action_map;
 pub mod camera;
+pub mod clock;
 pub mod edge;
 pub mod ort_env;
 pub mod policy;

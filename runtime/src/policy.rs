@@ -1,7 +1,13 @@
-//! The exported ROCKET-2 policy on ONNX Runtime: three sessions (vision, goal, step), the goal
-//! encoded once per episode, and the recurrent memory kept in two preallocated buffer sets
-//! that swap roles every step (the step graph reads one, writes the other), so the step cost
-//! does not grow with the episode and the hot path allocates nothing on the Rust side.
+//! The exported ROCKET-2 policy on ONNX Runtime, split the way candle and tract split a model
+//! from its run state:
+//!
+//! * [`EdgeModel`]: the three sessions (vision, goal, step), the manifest and the config.
+//!   Immutable once loaded, `Send + Sync`, shareable behind an `Arc`.
+//! * [`EpisodeState`]: everything one episode owns. The goal tokens, the input and output
+//!   tensors, the bindings, and the recurrent memory. The memory sits in two preallocated
+//!   buffer sets that swap roles every step: the step graph reads one and writes the other.
+//!   The step cost does not grow with the episode, and the hot path allocates nothing on the
+//!   Rust side.
 //!
 //! ```text
 //!  frame (S×S RGB) ─▶ [image] vision.onnx [obs_tokens] ─┐
@@ -10,22 +16,29 @@
 //!                            mem[parity] (K, V, valid) ────────┘ └── mem[1 − parity]
 //! ```
 //!
-//! Every input and output is bound once to an owned ORT tensor (`IoBinding`); a step writes
-//! its inputs into those tensors in place and runs the bindings through the C API
-//! (`RunWithBinding`), which is what keeps the step free of Rust heap allocations (the safe
-//! `run_binding` collects its outputs into a `Vec`). ONNX Runtime's own arena is warm after the
-//! first steps. `ort` needs `&mut Session` to run, so the sessions and the per-episode buffers
-//! live together in [`EdgePolicy`]; [`EdgePolicy::begin_episode`] resets the memory.
+//! `model.step(&mut state)` runs one step of one episode. Classifier-free guidance runs two
+//! states on the same sessions: the goal one, and one begun with
+//! [`EdgeModel::begin_unconditioned`]. The vision output is computed once and copied with
+//! [`EpisodeState::copy_vision_from`]. The log-probabilities are mixed with
+//! [`export::vpt::cfg_mix`].
+//!
+//! Every input and output of a state is bound once to an owned ORT tensor (`IoBinding`). A
+//! step writes its inputs into those tensors in place and runs the bindings through the C API
+//! (`RunWithBinding`). That is what keeps the step free of Rust heap allocations: the safe
+//! `run_binding` collects its outputs into a `Vec`, and it needs `&mut Session`, which would
+//! make the model unshareable. ONNX Runtime's own arena is warm after the first steps.
 
 use crate::ort_env::{environment, OrtError};
 use export::model_config::ModelConfig;
 use export::package::{ExportError, Manifest, TensorSpec};
 use export::policy_onnx::memory_names;
+use export::vpt::{BUTTON_CLASSES, CAMERA_CLASSES, NUM_BINARY_KEYS};
 use ort::memory::Allocator;
 use ort::session::{IoBinding, Session};
 use ort::value::{Tensor, TensorElementType};
 use ort::AsPointer;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Why the policy could not be loaded or run.
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +57,11 @@ pub enum PolicyError {
         expected: usize,
         got: usize,
     },
+    #[error(
+        "this episode state was made by another model (state of model #{state}, model #{model}); \
+         make states with the model that runs them"
+    )]
+    ForeignState { state: u64, model: u64 },
 }
 
 fn ort_err(graph: &Path) -> impl Fn(ort::Error) -> PolicyError + '_ {
@@ -67,13 +85,20 @@ struct MemBlock {
     valid: Tensor<bool>,
 }
 
-/// The policy with its episode state.
-pub struct EdgePolicy {
+/// The loaded policy: sessions, manifest, config. Immutable; share it behind an `Arc`.
+pub struct EdgeModel {
     pub manifest: Manifest,
     pub cfg: ModelConfig,
+    id: u64,
+    dir: PathBuf,
     vision: Session,
     goal: Session,
     step: Session,
+}
+
+/// One episode's state on an [`EdgeModel`]: goal tokens, memory, inputs, outputs, bindings.
+pub struct EpisodeState {
+    model: u64,
     image: Tensor<u8>,
     obs_tokens: Tensor<f32>,
     cross_tokens: Tensor<f32>,
@@ -93,6 +118,8 @@ pub struct EdgePolicy {
     parity: usize,
     steps: u64,
 }
+
+static NEXT_MODEL_ID: AtomicU64 = AtomicU64::new(1);
 
 fn elem_name(t: TensorElementType) -> &'static str {
     match t {
@@ -152,9 +179,12 @@ fn check_io(
     check("output", session.outputs(), outputs)
 }
 
-fn run(session: &mut Session, binding: &IoBinding) -> Result<(), PolicyError> {
-    // SAFETY: both pointers come from live objects; every bound value is owned by `self` and
-    // outlives the call. A non-null status is an error we read and release.
+/// Run `binding` on `session` through the C API. ONNX Runtime's `Run` is thread-safe on one
+/// session (its documented contract), so a shared `&Session` is enough.
+fn run(session: &Session, binding: &IoBinding) -> Result<(), PolicyError> {
+    // SAFETY: both pointers come from live objects; every bound value is owned by the
+    // `EpisodeState` that owns the binding and outlives the call. A non-null status is an error
+    // we read and release.
     unsafe {
         let api = ort::api();
         let status =
@@ -170,9 +200,9 @@ fn run(session: &mut Session, binding: &IoBinding) -> Result<(), PolicyError> {
     Ok(())
 }
 
-impl EdgePolicy {
+impl EdgeModel {
     /// Load `dir` (manifest + graphs, hashes checked). `threads` sizes the process-wide ONNX
-    /// Runtime thread pool if this is the first policy loaded (see [`crate::ort_env::set_threads`]).
+    /// Runtime thread pool if this is the first model loaded (see [`crate::ort_env::set_threads`]).
     pub fn load(dir: &Path, threads: usize) -> Result<Self, PolicyError> {
         let (manifest, cfg) = Manifest::load(dir)?;
         crate::ort_env::set_threads(threads);
@@ -197,10 +227,26 @@ impl EdgePolicy {
         let vision = open("vision")?;
         let goal = open("goal")?;
         let step = open("step")?;
+        Ok(Self {
+            manifest,
+            cfg,
+            id: NEXT_MODEL_ID.fetch_add(1, Ordering::Relaxed),
+            dir: dir.to_path_buf(),
+            vision,
+            goal,
+            step,
+        })
+    }
+
+    /// A fresh episode state for this model: every tensor allocated and bound, the memory
+    /// empty, no goal yet (begin one with [`EdgeModel::begin_episode`] or
+    /// [`EdgeModel::begin_unconditioned`]).
+    pub fn new_state(&self) -> Result<EpisodeState, PolicyError> {
+        let cfg = &self.cfg;
         let alloc = Allocator::default();
         let s = cfg.image_size();
         let (np, h, m) = (cfg.num_patches(), cfg.hiddim(), cfg.maxlen());
-        let file = dir.join("step.onnx");
+        let file = self.dir.join(&self.manifest.graphs["step"].file);
         let e = ort_err(&file);
         let mk_f = |shape: Vec<usize>| Tensor::<f32>::new(&alloc, shape);
         let mut mem: [Vec<MemBlock>; 2] = [Vec::new(), Vec::new()];
@@ -213,48 +259,123 @@ impl EdgePolicy {
                 });
             }
         }
-        let mut p = Self {
+        let prev = cfg.use_prev_action();
+        let mut st = EpisodeState {
+            model: self.id,
             image: Tensor::<u8>::new(&alloc, vec![1, s, s, 3]).map_err(&e)?,
             obs_tokens: mk_f(vec![1, np, h]).map_err(&e)?,
             cross_tokens: mk_f(vec![1, np, h]).map_err(&e)?,
             goal_image: Tensor::<u8>::new(&alloc, vec![1, s, s, 3]).map_err(&e)?,
             goal_mask: Tensor::<u8>::new(&alloc, vec![1, s, s]).map_err(&e)?,
             obj_id: Tensor::<i64>::new(&alloc, vec![1usize]).map_err(&e)?,
-            prev_buttons: if cfg.use_prev_action() {
-                Some(Tensor::<i64>::new(&alloc, vec![1usize, 19]).map_err(&e)?)
-            } else {
-                None
+            prev_buttons: match prev {
+                true => Some(Tensor::<i64>::new(&alloc, vec![1, NUM_BINARY_KEYS]).map_err(&e)?),
+                false => None,
             },
-            prev_camera: if cfg.use_prev_action() {
-                Some(mk_f(vec![1, 2]).map_err(&e)?)
-            } else {
-                None
+            prev_camera: match prev {
+                true => Some(mk_f(vec![1, 2]).map_err(&e)?),
+                false => None,
             },
-            buttons_logp: mk_f(vec![1, 8641]).map_err(&e)?,
-            camera_logp: mk_f(vec![1, 121]).map_err(&e)?,
+            buttons_logp: mk_f(vec![1, BUTTON_CLASSES]).map_err(&e)?,
+            camera_logp: mk_f(vec![1, CAMERA_CLASSES]).map_err(&e)?,
             vpred: mk_f(vec![1]).map_err(&e)?,
             aux_vis: mk_f(vec![1, 7]).map_err(&e)?,
-            vision_binding: vision.create_binding().map_err(&e)?,
-            goal_binding: goal.create_binding().map_err(&e)?,
+            vision_binding: self.vision.create_binding().map_err(&e)?,
+            goal_binding: self.goal.create_binding().map_err(&e)?,
             step_bindings: [
-                step.create_binding().map_err(&e)?,
-                step.create_binding().map_err(&e)?,
+                self.step.create_binding().map_err(&e)?,
+                self.step.create_binding().map_err(&e)?,
             ],
             mem,
-            vision,
-            goal,
-            step,
-            manifest,
-            cfg,
             parity: 0,
             steps: 0,
         };
-        p.bind(dir).map_err(ort_err(&dir.join("step.onnx")))?;
-        p.begin_episode_memory();
-        Ok(p)
+        st.bind().map_err(&e)?;
+        st.clear_memory();
+        Ok(st)
     }
 
-    fn bind(&mut self, _dir: &Path) -> Result<(), ort::Error> {
+    fn check(&self, st: &EpisodeState) -> Result<(), PolicyError> {
+        if st.model == self.id {
+            Ok(())
+        } else {
+            Err(PolicyError::ForeignState {
+                state: st.model,
+                model: self.id,
+            })
+        }
+    }
+
+    /// Start an episode: encode the goal (S×S RGB HWC and S×S 0/1 mask), set the interaction
+    /// id, clear the memory and the previous action.
+    pub fn begin_episode(
+        &self,
+        st: &mut EpisodeState,
+        goal_rgb: &[u8],
+        goal_mask: &[u8],
+        obj_id: i64,
+    ) -> Result<(), PolicyError> {
+        self.check(st)?;
+        let s = self.cfg.image_size();
+        for (what, got, expected) in [
+            ("goal image", goal_rgb.len(), s * s * 3),
+            ("goal mask", goal_mask.len(), s * s),
+        ] {
+            if got != expected {
+                return Err(PolicyError::Input {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        st.goal_image_mut().copy_from_slice(goal_rgb);
+        st.goal_mask_mut().copy_from_slice(goal_mask);
+        run(&self.goal, &st.goal_binding)?;
+        st.obj_id.try_extract_tensor_mut::<i64>().expect("i64").1[0] = obj_id;
+        st.clear_memory();
+        Ok(())
+    }
+
+    /// Start the unconditioned episode of classifier-free guidance, as the reference's
+    /// `cfg_wrapper.py` does: zero goal image and mask, `obj_id = -1`.
+    pub fn begin_unconditioned(&self, st: &mut EpisodeState) -> Result<(), PolicyError> {
+        self.check(st)?;
+        st.goal_image_mut().fill(0);
+        st.goal_mask_mut().fill(0);
+        run(&self.goal, &st.goal_binding)?;
+        st.obj_id.try_extract_tensor_mut::<i64>().expect("i64").1[0] = -1;
+        st.clear_memory();
+        Ok(())
+    }
+
+    /// Vision on a preprocessed S×S RGB frame (HWC u8), into `st`'s observation tokens.
+    pub fn vision(&self, st: &mut EpisodeState, frame_rgb: &[u8]) -> Result<(), PolicyError> {
+        self.check(st)?;
+        let buf = st.image.try_extract_tensor_mut::<u8>().expect("u8").1;
+        if frame_rgb.len() != buf.len() {
+            return Err(PolicyError::Input {
+                what: "frame",
+                expected: buf.len(),
+                got: frame_rgb.len(),
+            });
+        }
+        buf.copy_from_slice(frame_rgb);
+        run(&self.vision, &st.vision_binding)
+    }
+
+    /// The recurrent step on `st`'s last vision output.
+    pub fn step<'s>(&self, st: &'s mut EpisodeState) -> Result<StepOutput<'s>, PolicyError> {
+        self.check(st)?;
+        run(&self.step, &st.step_bindings[st.parity])?;
+        st.parity ^= 1;
+        st.steps += 1;
+        Ok(st.output())
+    }
+}
+
+impl EpisodeState {
+    fn bind(&mut self) -> Result<(), ort::Error> {
         self.vision_binding.bind_input("image", &self.image)?;
         self.vision_binding
             .bind_output("obs_tokens", &mut self.obs_tokens)?;
@@ -295,7 +416,15 @@ impl EdgePolicy {
         Ok(())
     }
 
-    fn begin_episode_memory(&mut self) {
+    fn goal_image_mut(&mut self) -> &mut [u8] {
+        self.goal_image.try_extract_tensor_mut::<u8>().expect("u8").1
+    }
+
+    fn goal_mask_mut(&mut self) -> &mut [u8] {
+        self.goal_mask.try_extract_tensor_mut::<u8>().expect("u8").1
+    }
+
+    fn clear_memory(&mut self) {
         for buf in self.mem.iter_mut() {
             for b in buf.iter_mut() {
                 b.k.try_extract_tensor_mut::<f32>()
@@ -321,48 +450,9 @@ impl EdgePolicy {
         self.steps = 0;
     }
 
-    /// Start an episode: encode the goal (S×S RGB HWC and S×S 0/1 mask), set the interaction
-    /// id, clear the memory and the previous action.
-    pub fn begin_episode(
-        &mut self,
-        goal_rgb: &[u8],
-        goal_mask: &[u8],
-        obj_id: i64,
-    ) -> Result<(), PolicyError> {
-        let s = self.cfg.image_size();
-        if goal_rgb.len() != s * s * 3 {
-            return Err(PolicyError::Input {
-                what: "goal image",
-                expected: s * s * 3,
-                got: goal_rgb.len(),
-            });
-        }
-        if goal_mask.len() != s * s {
-            return Err(PolicyError::Input {
-                what: "goal mask",
-                expected: s * s,
-                got: goal_mask.len(),
-            });
-        }
-        self.goal_image
-            .try_extract_tensor_mut::<u8>()
-            .expect("u8")
-            .1
-            .copy_from_slice(goal_rgb);
-        self.goal_mask
-            .try_extract_tensor_mut::<u8>()
-            .expect("u8")
-            .1
-            .copy_from_slice(goal_mask);
-        run(&mut self.goal, &self.goal_binding)?;
-        self.obj_id.try_extract_tensor_mut::<i64>().expect("i64").1[0] = obj_id;
-        self.begin_episode_memory();
-        Ok(())
-    }
-
-    /// Set the previous env action fed to the next step (buttons in BINARY_KEYS order,
-    /// camera [pitch, yaw] degrees).
-    pub fn set_prev_action(&mut self, buttons: &[i64; 19], camera: [f32; 2]) {
+    /// Set the previous env action fed to the next step (buttons in `BINARY_KEYS` order,
+    /// camera [pitch, yaw] degrees). A model without the previous-action token ignores it.
+    pub fn set_prev_action(&mut self, buttons: &[i64; NUM_BINARY_KEYS], camera: [f32; 2]) {
         if let (Some(pb), Some(pc)) = (&mut self.prev_buttons, &mut self.prev_camera) {
             pb.try_extract_tensor_mut::<i64>()
                 .expect("i64")
@@ -375,26 +465,21 @@ impl EdgePolicy {
         }
     }
 
-    /// Vision on a preprocessed S×S RGB frame (HWC u8).
-    pub fn vision(&mut self, frame_rgb: &[u8]) -> Result<(), PolicyError> {
-        let buf = self.image.try_extract_tensor_mut::<u8>().expect("u8").1;
-        if frame_rgb.len() != buf.len() {
-            return Err(PolicyError::Input {
-                what: "frame",
-                expected: buf.len(),
-                got: frame_rgb.len(),
+    /// Take `other`'s last vision output as this state's (classifier-free guidance sees one
+    /// frame through two goals: the vision graph runs once). Both must come from one model.
+    pub fn copy_vision_from(&mut self, other: &EpisodeState) -> Result<(), PolicyError> {
+        if other.model != self.model {
+            return Err(PolicyError::ForeignState {
+                state: other.model,
+                model: self.model,
             });
         }
-        buf.copy_from_slice(frame_rgb);
-        run(&mut self.vision, &self.vision_binding)
-    }
-
-    /// The recurrent step on the last [`EdgePolicy::vision`] output.
-    pub fn step(&mut self) -> Result<StepOutput<'_>, PolicyError> {
-        run(&mut self.step, &self.step_bindings[self.parity])?;
-        self.parity ^= 1;
-        self.steps += 1;
-        Ok(self.output())
+        self.obs_tokens
+            .try_extract_tensor_mut::<f32>()
+            .expect("f32")
+            .1
+            .copy_from_slice(other.obs_tokens());
+        Ok(())
     }
 
     /// The heads of the last step.

@@ -3,58 +3,14 @@
 //! recording replays (`--camera mcap:`) to the same actions.
 
 use car_protocol::Msg;
-use export::graph::{Precision, Weights};
-use export::model_config::ModelConfig;
-use export::package::export_policy;
 use firmware_bridge::{CarConfig, MockCarServer};
 use runtime::action_map::{ActionMap, CarCommand};
 use runtime::record::read_recording;
 use std::path::Path;
 use std::process::Command;
 
-fn write_inputs(dir: &Path, frames: usize) {
-    let cam = dir.join("frames");
-    std::fs::create_dir_all(&cam).unwrap();
-    for i in 0..frames {
-        let img = image::RgbImage::from_fn(320, 180, |x, y| {
-            image::Rgb([
-                ((x * 3 + y + 17 * i as u32) % 256) as u8,
-                ((y * 2 + 5 * i as u32) % 256) as u8,
-                ((x ^ y) % 256) as u8,
-            ])
-        });
-        img.save(cam.join(format!("{i:04}.png"))).unwrap();
-    }
-    image::RgbImage::from_fn(320, 180, |x, y| {
-        image::Rgb([(x % 256) as u8, (y % 256) as u8, 90])
-    })
-    .save(dir.join("goal.png"))
-    .unwrap();
-    image::GrayImage::from_fn(320, 180, |x, y| {
-        image::Luma([if (x as i32 - 160).pow(2) + (y as i32 - 90).pow(2) < 900 {
-            255
-        } else {
-            0
-        }])
-    })
-    .save(dir.join("mask.png"))
-    .unwrap();
-}
-
-/// A temp dir holding `model/`: the cpu-small preset exported with the fixture weights.
-fn exported_small_model() -> tempfile::TempDir {
-    let tmp = tempfile::tempdir().unwrap();
-    let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        &tmp.path().join("model"),
-        "r2fix",
-    )
-    .unwrap();
-    tmp
-}
+mod common;
+use common::{exported_small_model, write_inputs};
 
 fn edge_run(
     dir: &Path,
@@ -285,45 +241,42 @@ fn edge_run_bad_inputs_give_clear_errors() {
     }
 }
 
+/// `--cfg-scale K`: with K = 0 the guided mix `(1+0)·cond − 0·uncond` is the conditioned
+/// pass itself, so the actions equal an unguided run's; the recording notes the scale. A
+/// scale that is not a number is refused before anything starts.
 #[test]
-fn overrun_ticks_drop_the_action_and_stop_the_car() {
+fn cfg_scale_zero_equals_no_guidance_and_is_recorded() {
     let tmp = exported_small_model();
     let dir = tmp.path();
-    write_inputs(dir, 4);
-    let server = MockCarServer::spawn_pty(CarConfig::embedded_default()).unwrap();
-    let tty = format!("serial:{}", server.tty_path().unwrap());
+    write_inputs(dir, 3);
     let camera = format!("dir:{}", dir.join("frames").display());
-    // 10 kHz: no tick can finish capture + inference within 0.1 ms, so every action is late.
-    let out = edge_run(
-        dir,
-        &camera,
-        &tty,
-        &dir.join("late.mcap"),
-        &["--max-steps", "4", "--hz", "10000"],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("overruns 4"), "{stdout}");
-    let car = server.car();
-    let executed: Vec<Msg> = car.executed().iter().map(|e| e.msg).collect();
-    assert!(
-        executed.iter().all(|m| *m == Msg::Stop),
-        "only stops reach the car: {executed:?}"
-    );
-    assert_eq!(
-        executed.len(),
-        5,
-        "one stop per late tick and one at the end"
-    );
-    let rec = read_recording(&dir.join("late.mcap")).unwrap();
-    assert!(rec
-        .steps
-        .iter()
-        .all(|s| s.car_plan == vec!["(dropped: overrun)".to_string()]));
+    let actions = |rec: &Path, extra: &[&str]| {
+        let out = edge_run(dir, &camera, "mock", rec, extra);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        read_recording(rec).unwrap()
+    };
+    let plain = actions(&dir.join("plain.mcap"), &[]);
+    let zero = actions(&dir.join("zero.mcap"), &["--cfg-scale", "0"]);
+    let strong = actions(&dir.join("strong.mcap"), &["--cfg-scale", "3"]);
+    let acts = |r: &runtime::record::Recording| -> Vec<_> {
+        r.steps.iter().map(|s| s.agent_action).collect()
+    };
+    assert_eq!(plain.steps.len(), 3);
+    assert_eq!(acts(&plain), acts(&zero));
+    assert_eq!(strong.steps.len(), 3);
+    let scale = |r: &runtime::record::Recording| r.meta.as_ref().unwrap().flags.get("cfg_scale").cloned();
+    assert_eq!(scale(&zero).as_deref(), Some("0"));
+    assert_eq!(scale(&strong).as_deref(), Some("3"));
+    assert_eq!(scale(&plain), None);
+
+    let out = edge_run(dir, &camera, "mock", &dir.join("nan.mcap"), &["--cfg-scale", "NaN"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--cfg-scale") && err.contains("finite"), "{err}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;
-use runtime::policy::EdgePolicy;
+use runtime::policy::EdgeModel;
 use std::collections::HashMap;
 
 struct Fixture(HashMap<String, (Vec<usize>, Vec<u8>, safetensors::Dtype)>);
@@ -73,8 +73,10 @@ fn run(fixture: &str, preset: &str) {
         "r2fix",
     )
     .unwrap();
-    let mut p = EdgePolicy::load(dir.path(), 2).unwrap();
-    p.begin_episode(
+    let model = EdgeModel::load(dir.path(), 2).unwrap();
+    let mut p = model.new_state().unwrap();
+    model.begin_episode(
+        &mut p,
         f.u8s("input.goal_image"),
         f.u8s("input.goal_mask"),
         f.i64s("input.obj_id")[0],
@@ -95,9 +97,10 @@ fn run(fixture: &str, preset: &str) {
         let mut b = [0i64; 19];
         b.copy_from_slice(&buttons[t * 19..(t + 1) * 19]);
         p.set_prev_action(&b, [camera[2 * t], camera[2 * t + 1]]);
-        p.vision(&frames[t * s * s * 3..(t + 1) * s * s * 3])
+        model
+            .vision(&mut p, &frames[t * s * s * 3..(t + 1) * s * s * 3])
             .unwrap();
-        let out = p.step().unwrap();
+        let out = model.step(&mut p).unwrap();
         assert_close(
             &format!("{fixture} step {t} buttons"),
             out.buttons_logp,

@@ -4,7 +4,7 @@
 use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;
-use runtime::policy::{EdgePolicy, PolicyError};
+use runtime::policy::{EdgeModel, PolicyError};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -52,17 +52,18 @@ fn small_export(dir: &std::path::Path) -> ModelConfig {
 fn vision_and_step_allocate_nothing_after_warm_up() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = small_export(dir.path());
-    let mut p = EdgePolicy::load(dir.path(), 1).unwrap();
+    let model = EdgeModel::load(dir.path(), 1).unwrap();
+    let mut p = model.new_state().unwrap();
     let s = cfg.image_size();
     let goal = vec![100u8; s * s * 3];
     let mask = vec![1u8; s * s];
-    p.begin_episode(&goal, &mask, 2).unwrap();
+    model.begin_episode(&mut p, &goal, &mask, 2).unwrap();
     let mut frame = vec![0u8; s * s * 3];
     let mut best = [0usize; 1];
     for warm in 0..3 {
         frame.fill(warm as u8 * 40);
-        p.vision(&frame).unwrap();
-        p.step().unwrap();
+        model.vision(&mut p, &frame).unwrap();
+        model.step(&mut p).unwrap();
     }
     // The counter itself works: one deliberate allocation is seen.
     COUNTING.with(|c| c.set(true));
@@ -77,8 +78,8 @@ fn vision_and_step_allocate_nothing_after_warm_up() {
     for t in 0..40u8 {
         frame.fill(t.wrapping_mul(7));
         p.set_prev_action(&[0; 19], [0.0, 1.0]);
-        p.vision(&frame).unwrap();
-        let out = p.step().unwrap();
+        model.vision(&mut p, &frame).unwrap();
+        let out = model.step(&mut p).unwrap();
         best[0] = export::vpt::argmax(out.buttons_logp);
     }
     COUNTING.with(|c| c.set(false));
@@ -92,7 +93,7 @@ fn vision_and_step_allocate_nothing_after_warm_up() {
 }
 
 fn load_err(dir: &std::path::Path) -> String {
-    match EdgePolicy::load(dir, 1) {
+    match EdgeModel::load(dir, 1) {
         Err(e) => e.to_string(),
         Ok(_) => panic!("{} loaded", dir.display()),
     }
@@ -157,8 +158,9 @@ fn bad_model_directories_give_clear_errors() {
     // Frames of the wrong size are refused, not truncated.
     let dir2 = tempfile::tempdir().unwrap();
     small_export(dir2.path());
-    let mut p = EdgePolicy::load(dir2.path(), 1).unwrap();
-    match p.vision(&[0u8; 10]) {
+    let model = EdgeModel::load(dir2.path(), 1).unwrap();
+    let mut p = model.new_state().unwrap();
+    match model.vision(&mut p, &[0u8; 10]) {
         Err(PolicyError::Input {
             what,
             expected,
@@ -166,4 +168,57 @@ fn bad_model_directories_give_clear_errors() {
         }) => assert_eq!((what, got), ("frame", 10), "{expected}"),
         other => panic!("{:?}", other.err()),
     }
+}
+
+/// One model, two episode states: stepping them interleaved gives each exactly what it gets
+/// alone (the states share sessions, nothing else), and a state refuses another model.
+#[test]
+fn episode_states_on_one_model_are_independent() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_export(dir.path());
+    let model = EdgeModel::load(dir.path(), 1).unwrap();
+    let s = cfg.image_size();
+    let frames: Vec<Vec<u8>> = (0..4u8)
+        .map(|t| (0..s * s * 3).map(|i| (i as u8).wrapping_mul(t + 3)).collect())
+        .collect();
+    let goals = [vec![30u8; s * s * 3], vec![220u8; s * s * 3]];
+    let mask: Vec<u8> = (0..s * s).map(|i| u8::from(i % 5 == 0)).collect();
+    let alone = |g: &[u8], obj: i64| -> Vec<Vec<f32>> {
+        let mut st = model.new_state().unwrap();
+        model.begin_episode(&mut st, g, &mask, obj).unwrap();
+        frames
+            .iter()
+            .map(|f| {
+                model.vision(&mut st, f).unwrap();
+                model.step(&mut st).unwrap().buttons_logp.to_vec()
+            })
+            .collect()
+    };
+    let want = [alone(&goals[0], 2), alone(&goals[1], 6)];
+    assert_ne!(want[0], want[1], "different goals give different outputs");
+    let mut sts = [model.new_state().unwrap(), model.new_state().unwrap()];
+    model.begin_episode(&mut sts[0], &goals[0], &mask, 2).unwrap();
+    model.begin_episode(&mut sts[1], &goals[1], &mask, 6).unwrap();
+    for (t, f) in frames.iter().enumerate() {
+        for (i, st) in sts.iter_mut().enumerate() {
+            model.vision(st, f).unwrap();
+            let got = model.step(st).unwrap().buttons_logp.to_vec();
+            assert_eq!(got, want[i][t], "state {i} step {t}");
+        }
+    }
+
+    let dir2 = tempfile::tempdir().unwrap();
+    small_export(dir2.path());
+    let other = EdgeModel::load(dir2.path(), 1).unwrap();
+    match other.step(&mut sts[0]) {
+        Err(e @ PolicyError::ForeignState { .. }) => {
+            assert!(e.to_string().contains("another model"), "{e}")
+        }
+        r => panic!("a state of another model ran: {:?}", r.err()),
+    }
+    let mut foreign = other.new_state().unwrap();
+    assert!(matches!(
+        foreign.copy_vision_from(&sts[0]),
+        Err(PolicyError::ForeignState { .. })
+    ));
 }

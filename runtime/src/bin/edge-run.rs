@@ -43,6 +43,10 @@ struct Cli {
     /// Run ticks back to back with no deadline (replays, offline evaluation); overrides --hz
     #[arg(long)]
     no_deadline: bool,
+    /// Classifier-free guidance with scale K: a second, unconditioned pass (zero goal,
+    /// obj_id −1) on the same model, mixed as (1+K)·cond − K·uncond (ROCKET-2's cfg_coef)
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    cfg_scale: Option<f32>,
     #[arg(long)]
     max_steps: Option<u64>,
     /// Record the run to this MCAP file
@@ -93,6 +97,7 @@ fn run() -> Result<()> {
         car_config: cli.car_config,
         // The loop reads 0 as no deadline.
         hz: if cli.no_deadline { 0.0 } else { cli.hz },
+        cfg_scale: cli.cfg_scale,
         max_steps: cli.max_steps,
         record: cli.record,
         seed: cli.seed,
@@ -100,6 +105,7 @@ fn run() -> Result<()> {
         threads: cli.threads,
         max_frame_age: Duration::from_millis(cli.max_frame_age_ms),
         argv: std::env::args().collect(),
+        clock: runtime::clock::system(),
     };
     let summary = EdgeRun::start(opts, shutdown)?.run()?;
     println!(

@@ -1,17 +1,19 @@
 //! `dir:PATH`: the image files of a directory.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::Arc;
 
 use image::ImageReader;
 
-use super::{decode_rgb_into, unix_now_ns, CameraError, Frame, FrameSource};
+use super::{decode_rgb_into, CameraError, Frame, FrameSource};
+use crate::clock::{self, Clock};
 
 /// The image files of a directory, sorted by file name (byte order), then the end.
 #[derive(Debug)]
 pub struct DirSource {
     files: Vec<PathBuf>,
     next: usize,
+    clock: Arc<dyn Clock>,
 }
 
 impl DirSource {
@@ -37,7 +39,17 @@ impl DirSource {
             });
         }
         files.sort_by(|a, b| a.file_name().cmp(&b.file_name()));
-        Ok(Self { files, next: 0 })
+        Ok(Self {
+            files,
+            next: 0,
+            clock: clock::system(),
+        })
+    }
+
+    /// Stamp frames with `clock` instead of the system clock.
+    pub fn with_clock(mut self, clock: Arc<dyn Clock>) -> Self {
+        self.clock = clock;
+        self
     }
 
     /// The files, in the order they are delivered.
@@ -62,8 +74,8 @@ impl FrameSource for DirSource {
         let (w, h) = decode_rgb_into(reader, &mut frame.rgb).map_err(image_err)?;
         frame.width = w;
         frame.height = h;
-        frame.capture_time = Instant::now();
-        frame.stamp_ns = unix_now_ns();
+        frame.capture_time = self.clock.now();
+        frame.stamp_ns = self.clock.unix_ns();
         frame.seq = self.next as u64;
         self.next += 1;
         Ok(true)

@@ -1,9 +1,11 @@
 //! `mcap:FILE`: replaying the camera frames of a recording.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::{CameraError, Frame, FrameSource};
+use crate::clock::{self, Clock};
 use crate::record::{Replay, ReplayError};
 
 /// The `/camera` frames of a recording made by [`crate::record::Recorder`], in file order, with
@@ -15,6 +17,7 @@ pub struct McapSource {
     realtime: bool,
     /// (delivery instant, stamp) of the first frame, for pacing.
     start: Option<(Instant, u64)>,
+    clock: Arc<dyn Clock>,
 }
 
 impl McapSource {
@@ -23,7 +26,14 @@ impl McapSource {
             replay: Replay::open(path)?,
             realtime,
             start: None,
+            clock: clock::system(),
         })
+    }
+
+    /// Deliver and pace frames on `clock` instead of the system clock.
+    pub fn with_clock(mut self, clock: Arc<dyn Clock>) -> Self {
+        self.clock = clock;
+        self
     }
 }
 
@@ -41,13 +51,11 @@ impl FrameSource for McapSource {
                 source,
             })?;
         let stamp = img.stamp_ns();
-        let now = Instant::now();
+        let now = self.clock.now();
         frame.capture_time = match (self.realtime, self.start) {
             (true, Some((t0, s0))) => {
                 let due = t0 + Duration::from_nanos(stamp.saturating_sub(s0));
-                if let Some(wait) = due.checked_duration_since(now) {
-                    std::thread::sleep(wait);
-                }
+                self.clock.sleep_until(due);
                 due
             }
             _ => {

@@ -1,8 +1,9 @@
 //! `mock[:LAYOUT][:N]`: the simulator's car room (feature `mock-camera`).
 
-use std::time::Instant;
+use std::sync::Arc;
 
-use super::{unix_now_ns, CameraError, Frame, FrameSource, MockLayout};
+use super::{CameraError, Frame, FrameSource, MockLayout};
+use crate::clock::{self, Clock};
 use firmware_bridge::MockCarServer;
 use voxel_sim::render::Renderer;
 use voxel_sim::room::{car_camera, CarPose, Layout, Room};
@@ -45,6 +46,7 @@ pub struct MockCamera {
     seq: u64,
     /// End the stream after this many frames (`mock:N`).
     pub frame_limit: Option<u64>,
+    clock: Arc<dyn Clock>,
 }
 
 impl MockCamera {
@@ -63,7 +65,14 @@ impl MockCamera {
             pose: Pose::default(),
             seq: 0,
             frame_limit: None,
+            clock: clock::system(),
         }
+    }
+
+    /// Stamp frames with `clock` instead of the system clock.
+    pub fn with_clock(mut self, clock: Arc<dyn Clock>) -> Self {
+        self.clock = clock;
+        self
     }
 
     pub fn size(&self) -> (u32, u32) {
@@ -141,8 +150,8 @@ impl FrameSource for MockCamera {
         self.render_into(&mut frame.rgb);
         frame.width = self.width;
         frame.height = self.height;
-        frame.capture_time = Instant::now();
-        frame.stamp_ns = unix_now_ns();
+        frame.capture_time = self.clock.now();
+        frame.stamp_ns = self.clock.unix_ns();
         frame.seq = self.seq;
         self.seq += 1;
         Ok(true)

@@ -21,10 +21,12 @@
 use std::io::{BufRead, Seek};
 use std::path::PathBuf;
 use std::str::FromStr;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use image::{ColorType, DynamicImage, ImageDecoder, ImageReader};
 
+use crate::clock::{self, Clock};
 use crate::record::ReplayError;
 use firmware_bridge::MockCarServer;
 
@@ -165,12 +167,7 @@ pub enum CameraError {
     BadFrame { device: PathBuf, reason: String },
 }
 
-/// Now, in ns since the UNIX epoch (0 if the clock is before 1970).
-pub fn unix_now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
+pub use crate::clock::unix_now_ns;
 
 /// Decode an image into packed RGB, reusing `out`'s capacity. Returns `(width, height)`.
 /// 8-bit RGB files decode straight into `out`; other colour types go through a conversion.
@@ -297,7 +294,7 @@ pub enum V4l2Format {
 }
 
 /// Options for [`open_source`].
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct SourceOptions {
     /// Capture size for `v4l2` (the driver picks the closest it has) and `mock`.
     pub width: u32,
@@ -309,6 +306,8 @@ pub struct SourceOptions {
     pub v4l2_format: V4l2Format,
     /// `mcap`: deliver frames at their recorded pace instead of as fast as asked.
     pub replay_realtime: bool,
+    /// What stamps `capture_time` (and, but for `mcap`, `stamp_ns`), and paces `mcap` replays.
+    pub clock: Arc<dyn Clock>,
 }
 
 impl Default for SourceOptions {
@@ -320,6 +319,7 @@ impl Default for SourceOptions {
             timeout: Duration::from_secs(2),
             v4l2_format: V4l2Format::Auto,
             replay_realtime: false,
+            clock: clock::system(),
         }
     }
 }
@@ -387,13 +387,14 @@ impl FrameSource for AnySource {
 /// Open the source a spec names.
 pub fn open_source(spec: &str, opts: &SourceOptions) -> Result<AnySource, CameraError> {
     Ok(match spec.parse::<SourceSpec>()? {
-        SourceSpec::Dir(dir) => AnySource::Dir(DirSource::open(&dir)?),
-        SourceSpec::Mcap(file) => {
-            AnySource::Mcap(Box::new(McapSource::open(&file, opts.replay_realtime)?))
-        }
+        SourceSpec::Dir(dir) => AnySource::Dir(DirSource::open(&dir)?.with_clock(opts.clock.clone())),
+        SourceSpec::Mcap(file) => AnySource::Mcap(Box::new(
+            McapSource::open(&file, opts.replay_realtime)?.with_clock(opts.clock.clone()),
+        )),
         #[cfg(feature = "mock-camera")]
         SourceSpec::Mock { layout, frames } => {
-            let mut m = MockCamera::with_layout(opts.width, opts.height, layout.into());
+            let mut m = MockCamera::with_layout(opts.width, opts.height, layout.into())
+                .with_clock(opts.clock.clone());
             m.frame_limit = frames;
             AnySource::Mock(Box::new(m))
         }

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::{
-    decode_rgb_into, unix_now_ns, yuyv_to_rgb, CameraError, Frame, FrameSource, SourceOptions,
+    decode_rgb_into, yuyv_to_rgb, CameraError, Frame, FrameSource, SourceOptions,
     V4l2Format,
 };
 
@@ -233,6 +233,8 @@ pub struct V4l2Camera {
     timeout: Duration,
     seq: u64,
     streaming: bool,
+    /// The kernel's stamps give a frame's age; the clock gives `now`.
+    clock: std::sync::Arc<dyn crate::clock::Clock>,
 }
 
 // SAFETY: the mappings are owned by this value alone and only touched through `&mut self`.
@@ -376,6 +378,7 @@ impl V4l2Camera {
             timeout: opts.timeout,
             seq: 0,
             streaming: false,
+            clock: opts.clock.clone(),
         };
         for index in 0..req.count {
             let mut buf = cam.buffer(index);
@@ -572,9 +575,9 @@ impl FrameSource for V4l2Camera {
         } else {
             Duration::ZERO
         };
-        let now = Instant::now();
+        let now = self.clock.now();
         frame.capture_time = now.checked_sub(age).unwrap_or(now);
-        frame.stamp_ns = unix_now_ns().saturating_sub(age.as_nanos() as u64);
+        frame.stamp_ns = self.clock.unix_ns().saturating_sub(age.as_nanos() as u64);
         frame.seq = self.seq;
         self.seq += 1;
         Ok(true)

@@ -49,6 +49,55 @@ impl Weights {
 }
 
 /// Graph under construction.
+/// Whether a linear module has a bias.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bias {
+    Yes,
+    No,
+}
+
+/// A checkpoint key prefix, built the way candle's `VarBuilder::pp` builds one: a module
+/// function takes the prefix of its module and derives its children with [`Prefix::pp`], so
+/// initializer names follow the reference module tree instead of being spelled with `format!`.
+///
+/// ```
+/// # use export::graph::Prefix;
+/// let block = Prefix::new("recurrent").pp("blocks").pp(2);
+/// assert_eq!(block.pp("r").pp("orc_block").key("b_nd"), "recurrent.blocks.2.r.orc_block.b_nd");
+/// assert_eq!(Prefix::root().key("final_ln"), "final_ln");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Prefix(String);
+
+impl Prefix {
+    /// The checkpoint root (no prefix).
+    pub fn root() -> Self {
+        Prefix(String::new())
+    }
+
+    pub fn new(module: &str) -> Self {
+        Prefix::root().pp(module)
+    }
+
+    /// The child module `name` (a field name or a list index).
+    pub fn pp(&self, name: impl std::fmt::Display) -> Self {
+        Prefix(self.key(&name.to_string()))
+    }
+
+    /// The full key of `leaf` (a parameter or buffer) in this module.
+    pub fn key(&self, leaf: &str) -> String {
+        if self.0.is_empty() {
+            leaf.to_string()
+        } else {
+            format!("{}.{leaf}", self.0)
+        }
+    }
+
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
 pub struct Emitter<'w> {
     pub nodes: Vec<NodeProto>,
     pub initializers: Vec<TensorProto>,
@@ -188,6 +237,15 @@ impl<'w> Emitter<'w> {
         }
     }
 
+    /// A PyTorch `nn.Linear` module: `weight` (out, in), and `bias` when it has one.
+    pub fn linear_module(&mut self, x: &str, module: &Prefix, bias: Bias) -> String {
+        let b = match bias {
+            Bias::Yes => Some(module.key("bias")),
+            Bias::No => None,
+        };
+        self.linear(x, &module.key("weight"), b.as_deref())
+    }
+
     /// Per-output-channel symmetric int8 weights + DynamicQuantizeMatMul.
     fn int8_matmul(&mut self, x: &str, w_key: &str) -> String {
         let (shape, data) = self.weights.get(w_key);
@@ -233,10 +291,10 @@ impl<'w> Emitter<'w> {
         outname
     }
 
-    /// LayerNormalization over the last axis.
-    pub fn layer_norm(&mut self, x: &str, prefix: &str, eps: f32) -> String {
-        let w = self.weight(&format!("{prefix}.weight"));
-        let b = self.weight(&format!("{prefix}.bias"));
+    /// LayerNormalization over the last axis, with the module's `weight` and `bias`.
+    pub fn layer_norm(&mut self, x: &str, module: &Prefix, eps: f32) -> String {
+        let w = self.weight(&module.key("weight"));
+        let b = self.weight(&module.key("bias"));
         self.op(
             "LayerNormalization",
             &[x, &w, &b],

@@ -17,8 +17,6 @@ pub use crate::vpt::{BUTTON_CLASSES, CAMERA_CLASSES};
 pub const AUX_VIS_DIM: usize = 7;
 /// Number of relative-position basis functions per head (`b_nd` rows).
 pub const REL_BIAS_BASIS: usize = 10;
-/// Binary env keys fed to the previous-action embedding.
-pub const PREV_ACTION_BINARY_KEYS: usize = crate::vpt::NUM_BINARY_KEYS;
 
 /// A timm VisionTransformer as the reference instantiates it (`features_only`, last block).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -357,9 +355,12 @@ impl ModelConfig {
         if self.file.use_prev_action {
             push("action_embedding_layer.camera_layer.weight".into(), &[h, 2]);
             push("action_embedding_layer.camera_layer.bias".into(), &[h]);
-            for key in PREV_ACTION_MODULES {
+            for key in crate::vpt::BINARY_KEYS {
                 push(
-                    format!("action_embedding_layer.binary_layers.act_{key}.weight"),
+                    format!(
+                        "action_embedding_layer.binary_layers.act_{}.weight",
+                        key.module_suffix()
+                    ),
                     &[2, h],
                 );
             }
@@ -488,30 +489,6 @@ pub fn infer_config(
     ModelConfig::validate(file, origin)
 }
 
-/// Module-name suffixes of the previous-action binary tables (`act_<suffix>`): the env keys of
-/// [`crate::vpt::BINARY_KEYS`] with `.` replaced by `_`, same order (tested).
-pub const PREV_ACTION_MODULES: [&str; PREV_ACTION_BINARY_KEYS] = [
-    "forward",
-    "back",
-    "left",
-    "right",
-    "inventory",
-    "sprint",
-    "sneak",
-    "jump",
-    "attack",
-    "use",
-    "hotbar_1",
-    "hotbar_2",
-    "hotbar_3",
-    "hotbar_4",
-    "hotbar_5",
-    "hotbar_6",
-    "hotbar_7",
-    "hotbar_8",
-    "hotbar_9",
-];
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -535,13 +512,6 @@ mod tests {
         );
         for (name, _) in PRESETS {
             ModelConfig::preset(name).unwrap();
-        }
-    }
-
-    #[test]
-    fn prev_action_modules_follow_the_env_binary_keys() {
-        for (m, k) in PREV_ACTION_MODULES.iter().zip(crate::vpt::BINARY_KEYS) {
-            assert_eq!(*m, k.replace('.', "_"));
         }
     }
 

@@ -434,7 +434,7 @@ pub fn export_policy(
             camera_class: "pitch_bin * 11 + yaw_bin".into(),
             null_camera_class: vpt::NULL_CAMERA_CLASS,
             inventory_button: vpt::INVENTORY_BUTTON,
-            prev_action_binary_keys: vpt::BINARY_KEYS.iter().map(|s| s.to_string()).collect(),
+            prev_action_binary_keys: vpt::BINARY_KEYS.iter().map(|b| b.key().to_string()).collect(),
             interaction_ids: "obj_id = -1 none; interaction rows are obj_id + 1 (ROCKET-2 launch.py SEGMENT_MAPPING: hunt 0, mine 2, use/interact 3, craft 4, switch 5, approach 6, none -1)".into(),
         },
         memory: MemoryLayout {

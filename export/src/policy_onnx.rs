@@ -13,9 +13,9 @@
 
 use crate::graph::{Bias, Emitter, Precision, Prefix, Weights};
 use crate::model_config::{
-    ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, PREV_ACTION_MODULES,
-    REL_BIAS_BASIS,
+    ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, REL_BIAS_BASIS,
 };
+use crate::vpt::BINARY_KEYS;
 use crate::onnx::{self, AttributeProto, DataType, GraphBuilder, ModelProto, OperatorSetIdProto};
 
 /// ImageNet mean/std of the view backbone's input (timm's data config of
@@ -252,7 +252,7 @@ pub fn step_graph(
             e.input(
                 "prev_buttons",
                 DataType::Int64,
-                &[1, PREV_ACTION_MODULES.len() as i64],
+                &[1, BINARY_KEYS.len() as i64],
             ),
             e.input("prev_camera", DataType::Float, &[1, 2]),
         )
@@ -336,13 +336,13 @@ fn resampler_layer(e: &mut Emitter, x: &str, layer: &Prefix, l: i64, dm: &StepDi
 }
 
 /// ROCKET-2's `ActionEmbedding` of the previous env action: a linear layer on the camera
-/// `[pitch, yaw]` plus one `Embedding(2, H)` per key of [`PREV_ACTION_MODULES`] → (1, H).
+/// `[pitch, yaw]` plus one `Embedding(2, H)` per button of [`BINARY_KEYS`] → (1, H).
 fn action_embedding(e: &mut Emitter, buttons: &str, camera: &str, module: &Prefix) -> String {
     let mut act = e.linear_module(camera, &module.pp("camera_layer"), Bias::Yes);
     let binary = module.pp("binary_layers");
-    for (k, name) in PREV_ACTION_MODULES.iter().enumerate() {
+    for (k, button) in BINARY_KEYS.iter().enumerate() {
         let b = e.select(buttons, 1, k as i64); // (1,)
-        let t = e.weight(&binary.pp(format_args!("act_{name}")).key("weight"));
+        let t = e.weight(&binary.pp(format_args!("act_{}", button.module_suffix())).key("weight"));
         let emb = e.op("Gather", &[&t, &b], vec![AttributeProto::int("axis", 0)]);
         act = e.op("Add", &[&act, &emb], vec![]);
     }

@@ -104,32 +104,111 @@
 //! The env camera is stored as `f32` (what the model's `.float()` sees). A NaN camera
 //! component, for which the reference's integer cast is undefined, quantizes to the null bin.
 
+/// An env button: the VPT (MineRL) button set, defined once. The model config, the graphs,
+/// the action maps, the recordings and the simulator's key-set test all read it from here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Button {
+    Forward,
+    Back,
+    Left,
+    Right,
+    Jump,
+    Sneak,
+    Sprint,
+    Attack,
+    Use,
+    Drop,
+    Inventory,
+    Hotbar1,
+    Hotbar2,
+    Hotbar3,
+    Hotbar4,
+    Hotbar5,
+    Hotbar6,
+    Hotbar7,
+    Hotbar8,
+    Hotbar9,
+}
+
+/// Number of env buttons.
+pub const NUM_BUTTONS: usize = 20;
+
+impl Button {
+    /// Every button, in MineRL's order; `ALL[b as usize] == b`.
+    pub const ALL: [Button; NUM_BUTTONS] = {
+        use Button::*;
+        [
+            Forward, Back, Left, Right, Jump, Sneak, Sprint, Attack, Use, Drop, Inventory, Hotbar1,
+            Hotbar2, Hotbar3, Hotbar4, Hotbar5, Hotbar6, Hotbar7, Hotbar8, Hotbar9,
+        ]
+    };
+
+    /// The env key (MineRL's name): `forward`, …, `use`, `drop`, `inventory`, `hotbar.1`, ….
+    pub const fn key(self) -> &'static str {
+        use Button::*;
+        match self {
+            Forward => "forward",
+            Back => "back",
+            Left => "left",
+            Right => "right",
+            Jump => "jump",
+            Sneak => "sneak",
+            Sprint => "sprint",
+            Attack => "attack",
+            Use => "use",
+            Drop => "drop",
+            Inventory => "inventory",
+            Hotbar1 => "hotbar.1",
+            Hotbar2 => "hotbar.2",
+            Hotbar3 => "hotbar.3",
+            Hotbar4 => "hotbar.4",
+            Hotbar5 => "hotbar.5",
+            Hotbar6 => "hotbar.6",
+            Hotbar7 => "hotbar.7",
+            Hotbar8 => "hotbar.8",
+            Hotbar9 => "hotbar.9",
+        }
+    }
+
+    pub fn from_key(key: &str) -> Option<Button> {
+        Button::ALL.into_iter().find(|b| b.key() == key)
+    }
+
+    /// `Some(i)` for `hotbar.{i+1}`.
+    pub const fn hotbar_slot(self) -> Option<usize> {
+        let i = self as usize;
+        if i >= Button::Hotbar1 as usize {
+            Some(i - Button::Hotbar1 as usize)
+        } else {
+            None
+        }
+    }
+
+    /// The suffix of its previous-action embedding module, `binary_layers.act_<suffix>`: the
+    /// key with `.` spelled `_` (ROCKET-2 `model.py`).
+    pub fn module_suffix(self) -> String {
+        self.key().replace('.', "_")
+    }
+}
+
+impl std::fmt::Display for Button {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
 /// Number of buttons the ROCKET-2 previous-action embedding reads.
 pub const NUM_BINARY_KEYS: usize = 19;
 
-/// Env keys of the previous-action embedding, in the order of ROCKET-2 `model.py`
-/// `BINARY_KEYS` (there spelled with `_`; the module is `binary_layers.act_<key with _>`).
-pub const BINARY_KEYS: [&str; NUM_BINARY_KEYS] = [
-    "forward",
-    "back",
-    "left",
-    "right",
-    "inventory",
-    "sprint",
-    "sneak",
-    "jump",
-    "attack",
-    "use",
-    "hotbar.1",
-    "hotbar.2",
-    "hotbar.3",
-    "hotbar.4",
-    "hotbar.5",
-    "hotbar.6",
-    "hotbar.7",
-    "hotbar.8",
-    "hotbar.9",
-];
+/// The buttons of the previous-action embedding, in the order of ROCKET-2 `model.py`
+/// `BINARY_KEYS` (every button but `drop`).
+pub const BINARY_KEYS: [Button; NUM_BINARY_KEYS] = {
+    use Button::*;
+    [
+        Forward, Back, Left, Right, Inventory, Sprint, Sneak, Jump, Attack, Use, Hotbar1, Hotbar2,
+        Hotbar3, Hotbar4, Hotbar5, Hotbar6, Hotbar7, Hotbar8, Hotbar9,
+    ]
+};
 
 /// Camera clip value in degrees (`camera_maxval`).
 pub const CAMERA_MAXVAL: f64 = 10.0;
@@ -217,23 +296,55 @@ impl EnvAction {
     /// The buttons in [`BINARY_KEYS`] order as 0/1, the indices into the
     /// `binary_layers.act_*` embedding tables.
     pub fn binary_values(&self) -> [i64; NUM_BINARY_KEYS] {
-        let head = [
-            self.forward,
-            self.back,
-            self.left,
-            self.right,
-            self.inventory,
-            self.sprint,
-            self.sneak,
-            self.jump,
-            self.attack,
-            self.use_,
-        ];
-        let mut out = [0i64; NUM_BINARY_KEYS];
-        for (o, &b) in out.iter_mut().zip(head.iter().chain(self.hotbar.iter())) {
-            *o = i64::from(b);
+        BINARY_KEYS.map(|b| i64::from(self.button(b)))
+    }
+
+    /// Whether `b` is down.
+    pub fn button(&self, b: Button) -> bool {
+        *self.button_ref(b)
+    }
+
+    /// Press or release `b`.
+    pub fn set_button(&mut self, b: Button, down: bool) {
+        *self.button_mut(b) = down;
+    }
+
+    fn button_ref(&self, b: Button) -> &bool {
+        use Button::*;
+        match b {
+            Forward => &self.forward,
+            Back => &self.back,
+            Left => &self.left,
+            Right => &self.right,
+            Jump => &self.jump,
+            Sneak => &self.sneak,
+            Sprint => &self.sprint,
+            Attack => &self.attack,
+            Use => &self.use_,
+            Drop => &self.drop,
+            Inventory => &self.inventory,
+            Hotbar1 | Hotbar2 | Hotbar3 | Hotbar4 | Hotbar5 | Hotbar6 | Hotbar7 | Hotbar8
+            | Hotbar9 => &self.hotbar[b as usize - Hotbar1 as usize],
         }
-        out
+    }
+
+    fn button_mut(&mut self, b: Button) -> &mut bool {
+        use Button::*;
+        match b {
+            Forward => &mut self.forward,
+            Back => &mut self.back,
+            Left => &mut self.left,
+            Right => &mut self.right,
+            Jump => &mut self.jump,
+            Sneak => &mut self.sneak,
+            Sprint => &mut self.sprint,
+            Attack => &mut self.attack,
+            Use => &mut self.use_,
+            Drop => &mut self.drop,
+            Inventory => &mut self.inventory,
+            Hotbar1 | Hotbar2 | Hotbar3 | Hotbar4 | Hotbar5 | Hotbar6 | Hotbar7 | Hotbar8
+            | Hotbar9 => &mut self.hotbar[b as usize - Hotbar1 as usize],
+        }
     }
 }
 
@@ -1032,6 +1143,46 @@ mod tests {
     }
 
     #[test]
+    fn buttons_are_the_env_action_json_keys() {
+        // Pressing each button sets exactly the JSON key of its name (the recording's and the
+        // simulator's spelling), and every env key is a button.
+        let noop = serde_json::to_value(EnvAction::noop()).unwrap();
+        let flat = |v: &serde_json::Value| -> Vec<(String, bool)> {
+            let mut out = Vec::new();
+            for (k, val) in v.as_object().unwrap() {
+                match (k.as_str(), val) {
+                    ("camera", _) => {}
+                    ("hotbar", serde_json::Value::Array(a)) => out.extend(
+                        a.iter()
+                            .enumerate()
+                            .map(|(i, x)| (format!("hotbar.{}", i + 1), x.as_bool().unwrap())),
+                    ),
+                    _ => out.push((k.clone(), val.as_bool().unwrap())),
+                }
+            }
+            out
+        };
+        assert_eq!(flat(&noop).len(), NUM_BUTTONS);
+        for (i, b) in Button::ALL.into_iter().enumerate() {
+            assert_eq!(b as usize, i);
+            assert_eq!(Button::from_key(b.key()), Some(b));
+            let mut e = EnvAction::noop();
+            e.set_button(b, true);
+            assert!(e.button(b));
+            let down: Vec<String> = flat(&serde_json::to_value(e).unwrap())
+                .into_iter()
+                .filter(|(_, d)| *d)
+                .map(|(k, _)| k)
+                .collect();
+            assert_eq!(down, vec![b.key().to_string()]);
+            assert_eq!(b.hotbar_slot().is_some(), b.key().starts_with("hotbar."));
+        }
+        assert_eq!(Button::from_key("hotbar.0"), None);
+        assert!(!BINARY_KEYS.contains(&Button::Drop));
+        assert_eq!(Button::Hotbar3.module_suffix(), "hotbar_3");
+    }
+
+    #[test]
     fn binary_values_order() {
         let mut e = EnvAction {
             inventory: true,
@@ -1046,9 +1197,9 @@ mod tests {
         want[9] = 1;
         want[14] = 1;
         assert_eq!(v, want);
-        assert_eq!(BINARY_KEYS[4], "inventory");
-        assert_eq!(BINARY_KEYS[9], "use");
-        assert_eq!(BINARY_KEYS[14], "hotbar.5");
+        assert_eq!(BINARY_KEYS[4].key(), "inventory");
+        assert_eq!(BINARY_KEYS[9].key(), "use");
+        assert_eq!(BINARY_KEYS[14].key(), "hotbar.5");
         let all = EnvAction {
             forward: true,
             back: true,

@@ -190,7 +190,8 @@ impl CarActionMap {
     /// The most commands one step can produce: forward/back and left/right pairs give at most
     /// one each (both pressed cancel), combined translations at most one in all.
     pub(super) fn max_commands(&self) -> usize {
-        use MinecraftAction::{Back, Forward, Left, Right};
+        use MinecraftAction::Button as B;
+        use export::vpt::Button::{Back, Forward, Left, Right};
         let (mut n, mut fore_back, mut left_right, mut translation) = (0, false, false, false);
         for step in &self.steps {
             let counts = match *step {
@@ -198,11 +199,11 @@ impl CarActionMap {
                     !std::mem::replace(&mut translation, true)
                 }
                 CarStep::Translate {
-                    action: Forward | Back,
+                    action: B(Forward | Back),
                     ..
                 } => !std::mem::replace(&mut fore_back, true),
                 CarStep::Translate {
-                    action: Left | Right,
+                    action: B(Left | Right),
                     ..
                 } => !std::mem::replace(&mut left_right, true),
                 _ => true,
@@ -225,7 +226,7 @@ impl CarActionMap {
         if self.combine_translations {
             for step in &self.steps {
                 if let CarStep::Translate { action, dx_m, dy_m } = *step {
-                    if down[action as usize] {
+                    if down[action.index()] {
                         sum_dx += dx_m;
                         sum_dy += dy_m;
                     }
@@ -246,7 +247,7 @@ impl CarActionMap {
                                 dy_m: sum_dy,
                             });
                         }
-                    } else if down[action as usize] {
+                    } else if down[action.index()] {
                         plan.push(CarCommand::Translate { dx_m, dy_m });
                     }
                 }
@@ -255,7 +256,7 @@ impl CarActionMap {
                     freq_hz,
                     duration_ms,
                 } => {
-                    if down[action as usize] {
+                    if down[action.index()] {
                         plan.push(CarCommand::Beep {
                             freq_hz,
                             duration_ms,

@@ -108,7 +108,7 @@ impl DmlabActionMap {
                     index,
                     value,
                 } => {
-                    if down[action as usize] {
+                    if down[action.index()] {
                         sum[index] = sum[index].saturating_add(i64::from(value));
                     }
                 }

@@ -126,7 +126,7 @@
 //! counting allocator in `runtime/tests/action_map_alloc.rs`). [`CarPlan`] is an array of
 //! [`CAR_PLAN_CAPACITY`] commands; loading refuses a car map that could need more.
 
-use export::vpt::EnvAction;
+use export::vpt::{Button, EnvAction, NUM_BUTTONS};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -164,31 +164,13 @@ pub const UNREAL_TOML: &str = include_str!("../../../configs/action_maps/unreal.
 // ---------------------------------------------------------------------------------------------
 
 /// Number of [`MinecraftAction`]s.
-pub const NUM_MINECRAFT_ACTIONS: usize = 22;
+pub const NUM_MINECRAFT_ACTIONS: usize = NUM_BUTTONS + 2;
 
-/// A Minecraft action a map can name: the env buttons (MineRL keys) and the two camera axes.
+/// A Minecraft action a map can name: an env button (the VPT key set, [`Button`]) or one of
+/// the two camera axes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum MinecraftAction {
-    Forward,
-    Back,
-    Left,
-    Right,
-    Jump,
-    Sneak,
-    Sprint,
-    Attack,
-    Use,
-    Drop,
-    Inventory,
-    Hotbar1,
-    Hotbar2,
-    Hotbar3,
-    Hotbar4,
-    Hotbar5,
-    Hotbar6,
-    Hotbar7,
-    Hotbar8,
-    Hotbar9,
+    Button(Button),
     /// `camera[1]`, degrees, `+` = turn right.
     Yaw,
     /// `camera[0]`, degrees, `+` = look down.
@@ -196,41 +178,34 @@ pub enum MinecraftAction {
 }
 
 impl MinecraftAction {
-    /// All actions; `ALL[a as usize] == a`.
+    /// All actions: the buttons in [`Button::ALL`] order, then yaw and pitch;
+    /// `ALL[a.index()] == a`.
     pub const ALL: [MinecraftAction; NUM_MINECRAFT_ACTIONS] = {
-        use MinecraftAction::*;
-        [
-            Forward, Back, Left, Right, Jump, Sneak, Sprint, Attack, Use, Drop, Inventory, Hotbar1,
-            Hotbar2, Hotbar3, Hotbar4, Hotbar5, Hotbar6, Hotbar7, Hotbar8, Hotbar9, Yaw, Pitch,
-        ]
+        let mut all = [MinecraftAction::Yaw; NUM_MINECRAFT_ACTIONS];
+        let mut i = 0;
+        while i < NUM_BUTTONS {
+            all[i] = MinecraftAction::Button(Button::ALL[i]);
+            i += 1;
+        }
+        all[NUM_BUTTONS + 1] = MinecraftAction::Pitch;
+        all
     };
+
+    /// Position in [`MinecraftAction::ALL`].
+    pub const fn index(self) -> usize {
+        match self {
+            MinecraftAction::Button(b) => b as usize,
+            MinecraftAction::Yaw => NUM_BUTTONS,
+            MinecraftAction::Pitch => NUM_BUTTONS + 1,
+        }
+    }
 
     /// The name in map files (the MineRL key; `yaw`/`pitch` for the camera axes).
     pub const fn name(self) -> &'static str {
-        use MinecraftAction::*;
         match self {
-            Forward => "forward",
-            Back => "back",
-            Left => "left",
-            Right => "right",
-            Jump => "jump",
-            Sneak => "sneak",
-            Sprint => "sprint",
-            Attack => "attack",
-            Use => "use",
-            Drop => "drop",
-            Inventory => "inventory",
-            Hotbar1 => "hotbar.1",
-            Hotbar2 => "hotbar.2",
-            Hotbar3 => "hotbar.3",
-            Hotbar4 => "hotbar.4",
-            Hotbar5 => "hotbar.5",
-            Hotbar6 => "hotbar.6",
-            Hotbar7 => "hotbar.7",
-            Hotbar8 => "hotbar.8",
-            Hotbar9 => "hotbar.9",
-            Yaw => "yaw",
-            Pitch => "pitch",
+            MinecraftAction::Button(b) => b.key(),
+            MinecraftAction::Yaw => "yaw",
+            MinecraftAction::Pitch => "pitch",
         }
     }
 
@@ -246,29 +221,9 @@ impl MinecraftAction {
     /// Whether the button is down in `a`, as sent (before the forward/back, left/right rule);
     /// `false` for the camera axes.
     pub fn is_down(self, a: &EnvAction) -> bool {
-        use MinecraftAction::*;
         match self {
-            Forward => a.forward,
-            Back => a.back,
-            Left => a.left,
-            Right => a.right,
-            Jump => a.jump,
-            Sneak => a.sneak,
-            Sprint => a.sprint,
-            Attack => a.attack,
-            Use => a.use_,
-            Drop => a.drop,
-            Inventory => a.inventory,
-            Hotbar1 => a.hotbar[0],
-            Hotbar2 => a.hotbar[1],
-            Hotbar3 => a.hotbar[2],
-            Hotbar4 => a.hotbar[3],
-            Hotbar5 => a.hotbar[4],
-            Hotbar6 => a.hotbar[5],
-            Hotbar7 => a.hotbar[6],
-            Hotbar8 => a.hotbar[7],
-            Hotbar9 => a.hotbar[8],
-            Yaw | Pitch => false,
+            MinecraftAction::Button(b) => a.button(b),
+            MinecraftAction::Yaw | MinecraftAction::Pitch => false,
         }
     }
 
@@ -290,18 +245,19 @@ impl fmt::Display for MinecraftAction {
 /// Buttons that count for this step: as sent, except that forward+back together and
 /// left+right together count as neither.
 fn effective_buttons(a: &EnvAction) -> [bool; NUM_MINECRAFT_ACTIONS] {
-    use MinecraftAction::*;
     let mut down = [false; NUM_MINECRAFT_ACTIONS];
     for act in MinecraftAction::ALL {
-        down[act as usize] = act.is_down(a);
+        down[act.index()] = act.is_down(a);
     }
-    if a.forward && a.back {
-        down[Forward as usize] = false;
-        down[Back as usize] = false;
-    }
-    if a.left && a.right {
-        down[Left as usize] = false;
-        down[Right as usize] = false;
+    for pair in [
+        [Button::Forward, Button::Back],
+        [Button::Left, Button::Right],
+    ] {
+        if pair.iter().all(|&b| a.button(b)) {
+            for b in pair {
+                down[b as usize] = false;
+            }
+        }
     }
     down
 }

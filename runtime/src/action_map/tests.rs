@@ -72,10 +72,10 @@ fn shipped_maps_load_with_their_targets() {
 #[test]
 fn shipped_car_map_is_the_papers_protocol() {
     let m = car();
-    use MinecraftAction::*;
+    let names: Vec<&str> = m.order().map(MinecraftAction::name).collect();
     assert_eq!(
-        m.order().collect::<Vec<_>>(),
-        [Yaw, Pitch, Forward, Back, Left, Right, Attack]
+        names,
+        ["yaw", "pitch", "forward", "back", "left", "right", "attack"]
     );
     assert!(!m.pitch_masked());
     assert!(!m.combine_translations());
@@ -687,11 +687,13 @@ fn wrong_target_and_missing_file_name_the_path() {
 #[test]
 fn minecraft_action_names_round_trip() {
     for (i, a) in MinecraftAction::ALL.into_iter().enumerate() {
-        assert_eq!(a as usize, i);
+        assert_eq!(a.index(), i);
         assert_eq!(MinecraftAction::from_name(a.name()), Some(a));
     }
     assert_eq!(MinecraftAction::from_name("use_"), None);
-    assert!(MinecraftAction::Hotbar9.is_down(&with(|a| a.hotbar[8] = true)));
+    let hotbar9 = MinecraftAction::Button(export::vpt::Button::Hotbar9);
+    assert!(hotbar9.is_down(&with(|a| a.hotbar[8] = true)));
+    assert_eq!(hotbar9.name(), "hotbar.9");
 }
 
 // --- execution on the in-memory mock car ---

@@ -80,11 +80,11 @@ impl UnrealActionMap {
         for step in &self.steps {
             match *step {
                 UnrealStep::Velocity { action, value } => {
-                    if down[action as usize] {
+                    if down[action.index()] {
                         out.velocity += value;
                     }
                 }
-                UnrealStep::Pick { action } => out.pick |= down[action as usize],
+                UnrealStep::Pick { action } => out.pick |= down[action.index()],
                 UnrealStep::Angular { action, scale } => {
                     if let Some(x) = camera_degrees(a, action, deadband) {
                         out.angular += scale * x;

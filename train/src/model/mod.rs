@@ -18,7 +18,7 @@ pub mod resampler;
 pub mod vit;
 
 use export::model_config::{
-    ModelConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, INTERACTION_ROWS, PREV_ACTION_MODULES,
+    ModelConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, INTERACTION_ROWS,
 };
 use recurrent::{BlockState, RecurrentBlock};
 use resampler::Resampler;
@@ -183,9 +183,9 @@ impl Rocket2 {
             let a = &p / "action_embedding_layer";
             (
                 Some(nn::linear(&a / "camera_layer", 2, h, Default::default())),
-                PREV_ACTION_MODULES
+                export::vpt::BINARY_KEYS
                     .iter()
-                    .map(|k| emb(&a / "binary_layers" / format!("act_{k}"), 2))
+                    .map(|k| emb(&a / "binary_layers" / format!("act_{}", k.module_suffix()), 2))
                     .collect(),
             )
         } else {

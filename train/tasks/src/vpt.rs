@@ -46,7 +46,7 @@ pub fn from_env(e: &EnvAction) -> Action {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use export::vpt::{EnvAction, BINARY_KEYS};
+    use export::vpt::{Button, EnvAction, BINARY_KEYS};
 
     /// Every key of the env action's JSON (MineRL names; `hotbar` expanded to `hotbar.N`).
     fn env_keys() -> Vec<String> {
@@ -78,8 +78,9 @@ mod tests {
         let keys = env_keys();
         assert_eq!(keys.len(), 20, "{keys:?}");
         for k in BINARY_KEYS {
-            assert!(keys.iter().any(|e| e == k), "model key {k} is an env key");
+            assert!(keys.iter().any(|e| e == k.key()), "model key {k} is an env key");
         }
+        assert!(keys.iter().all(|k| Button::from_key(k).is_some()), "{keys:?}");
         // Each key maps to its own simulator input, and back: a bijection of the key sets.
         let mut seen: Vec<Action> = Vec::new();
         for k in &keys {

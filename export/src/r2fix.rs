@@ -11,18 +11,12 @@ pub fn seed(key: &str) -> u64 {
     h
 }
 
-/// One SplitMix64 output for state `x` (the increment is applied inside).
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use rocket_rng::splitmix64;
 
 /// `u(key, i)` in [-1, 1), from the seed of the key.
 pub fn uniform(seed: u64, i: u64) -> f64 {
-    let z = splitmix64(seed.wrapping_add(i.wrapping_mul(0x9E37_79B9_7F4A_7C15)));
-    2.0 * ((z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)) - 1.0
+    let z = splitmix64(seed.wrapping_add(i.wrapping_mul(rocket_rng::GOLDEN_GAMMA)));
+    2.0 * rocket_rng::unit_f64(z) - 1.0
 }
 
 /// The rule class of a key (README §4, first match wins).

@@ -739,53 +739,7 @@ pub fn greedy(buttons_logp: &[f32], camera_logp: &[f32]) -> AgentAction {
     }
 }
 
-/// xoshiro256** (Blackman & Vigna), seeded through SplitMix64.
-#[derive(Clone, Debug)]
-struct Xoshiro256StarStar {
-    s: [u64; 4],
-}
-
-fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-impl Xoshiro256StarStar {
-    fn new(seed: u64) -> Self {
-        let mut sm = seed;
-        // SplitMix64 never yields four zeros in a row, so the state is never all zero.
-        Self {
-            s: [
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-                splitmix64(&mut sm),
-            ],
-        }
-    }
-
-    fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
-    }
-
-    /// Uniform in the open interval (0, 1): 53 random bits, offset by half a step, so
-    /// `ln(-ln(u))` is always finite (the reference needs a hack for `u == 1`).
-    fn next_open01(&mut self) -> f64 {
-        ((self.next_u64() >> 11) as f64 + 0.5) * (1.0 / (1u64 << 53) as f64)
-    }
-}
+use rocket_rng::Xoshiro256StarStar;
 
 /// Seeded stochastic decoding: Gumbel-max, `argmax(logp / T + g)` with `g = −ln(−ln u)`.
 ///
@@ -1241,24 +1195,6 @@ mod tests {
         assert_eq!(argmax(&[1.0, 3.0, 3.0, 2.0]), 1);
         assert_eq!(argmax(&[1.0, f32::NAN, 5.0]), 1);
         assert_eq!(argmax(&[f32::NEG_INFINITY; 3]), 0);
-    }
-
-    #[test]
-    fn prng_known_answers() {
-        // SplitMix64 reference values for seed 1234567 (Vigna's splitmix64.c).
-        let mut s = 1_234_567u64;
-        assert_eq!(splitmix64(&mut s), 6_457_827_717_110_365_317);
-        assert_eq!(splitmix64(&mut s), 3_203_168_211_198_807_973);
-        assert_eq!(splitmix64(&mut s), 9_817_491_932_198_370_423);
-        // xoshiro256** seeded from SplitMix64(0), cross-checked with a Python port.
-        let mut r = Xoshiro256StarStar::new(0);
-        assert_eq!(r.next_u64(), 11_091_344_671_253_066_420);
-        assert_eq!(r.next_u64(), 13_793_997_310_169_335_082);
-        assert_eq!(r.next_u64(), 1_900_383_378_846_508_768);
-        for _ in 0..10_000 {
-            let u = r.next_open01();
-            assert!(u > 0.0 && u < 1.0);
-        }
     }
 
     #[test]

@@ -53,19 +53,7 @@ impl FaultyTransport {
 }
 
 /// SplitMix64: tiny, seedable, good enough for fault patterns.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-}
+use rocket_rng::SplitMix64 as Rng;
 
 struct Corrupter {
     rng: Rng,
@@ -78,7 +66,7 @@ impl Corrupter {
     fn apply(&mut self, bytes: &mut [u8]) -> usize {
         let mut out = 0;
         for i in 0..bytes.len() {
-            let u = self.rng.unit();
+            let u = self.rng.next_f64();
             let mut b = bytes[i];
             if u < self.rate / 2.0 {
                 self.stats.dropped.fetch_add(1, Ordering::Relaxed);

@@ -1,17 +1,9 @@
 //! Seeded PRNGs: SplitMix64 (seeding, stateless hashing) and xoshiro256** (streams).
 //!
-//! References: Steele, Lea, Flood, "Fast splittable pseudorandom number generators" (2014);
-//! Blackman & Vigna, "Scrambled linear pseudorandom number generators" (2018),
-//! <https://prng.di.unimi.it/>. Both are written out here so the crate needs no `rand`.
+//! Both come from the workspace's `rocket-rng` crate; this module adds the lattice hash of
+//! world generation and the simulator's seeding.
 
-/// One SplitMix64 step as a pure mixing function of its input.
-#[inline]
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use rocket_rng::{splitmix64, unit_f64, Xoshiro256StarStar};
 
 /// Hash of a seed and an integer lattice point; used by world generation so that every block
 /// decision is a pure function of `(seed, x, y, z)` and chunks can be generated in any order.
@@ -22,55 +14,31 @@ pub fn hash3(seed: u64, x: i64, y: i64, z: i64) -> u64 {
     splitmix64(h ^ (z as u64).wrapping_mul(0x1656_67B1_9E37_79F9))
 }
 
-/// Maps the top 53 bits of a hash to `[0, 1)`.
-#[inline]
-pub fn unit_f64(h: u64) -> f64 {
-    (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
-
-/// xoshiro256** seeded through SplitMix64.
+/// The simulator's stream: xoshiro256** seeded from SplitMix64 at state `seed + γ`. The
+/// extra increment is how the simulator has always seeded. Worlds, mobs and every synthesized
+/// task depend on these exact streams, so it stays. The generator itself is the workspace's one
+/// ([`rocket_rng`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Rng {
-    s: [u64; 4],
-}
+pub struct Rng(Xoshiro256StarStar);
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        let mut z = seed;
-        let mut s = [0u64; 4];
-        for w in &mut s {
-            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            *w = splitmix64(z);
-        }
-        Rng { s }
+        Rng(Xoshiro256StarStar::new(
+            seed.wrapping_add(rocket_rng::GOLDEN_GAMMA),
+        ))
     }
+}
 
-    pub fn next_u64(&mut self) -> u64 {
-        let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = self.s[1] << 17;
-        self.s[2] ^= self.s[0];
-        self.s[3] ^= self.s[1];
-        self.s[1] ^= self.s[2];
-        self.s[0] ^= self.s[3];
-        self.s[2] ^= t;
-        self.s[3] = self.s[3].rotate_left(45);
-        result
+impl std::ops::Deref for Rng {
+    type Target = Xoshiro256StarStar;
+    fn deref(&self) -> &Xoshiro256StarStar {
+        &self.0
     }
+}
 
-    /// Uniform in `[0, 1)`.
-    pub fn next_f64(&mut self) -> f64 {
-        unit_f64(self.next_u64())
-    }
-
-    /// Uniform in `[lo, hi)`.
-    pub fn range_f64(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-
-    /// Uniform integer in `[0, n)`; `n` must be positive.
-    pub fn below(&mut self, n: u64) -> u64 {
-        // Multiply-shift: bias is below 2^-64 * n, irrelevant here.
-        ((self.next_u64() as u128 * n as u128) >> 64) as u64
+impl std::ops::DerefMut for Rng {
+    fn deref_mut(&mut self) -> &mut Xoshiro256StarStar {
+        &mut self.0
     }
 }
 
@@ -88,6 +56,22 @@ mod tests {
         let zs: Vec<u64> = (0..8).map(|_| c.next_u64()).collect();
         assert_eq!(xs, ys);
         assert_ne!(xs, zs);
+    }
+
+    /// The simulator's streams are what they were before the generator moved to `rocket-rng`
+    /// (values from a Python port of the old code): worlds and tasks do not change.
+    #[test]
+    fn the_simulator_stream_is_unchanged() {
+        let mut r = Rng::new(7);
+        assert_eq!(
+            [r.next_u64(), r.next_u64(), r.next_u64()],
+            [7_037_807_252_756_049_728, 8_667_442_646_713_842_179, 17_084_296_628_402_055_848]
+        );
+        let mut r = Rng::new(42);
+        assert_eq!(
+            [r.next_u64(), r.next_u64()],
+            [13_696_896_915_399_030_466, 12_641_092_763_546_669_283]
+        );
     }
 
     #[test]

@@ -5,39 +5,9 @@ use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;
 use runtime::policy::{EdgeModel, PolicyError};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Counts allocations made by the thread that switched counting on (other tests of this
-/// binary run in parallel threads and must not be counted).
-struct Counting;
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn counting() -> bool {
-    COUNTING.try_with(|c| c.get()).unwrap_or(false)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if counting() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if counting() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(p, l, n) }
-    }
-}
+mod common;
+use common::alloc::{allocations_in, Counting};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -66,24 +36,20 @@ fn vision_and_step_allocate_nothing_after_warm_up() {
         model.step(&mut p).unwrap();
     }
     // The counter itself works: one deliberate allocation is seen.
-    COUNTING.with(|c| c.set(true));
-    drop(std::hint::black_box(Vec::<u8>::with_capacity(16)));
-    COUNTING.with(|c| c.set(false));
     assert_eq!(
-        ALLOCS.swap(0, Ordering::SeqCst),
+        allocations_in(|| drop(std::hint::black_box(Vec::<u8>::with_capacity(16)))),
         1,
         "the counting allocator must see allocations"
     );
-    COUNTING.with(|c| c.set(true));
-    for t in 0..40u8 {
-        frame.fill(t.wrapping_mul(7));
-        p.set_prev_action(&[0; 19], [0.0, 1.0]);
-        model.vision(&mut p, &frame).unwrap();
-        let out = model.step(&mut p).unwrap();
-        best[0] = export::vpt::argmax(out.buttons_logp);
-    }
-    COUNTING.with(|c| c.set(false));
-    let n = ALLOCS.load(Ordering::SeqCst);
+    let n = allocations_in(|| {
+        for t in 0..40u8 {
+            frame.fill(t.wrapping_mul(7));
+            p.set_prev_action(&[0; 19], [0.0, 1.0]);
+            model.vision(&mut p, &frame).unwrap();
+            let out = model.step(&mut p).unwrap();
+            best[0] = export::vpt::argmax(out.buttons_logp);
+        }
+    });
     assert_eq!(
         n, 0,
         "{n} heap allocations in 40 steps (last argmax {})",

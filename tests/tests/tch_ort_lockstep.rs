@@ -12,24 +12,23 @@ use train::checkpoint::fill_r2fix;
 use train::model::{PolicyInput, PolicyState, Rocket2};
 use train::tch::{nn, Device, Kind, Tensor};
 
+/// The r2fix fixture weights twice: exported and loaded in ONNX Runtime, and in the tch model.
+fn both_models(cfg: &ModelConfig) -> (tempfile::TempDir, EdgeModel, nn::VarStore, Rocket2) {
+    let dir = tempfile::tempdir().unwrap();
+    export_policy(cfg, &Weights::r2fix(cfg), Precision::F32, dir.path(), "r2fix").unwrap();
+    let onnx = EdgeModel::load(dir.path(), 2).unwrap();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let model = Rocket2::new(&vs, cfg);
+    fill_r2fix(&vs);
+    (dir, onnx, vs, model)
+}
+
 fn lockstep(preset: &str, steps: usize) {
     let cfg = ModelConfig::preset(preset).unwrap();
     let window_steps = cfg.file.mem_len;
     assert!(steps >= 2 * window_steps, "run at least twice the window");
-    let dir = tempfile::tempdir().unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        dir.path(),
-        "r2fix",
-    )
-    .unwrap();
-    let onnx = EdgeModel::load(dir.path(), 2).unwrap();
+    let (_dir, onnx, _vs, model) = both_models(&cfg);
     let mut st = onnx.new_state().unwrap();
-    let vs = nn::VarStore::new(Device::Cpu);
-    let model = Rocket2::new(&vs, &cfg);
-    fill_r2fix(&vs);
     let _g = train::tch::no_grad_guard();
 
     let s = cfg.image_size();
@@ -114,20 +113,8 @@ fn classifier_free_guidance_on_two_states_matches_the_tch_cfg() {
     let cfg = ModelConfig::preset("rocket2-cpu-small").unwrap();
     let k = 1.5f32;
     let steps = 2 * cfg.file.mem_len + 2;
-    let dir = tempfile::tempdir().unwrap();
-    export_policy(
-        &cfg,
-        &Weights::r2fix(&cfg),
-        Precision::F32,
-        dir.path(),
-        "r2fix",
-    )
-    .unwrap();
-    let onnx = EdgeModel::load(dir.path(), 2).unwrap();
+    let (_dir, onnx, _vs, model) = both_models(&cfg);
     let (mut cond, mut uncond) = (onnx.new_state().unwrap(), onnx.new_state().unwrap());
-    let vs = nn::VarStore::new(Device::Cpu);
-    let model = Rocket2::new(&vs, &cfg);
-    fill_r2fix(&vs);
     let _g = train::tch::no_grad_guard();
 
     let s = cfg.image_size() as i64;

@@ -1,6 +1,8 @@
 //! Helpers shared by the runtime's integration tests (each test binary includes this module).
 #![allow(dead_code)]
 
+pub mod alloc;
+
 use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;

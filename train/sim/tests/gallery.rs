@@ -58,12 +58,37 @@ fn the_gallery_writes_every_picture_as_png() {
     }
     assert_eq!(names.len(), 2 * want.len(), "no temp files left: {names:?}");
     std::fs::remove_dir_all(&out).unwrap();
+}
 
-    let bad = Command::new(env!("CARGO_BIN_EXE_sim-gallery"))
-        .args(["--size", "64"])
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
-    let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("--size") && err.contains("WxH"), "{err}");
+/// Bad command lines: each fails with one clear error naming the flag or path, never a panic.
+#[test]
+fn sim_gallery_bad_inputs_give_clear_errors() {
+    let tmp = std::env::temp_dir().join(format!("sim-gallery-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let file = tmp.join("a-file");
+    std::fs::write(&file, b"not a directory").unwrap();
+    let under_file = file.join("gallery");
+    let under_file = under_file.to_str().unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--size", "64"], &["--size", "WxH"]),
+        (&["--size", "0x36"], &["--size", "8 to 4096"]),
+        (&["--size", "64x5000"], &["--size", "8 to 4096"]),
+        (&["--size", "ax b"], &["--size", "WxH"]),
+        (&["--size", "-64x36"], &["--size"]),
+        (&["--out", under_file, "--size", "16x16"], &["creating", "a-file"]),
+        (&["--frobnicate"], &["--frobnicate"]),
+    ];
+    for (args, needles) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_sim-gallery"))
+            .args(*args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} was accepted");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "{args:?}: {n:?} missing from {err}");
+        }
+    }
+    std::fs::remove_dir_all(&tmp).unwrap();
 }

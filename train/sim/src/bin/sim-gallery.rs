@@ -27,7 +27,7 @@ struct Args {
     #[arg(long, default_value = "target/gallery")]
     out: PathBuf,
     /// Image size WxH, each 8 to 4096
-    #[arg(long, default_value = "640x360", value_parser = parse_size)]
+    #[arg(long, default_value = "640x360", value_parser = parse_size, allow_hyphen_values = true)]
     size: (usize, usize),
 }
 

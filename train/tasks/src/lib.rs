@@ -15,6 +15,7 @@
 
 pub mod cheat;
 pub mod env;
+pub mod expert;
 pub mod font;
 pub mod gallery;
 pub mod names;

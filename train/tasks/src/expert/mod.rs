@@ -223,7 +223,8 @@ impl Expert {
         q.min_radius = min_radius;
         q.from_eye = from_eye;
         q.max_dy = 5.0;
-        let arrived = q.is_goal(feet);
+        q.line_of_sight = family == Family::Archery;
+        let arrived = q.is_goal(&mut env.env_mut().world, feet);
 
         // Replanning.
         let moved = horizontal(body.pos, self.last_pos);
@@ -251,7 +252,14 @@ impl Expert {
                 || self.stuck > 20
                 || (moving_target && self.replan_in == 0 && target_moved))
         {
-            self.path = Some(find_path(&mut env.env_mut().world, feet, &q));
+            let path = find_path(&mut env.env_mut().world, feet, &q);
+            if family == Family::Archery && !path.reaches_goal && !self.close_in {
+                // No spot in the ring sees the target: try closer in next tick.
+                self.close_in = true;
+                self.path = None;
+                return Action::noop();
+            }
+            self.path = Some(path);
             self.next = 1;
             self.replan_in = 10;
             if self.stuck > 20 {
@@ -414,9 +422,9 @@ impl Expert {
             }
             Family::Archery => {
                 let clear = clear_shot(env, eye, aim);
-                if !clear && !self.close_in {
-                    self.close_in = true;
-                    self.path = None;
+                if !clear {
+                    // The cell saw it, the eye does not quite: step towards it.
+                    a.forward = a.camera[1].abs() < 10.0;
                 }
                 let drawn = env.env().player.bow_draw;
                 let aimed = a.camera[0].abs() < 0.7 && a.camera[1].abs() < 0.7;
@@ -471,9 +479,7 @@ fn mob_under_crosshair(env: &mut TaskEnv, eye: [f64; 3], look: [f64; 3], reach: 
 
 /// Whether the straight line from `eye` to `p` is free of solid blocks.
 fn clear_shot(env: &mut TaskEnv, eye: [f64; 3], p: [f64; 3]) -> bool {
-    let d = [p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]];
-    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    raycast(&mut env.env_mut().world, eye, d, len, Block::is_solid).is_none()
+    path::sees(&mut env.env_mut().world, eye, p)
 }
 
 /// The launch pitch (degrees, + = down, as the player's) at which a full-power arrow from

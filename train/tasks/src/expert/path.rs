@@ -58,6 +58,8 @@ pub struct PathQuery {
     pub target: [f64; 3],
     pub radius: f64,
     pub from_eye: bool,
+    /// The goal cell must also see `target` from its eye: no solid block on the way.
+    pub line_of_sight: bool,
     /// Cells nearer than this (horizontally) do not count (archery keeps its distance).
     pub min_radius: f64,
     pub max_dy: f64,
@@ -72,6 +74,7 @@ impl PathQuery {
             target,
             radius,
             from_eye: false,
+            line_of_sight: false,
             min_radius: 0.0,
             max_dy: 3.0,
             max_expansions: 40_000,
@@ -85,13 +88,16 @@ impl PathQuery {
         (dx * dx + dz * dz).sqrt()
     }
 
-    pub fn is_goal(&self, c: [i32; 3]) -> bool {
+    pub fn is_goal(&self, w: &mut World, c: [i32; 3]) -> bool {
         let d = self.horizontal(c);
-        if self.from_eye {
-            let dy = c[1] as f64 + voxel_sim::physics::EYE_HEIGHT - self.target[1];
-            return (d * d + dy * dy).sqrt() <= self.radius && d >= self.min_radius;
-        }
-        d <= self.radius && d >= self.min_radius && (c[1] as f64 - self.target[1]).abs() <= self.max_dy
+        let eye_y = c[1] as f64 + voxel_sim::physics::EYE_HEIGHT;
+        let near = if self.from_eye {
+            let dy = eye_y - self.target[1];
+            (d * d + dy * dy).sqrt() <= self.radius
+        } else {
+            d <= self.radius && (c[1] as f64 - self.target[1]).abs() <= self.max_dy
+        };
+        near && d >= self.min_radius && (!self.line_of_sight || sees(w, [c[0] as f64 + 0.5, eye_y, c[2] as f64 + 0.5], self.target))
     }
 
     /// Lower bound on the remaining cost: the horizontal distance to the goal ring.
@@ -99,6 +105,13 @@ impl PathQuery {
         let d = self.horizontal(c);
         (d - self.radius).max(self.min_radius - d).max(0.0)
     }
+}
+
+/// Whether the segment from `eye` to `p` is free of solid blocks.
+pub fn sees(w: &mut World, eye: [f64; 3], p: [f64; 3]) -> bool {
+    let d = [p[0] - eye[0], p[1] - eye[1], p[2] - eye[2]];
+    let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    voxel_sim::physics::raycast(w, eye, d, len, Block::is_solid).is_none()
 }
 
 /// A found path: standable cells from the start (first) to the end (last).
@@ -214,7 +227,7 @@ pub fn find_path(w: &mut World, start: [i32; 3], q: &PathQuery) -> Path {
         if came.get(&cell).is_some_and(|&(_, gc)| gc < g) {
             continue; // a stale entry
         }
-        if q.is_goal(cell) {
+        if q.is_goal(w, cell) {
             goal = Some(cell);
             break;
         }

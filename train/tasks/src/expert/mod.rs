@@ -295,6 +295,12 @@ impl Expert {
         } else if engage {
             self.engage(env, family, aim, cell, eye, dist, &mut a);
         }
+        if (a.forward || a.sprint) && !engage_path_safe(env) {
+            // Off the path, walking straight: never into lava, water or a deep drop.
+            a.forward = false;
+            a.sprint = false;
+            a.jump = false;
+        }
         a
     }
 
@@ -436,6 +442,41 @@ impl Expert {
             }
         }
     }
+}
+
+/// Whether a step forward (along the body's yaw) lands on safe ground: a standable cell at
+/// the feet's level, one up, or at most [`path::MAX_DROP`] down, with no liquid on the way.
+fn engage_path_safe(env: &mut TaskEnv) -> bool {
+    let b = env.env().player.body.clone();
+    let yaw = b.yaw.to_radians();
+    let ahead = [b.pos[0] - yaw.sin() * 0.9, b.pos[1], b.pos[2] + yaw.cos() * 0.9];
+    let (x, z) = (ahead[0].floor() as i32, ahead[2].floor() as i32);
+    let y = (b.pos[1] + 1e-3).floor() as i32;
+    let w = &mut env.env_mut().world;
+    if [x, z] == [b.pos[0].floor() as i32, b.pos[2].floor() as i32] {
+        return true;
+    }
+    for dy in [0, 1] {
+        if path::standable(w, x, y + dy, z) {
+            return true;
+        }
+    }
+    if !path::passable(w.get(x, y + 1, z)) {
+        return true; // a wall: walking into it is harmless
+    }
+    for drop in 0..=path::MAX_DROP {
+        let b = w.get(x, y - drop, z);
+        if b.is_liquid() || b == Block::Cactus {
+            return false;
+        }
+        if drop > 0 && path::standable(w, x, y - drop, z) {
+            return true;
+        }
+        if !path::passable(b) {
+            return drop == 0; // solid at feet level ahead: a step up or a wall
+        }
+    }
+    false
 }
 
 /// The camera action (quantized later) that turns from the body's pose towards `p`, each

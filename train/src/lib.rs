@@ -8,9 +8,15 @@
 //! * [`checkpoint`]: safetensors load/save with key/shape checking and inference.
 //! * [`cli`]: the `rocket-train` subcommands (task synthesis and its gallery, from
 //!   `rocket-tasks`).
+//! * [`expert_cmd`]: `rocket-train expert`, the scripted expert's demonstrations.
+//! * [`eval`]: `rocket-train eval`, success per family × difficulty for any policy.
+//! * [`il`]: `rocket-train il`, imitation pre-training (BC + aux heads, tBPTT, AdamW).
 
 pub mod checkpoint;
 pub mod cli;
+pub mod eval;
+pub mod expert_cmd;
+pub mod il;
 pub mod model;
 
 pub use tch;

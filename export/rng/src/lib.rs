@@ -66,6 +66,17 @@ impl Xoshiro256StarStar {
         }
     }
 
+    /// The generator's state, to save a stream and resume it exactly ([`Self::from_state`]).
+    pub fn state(&self) -> [u64; 4] {
+        self.s
+    }
+
+    /// A generator at a saved state; `None` for the all-zero state, which xoshiro cannot
+    /// leave.
+    pub fn from_state(s: [u64; 4]) -> Option<Self> {
+        (s != [0; 4]).then_some(Self { s })
+    }
+
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;
@@ -143,5 +154,11 @@ mod tests {
             Xoshiro256StarStar::new(7).next_u64(),
             Xoshiro256StarStar::new(8).next_u64()
         );
+        // A saved state resumes the stream exactly.
+        let mut r = Xoshiro256StarStar::new(3);
+        r.next_u64();
+        let mut resumed = Xoshiro256StarStar::from_state(r.state()).unwrap();
+        assert_eq!(r.next_u64(), resumed.next_u64());
+        assert!(Xoshiro256StarStar::from_state([0; 4]).is_none());
     }
 }

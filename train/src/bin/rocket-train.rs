@@ -52,6 +52,131 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the scripted expert on a task store and write its demonstrations (safetensors
+    /// shards + demos.json) with a success report per family × difficulty.
+    Expert {
+        /// The task store directory.
+        #[arg(long)]
+        tasks: PathBuf,
+        /// Episodes: the store's tasks in order, cycling.
+        #[arg(long)]
+        episodes: usize,
+        /// Output directory (must not hold a set already).
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame size, pixels (the training resolution).
+        #[arg(long, default_value_t = 64)]
+        size: usize,
+        /// Probability per step of a burst of random actions (perturbations).
+        #[arg(long, default_value_t = 0.0)]
+        epsilon: f64,
+        /// Steps per perturbation burst.
+        #[arg(long, default_value_t = 4)]
+        burst: u32,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Frames per shard.
+        #[arg(long, default_value_t = 16384)]
+        shard_frames: usize,
+        /// Also write the success report here (JSON, and Markdown beside it).
+        #[arg(long)]
+        report: Option<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Imitation pre-training on a demonstration set: BC + ROCKET-2's aux heads, tBPTT, AdamW.
+    Il {
+        /// The demonstration set (from `rocket-train expert`).
+        #[arg(long)]
+        data: PathBuf,
+        /// Model preset or TOML file.
+        #[arg(long, default_value = "rocket2-tiny")]
+        config: String,
+        /// Run directory: checkpoint, optimizer, state, metrics, plots.
+        #[arg(long)]
+        out: PathBuf,
+        /// Total optimizer steps (with --resume: the total to reach).
+        #[arg(long, default_value_t = 1000)]
+        steps: u64,
+        /// Windows per batch.
+        #[arg(long, default_value_t = 16)]
+        batch: usize,
+        /// Steps per window (cut into chunks of the model's timesteps).
+        #[arg(long, default_value_t = 32)]
+        seq_len: usize,
+        #[arg(long, default_value_t = 3e-4)]
+        lr: f64,
+        /// Linear warmup steps.
+        #[arg(long, default_value_t = 200)]
+        warmup: u64,
+        #[arg(long, default_value_t = 0.001)]
+        weight_decay: f64,
+        /// Global gradient-norm clip.
+        #[arg(long, default_value_t = 1.0)]
+        clip: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 10)]
+        log_every: u64,
+        #[arg(long, default_value_t = 200)]
+        val_every: u64,
+        #[arg(long, default_value_t = 200)]
+        checkpoint_every: u64,
+        /// Validation windows per evaluation.
+        #[arg(long, default_value_t = 64)]
+        val_windows: usize,
+        /// cpu, cuda or cuda:N.
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        /// libtorch intra-op threads (default: libtorch's choice).
+        #[arg(long)]
+        threads: Option<i32>,
+        /// Continue the run in --out from its last checkpoint.
+        #[arg(long)]
+        resume: bool,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Evaluate a policy on a task store: success per family × difficulty with 95% Wilson
+    /// intervals (JSON + Markdown) and episode strips.
+    Eval {
+        /// expert, random, a checkpoint (.safetensors or run directory) or an exported model
+        /// directory (the deployed ONNX graphs).
+        #[arg(long)]
+        policy: String,
+        #[arg(long)]
+        tasks: PathBuf,
+        /// Report file (JSON; the Markdown table goes beside it).
+        #[arg(long)]
+        report: PathBuf,
+        /// Evaluate the first N tasks of the store (default: all).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Worker threads (expert, random, ONNX).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Model config of a checkpoint.
+        #[arg(long, default_value = "rocket2-tiny")]
+        config: String,
+        /// Episodes per batched forward pass (checkpoints).
+        #[arg(long, default_value_t = 16)]
+        batch: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Where to write the episode strips (default: REPORT with extension .strips).
+        #[arg(long)]
+        strips: Option<PathBuf>,
+        /// Strips per outcome.
+        #[arg(long, default_value_t = 6)]
+        strips_per_outcome: usize,
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Contact sheets (PNG) per family × difficulty of a task store.
     TasksGallery {
         /// The task store directory.
@@ -111,5 +236,117 @@ fn run(cli: Cli) -> Result<()> {
             out,
             per_sheet,
         } => train::cli::tasks_gallery(&dir, &out, per_sheet),
+        Command::Il {
+            data,
+            config,
+            out,
+            steps,
+            batch,
+            seq_len,
+            lr,
+            warmup,
+            weight_decay,
+            clip,
+            seed,
+            log_every,
+            val_every,
+            checkpoint_every,
+            val_windows,
+            device,
+            threads,
+            resume,
+            quiet,
+        } => {
+            if let Some(n) = threads {
+                train::tch::set_num_threads(n);
+            }
+            let opts = train::il::IlOptions {
+                data,
+                config,
+                out,
+                steps,
+                batch,
+                seq_len,
+                lr,
+                warmup,
+                weight_decay,
+                clip,
+                seed,
+                log_every: log_every.max(1),
+                val_every: val_every.max(1),
+                checkpoint_every: checkpoint_every.max(1),
+                val_windows,
+                device,
+                quiet,
+            };
+            let m = train::il::train(&opts, resume)?;
+            println!(
+                "step {}: loss {:.4} (bc {:.3}, exist {:.3}, point {:.4}, box {:.4}), accuracy buttons {:.3} camera {:.3}, {:.0} frames/s -> {}",
+                m.step, m.loss, m.bc, m.exist, m.point, m.bbox, m.button_acc, m.camera_acc, m.frames_per_s,
+                opts.out.display()
+            );
+            Ok(())
+        }
+        Command::Eval {
+            policy,
+            tasks,
+            report,
+            episodes,
+            threads,
+            config,
+            batch,
+            seed,
+            strips,
+            strips_per_outcome,
+            device,
+            quiet,
+        } => {
+            let args = train::eval::EvalArgs {
+                policy: train::eval::PolicySpec::parse(&policy)?,
+                tasks,
+                report,
+                episodes,
+                threads: threads
+                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                config,
+                batch: batch.max(1),
+                seed,
+                strips,
+                strips_per_outcome,
+                device,
+                quiet,
+            };
+            let r = train::eval::eval(&args)?;
+            print!("{}", r.to_markdown());
+            println!("report: {} (+ .md)", args.report.display());
+            Ok(())
+        }
+        Command::Expert {
+            tasks,
+            episodes,
+            out,
+            size,
+            epsilon,
+            burst,
+            seed,
+            threads,
+            shard_frames,
+            report,
+            quiet,
+        } => train::expert_cmd::expert(&train::expert_cmd::ExpertArgs {
+            tasks,
+            episodes,
+            out,
+            size,
+            epsilon,
+            burst,
+            seed,
+            threads: threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            shard_frames,
+            report,
+            quiet,
+        })
+        .map(|_| ()),
     }
 }

@@ -14,12 +14,14 @@
 //! draws contact sheets; [`vpt`] converts between the simulator's action and the VPT one. docs/TASKS.md has the rules and defaults.
 
 pub mod cheat;
+pub mod demo;
 pub mod env;
 pub mod expert;
 pub mod font;
 pub mod gallery;
 pub mod names;
 pub mod projection;
+pub mod report;
 pub mod scene;
 pub mod store;
 pub mod synth;

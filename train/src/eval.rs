@@ -1,0 +1,496 @@
+//! `rocket-train eval`: one harness that measures success honestly, on any policy:
+//!
+//! * `expert`: the scripted expert (no perturbations);
+//! * `random`: a uniformly random VPT action (button class and camera class) every step;
+//! * a checkpoint (`.safetensors`, or a run directory holding `checkpoint.safetensors`): the
+//!   tch model, greedy, `B` episodes batched per forward pass;
+//! * an exported model directory (`manifest.json` + ONNX graphs): the deployed artefact,
+//!   through the same `runtime::policy::EdgeModel` graphs and `vpt::greedy` decoding that
+//!   `edge-run` uses, one `EpisodeState` per episode, episodes spread over threads.
+//!
+//! Every task runs through `TaskEnv` up to its time limit. The report is a
+//! `rocket_tasks::report::SuccessReport` (JSON and Markdown): success per family ×
+//! difficulty with 95% Wilson intervals and mean steps to success. Episode strips (PNG
+//! contact sheets of the goal view and every k-th frame) are written for a sample of
+//! successes and failures.
+
+use crate::checkpoint;
+use crate::model::{PolicyInput, PolicyState, Rocket2};
+use anyhow::{bail, Context, Result};
+use export::model_config::ModelConfig;
+use export::vpt::{self, agent_to_env, AgentAction, BUTTON_CLASSES, CAMERA_CLASSES};
+use indicatif::{ProgressBar, ProgressStyle};
+use rocket_rng::Xoshiro256StarStar;
+use rocket_tasks::expert::{Expert, ExpertConfig};
+use rocket_tasks::report::{SuccessReport, Tally};
+use rocket_tasks::vpt::from_env;
+use rocket_tasks::{GoalRenderer, Task, TaskEnv, TaskStore};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use tch::{nn, Device, Kind, Tensor};
+use voxel_sim::pixel_env::ObsConfig;
+use voxel_sim::Action;
+
+/// Which policy to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PolicySpec {
+    Expert,
+    Random,
+    Checkpoint(PathBuf),
+    Onnx(PathBuf),
+}
+
+impl PolicySpec {
+    /// `expert`, `random`, a checkpoint file or run directory, or an exported model directory.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "expert" => return Ok(PolicySpec::Expert),
+            "random" => return Ok(PolicySpec::Random),
+            _ => {}
+        }
+        let p = PathBuf::from(s);
+        if p.join("manifest.json").is_file() {
+            return Ok(PolicySpec::Onnx(p));
+        }
+        if p.join("checkpoint.safetensors").is_file() {
+            return Ok(PolicySpec::Checkpoint(p.join("checkpoint.safetensors")));
+        }
+        if p.is_file() && p.extension().is_some_and(|e| e == "safetensors") {
+            return Ok(PolicySpec::Checkpoint(p));
+        }
+        bail!(
+            "--policy {s}: expected expert, random, a .safetensors checkpoint, a run directory \
+             with checkpoint.safetensors, or an exported model directory with manifest.json"
+        )
+    }
+}
+
+/// What `rocket-train eval` runs.
+#[derive(Clone, Debug)]
+pub struct EvalArgs {
+    pub policy: PolicySpec,
+    pub tasks: PathBuf,
+    pub report: PathBuf,
+    /// At most this many tasks (the first of the store); `None`: all.
+    pub episodes: Option<usize>,
+    pub threads: usize,
+    /// The model config of a checkpoint (preset or TOML).
+    pub config: String,
+    /// Episodes per batched forward pass (checkpoints).
+    pub batch: usize,
+    pub seed: u64,
+    /// Where to write episode strips (default: beside the report).
+    pub strips: Option<PathBuf>,
+    /// Strips per outcome (successes, failures).
+    pub strips_per_outcome: usize,
+    pub device: String,
+    pub quiet: bool,
+}
+
+/// One finished episode.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub index: usize,
+    pub success: bool,
+    pub steps: u32,
+    /// Thumbnails for a strip (every `STRIP_EVERY`-th frame), when kept.
+    pub strip: Vec<Vec<u8>>,
+}
+
+const STRIP_EVERY: u32 = 25;
+
+/// Frame size the env renders at for `policy` (the model's input size; 64 otherwise).
+fn frame_size(args: &EvalArgs) -> Result<usize> {
+    Ok(match &args.policy {
+        PolicySpec::Onnx(dir) => export::package::Manifest::load(dir)?.1.image_size(),
+        PolicySpec::Checkpoint(_) => ModelConfig::preset_or_file(&args.config)?.image_size(),
+        _ => 64,
+    })
+}
+
+fn random_action(rng: &mut Xoshiro256StarStar) -> Action {
+    let a = AgentAction {
+        buttons: rng.below(BUTTON_CLASSES as u64) as u16,
+        camera: rng.below(CAMERA_CLASSES as u64) as u8,
+    };
+    from_env(&agent_to_env(&a))
+}
+
+/// Runs `tasks[i]` for every `i` the shared counter hands out, with a per-step policy.
+fn run_stepwise(
+    tasks: &[Task],
+    size: usize,
+    next: &AtomicUsize,
+    keep_strip: &dyn Fn(usize) -> bool,
+    mut policy: impl FnMut(&mut TaskEnv, usize, u32) -> Result<Action>,
+    mut begin: impl FnMut(&mut TaskEnv, usize) -> Result<()>,
+    out: &Mutex<Vec<Outcome>>,
+    bar: &ProgressBar,
+) -> Result<()> {
+    let mut env = TaskEnv::new(ObsConfig {
+        width: size,
+        height: size,
+        ids: true,
+    });
+    loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        if i >= tasks.len() {
+            return Ok(());
+        }
+        env.reset(&tasks[i]).with_context(|| format!("task {}", tasks[i].id))?;
+        begin(&mut env, i)?;
+        let keep = keep_strip(i);
+        let mut strip = Vec::new();
+        let (mut t, mut success) = (0u32, false);
+        while !env.done() {
+            if keep && t % STRIP_EVERY == 0 {
+                strip.push(env.obs().rgb.to_vec());
+            }
+            let a = policy(&mut env, i, t)?;
+            success |= env.step(&a).1.success;
+            t += 1;
+        }
+        out.lock().expect("results").push(Outcome {
+            index: i,
+            success,
+            steps: t,
+            strip,
+        });
+        bar.inc(1);
+    }
+}
+
+/// Greedy checkpoint evaluation, `batch` episodes per forward pass on one thread.
+fn run_checkpoint(
+    tasks: &[Task],
+    cfg: &ModelConfig,
+    weights: &Path,
+    batch: usize,
+    device: Device,
+    keep_strip: &dyn Fn(usize) -> bool,
+    bar: &ProgressBar,
+) -> Result<Vec<Outcome>> {
+    let mut vs = nn::VarStore::new(device);
+    let model = Rocket2::new(&vs, cfg);
+    let sd = checkpoint::StateDict::read(weights)?;
+    checkpoint::load_into(&mut vs, &sd)?;
+    let _g = tch::no_grad_guard();
+    let s = cfg.image_size();
+    let b = batch.min(tasks.len()).max(1);
+    let mut envs: Vec<TaskEnv> = (0..b)
+        .map(|_| {
+            TaskEnv::new(ObsConfig {
+                width: s,
+                height: s,
+                ids: true,
+            })
+        })
+        .collect();
+    let mut goals = GoalRenderer::new();
+    let mut slot_task: Vec<Option<usize>> = vec![None; b];
+    let mut slot_t = vec![0u32; b];
+    let mut slot_success = vec![false; b];
+    let mut slot_strip: Vec<Vec<Vec<u8>>> = vec![Vec::new(); b];
+    let mut prev: Vec<vpt::EnvAction> = vec![vpt::EnvAction::noop(); b];
+    let mut state = PolicyState::initial(cfg, b, device);
+    let h = cfg.hiddim() as i64;
+    let np = cfg.num_patches() as i64;
+    let cross = Tensor::zeros([b as i64, np, h], (Kind::Float, device));
+    let mut next = 0usize;
+    let mut out = Vec::new();
+    loop {
+        // Fill free slots with the next tasks; their memory and goal tokens start afresh.
+        let mut reset = vec![false; b];
+        for k in 0..b {
+            if slot_task[k].is_none() && next < tasks.len() {
+                let task = &tasks[next];
+                envs[k].reset(task).with_context(|| format!("task {}", task.id))?;
+                let g = goals.goal(task, s, s)?;
+                let gi = Tensor::from_slice(&g.rgb).view([1, s as i64, s as i64, 3]).to_device(device);
+                let gm = Tensor::from_slice(&g.mask).view([1, s as i64, s as i64]).to_device(device);
+                let c = model.encode_goal(&gi, &gm);
+                cross.narrow(0, k as i64, 1).copy_(&c);
+                slot_task[k] = Some(next);
+                slot_t[k] = 0;
+                slot_success[k] = false;
+                slot_strip[k].clear();
+                prev[k] = vpt::EnvAction::noop();
+                reset[k] = true;
+                next += 1;
+            }
+        }
+        if slot_task.iter().all(Option::is_none) {
+            return Ok(out);
+        }
+        state.reset_where(&reset);
+        let mut frames = Vec::with_capacity(b * s * s * 3);
+        let mut obj = Vec::with_capacity(b);
+        let mut pb = Vec::with_capacity(b * 19);
+        let mut pc = Vec::with_capacity(b * 2);
+        for k in 0..b {
+            frames.extend_from_slice(envs[k].obs().rgb);
+            obj.push(slot_task[k].map_or(-1, |i| tasks[i].obj_id));
+            pb.extend_from_slice(&prev[k].binary_values());
+            pc.extend_from_slice(&prev[k].camera);
+        }
+        let bi = b as i64;
+        let si = s as i64;
+        let image = Tensor::from_slice(&frames).view([bi, 1, si, si, 3]).to_device(device);
+        let obj_id = Tensor::from_slice(&obj).view([bi, 1]).to_device(device);
+        let prev_buttons = Tensor::from_slice(&pb).view([bi, 1, 19]).to_device(device);
+        let prev_camera = Tensor::from_slice(&pc).view([bi, 1, 2]).to_device(device);
+        let o = model.forward(
+            &PolicyInput {
+                image: &image,
+                obj_id: &obj_id,
+                prev_buttons: &prev_buttons,
+                prev_camera: &prev_camera,
+            },
+            &cross,
+            &mut state,
+        );
+        let bl: Vec<f32> = Vec::try_from(o.buttons_logp.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu))?;
+        let cl: Vec<f32> = Vec::try_from(o.camera_logp.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu))?;
+        for k in 0..b {
+            let Some(i) = slot_task[k] else { continue };
+            let a = vpt::greedy(
+                &bl[k * BUTTON_CLASSES..(k + 1) * BUTTON_CLASSES],
+                &cl[k * CAMERA_CLASSES..(k + 1) * CAMERA_CLASSES],
+            );
+            let env_a = agent_to_env(&a);
+            if keep_strip(i) && slot_t[k] % STRIP_EVERY == 0 {
+                slot_strip[k].push(envs[k].obs().rgb.to_vec());
+            }
+            slot_success[k] |= envs[k].step(&from_env(&env_a)).1.success;
+            slot_t[k] += 1;
+            prev[k] = env_a;
+            if envs[k].done() {
+                out.push(Outcome {
+                    index: i,
+                    success: slot_success[k],
+                    steps: slot_t[k],
+                    strip: std::mem::take(&mut slot_strip[k]),
+                });
+                slot_task[k] = None;
+                bar.inc(1);
+            }
+        }
+    }
+}
+
+/// The ONNX policy's per-episode loop state.
+struct OnnxEpisode {
+    state: runtime::policy::EpisodeState,
+    prev: vpt::EnvAction,
+}
+
+/// `rocket-train eval`.
+pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
+    let store = TaskStore::open(&args.tasks)?;
+    let mut tasks = store.tasks.clone();
+    if let Some(n) = args.episodes {
+        if n == 0 {
+            bail!("--episodes must be at least 1");
+        }
+        tasks.truncate(n);
+    }
+    if tasks.is_empty() {
+        bail!("{}: the store has no tasks", args.tasks.display());
+    }
+    if args.threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let size = frame_size(args)?;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(tasks.len() as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} eval [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    // Strips for the first few of each family, success or not; chosen again below.
+    let keep = |i: usize| i < 200;
+    let results = Mutex::new(Vec::new());
+    let next = AtomicUsize::new(0);
+    match &args.policy {
+        PolicySpec::Expert | PolicySpec::Random => {
+            let random = args.policy == PolicySpec::Random;
+            std::thread::scope(|sc| -> Result<()> {
+                let hs: Vec<_> = (0..args.threads)
+                    .map(|w| {
+                        let (tasks, next, results, bar) = (&tasks, &next, &results, &bar);
+                        sc.spawn(move || {
+                            let mut expert = Expert::new(ExpertConfig::default());
+                            let mut rng = Xoshiro256StarStar::new(args.seed ^ (w as u64 + 1));
+                            let ex = std::cell::RefCell::new(&mut expert);
+                            run_stepwise(
+                                tasks,
+                                size,
+                                next,
+                                &keep,
+                                |env, _, _| {
+                                    Ok(if random {
+                                        random_action(&mut rng)
+                                    } else {
+                                        ex.borrow_mut().act(env).executed
+                                    })
+                                },
+                                |_, _| {
+                                    ex.borrow_mut().reset();
+                                    Ok(())
+                                },
+                                results,
+                                bar,
+                            )
+                        })
+                    })
+                    .collect();
+                for h in hs {
+                    h.join().expect("eval worker")?;
+                }
+                Ok(())
+            })?;
+        }
+        PolicySpec::Onnx(dir) => {
+            let model = runtime::policy::EdgeModel::load(dir, 1)
+                .with_context(|| format!("loading the exported model from {}", dir.display()))?;
+            std::thread::scope(|sc| -> Result<()> {
+                let hs: Vec<_> = (0..args.threads)
+                    .map(|_| {
+                        let (tasks, next, results, bar, model) = (&tasks, &next, &results, &bar, &model);
+                        sc.spawn(move || -> Result<()> {
+                            let mut goals = GoalRenderer::new();
+                            let ep = std::cell::RefCell::new(OnnxEpisode {
+                                state: model.new_state()?,
+                                prev: vpt::EnvAction::noop(),
+                            });
+                            run_stepwise(
+                                tasks,
+                                size,
+                                next,
+                                &keep,
+                                |env, _, _| {
+                                    let mut e = ep.borrow_mut();
+                                    let (b, c) = (e.prev.binary_values(), e.prev.camera);
+                                    e.state.set_prev_action(&b, c);
+                                    model.vision(&mut e.state, env.obs().rgb)?;
+                                    let o = model.step(&mut e.state)?;
+                                    let a = agent_to_env(&vpt::greedy(o.buttons_logp, o.camera_logp));
+                                    e.prev = a;
+                                    Ok(from_env(&a))
+                                },
+                                |env, i| {
+                                    let g = goals.goal(&tasks[i], size, size)?;
+                                    let mut e = ep.borrow_mut();
+                                    model.begin_episode(&mut e.state, &g.rgb, &g.mask, tasks[i].obj_id)?;
+                                    e.prev = vpt::EnvAction::noop();
+                                    let _ = env;
+                                    Ok(())
+                                },
+                                results,
+                                bar,
+                            )
+                        })
+                    })
+                    .collect();
+                for h in hs {
+                    h.join().expect("eval worker")?;
+                }
+                Ok(())
+            })?;
+        }
+        PolicySpec::Checkpoint(w) => {
+            let cfg = ModelConfig::preset_or_file(&args.config)?;
+            let device = crate::il::parse_device(&args.device)?;
+            let r = run_checkpoint(&tasks, &cfg, w, args.batch, device, &keep, &bar)?;
+            results.lock().expect("results").extend(r);
+        }
+    }
+    bar.finish_and_clear();
+    let mut results = results.into_inner().expect("results");
+    results.sort_by_key(|o| o.index);
+    let mut tally = Tally::default();
+    for o in &results {
+        let t = &tasks[o.index];
+        tally.add(t.family, t.difficulty, o.success, o.steps);
+    }
+    let report = tally.report();
+    if let Some(parent) = args.report.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    report
+        .write(&args.report)
+        .with_context(|| format!("writing {}", args.report.display()))?;
+    let strips = args
+        .strips
+        .clone()
+        .unwrap_or_else(|| args.report.with_extension("strips"));
+    write_strips(&strips, &tasks, &results, size, args.strips_per_outcome)?;
+    Ok(report)
+}
+
+/// Contact sheets of a sample of successes and failures: the goal view with its mask, then
+/// every `STRIP_EVERY`-th frame, one row per episode.
+fn write_strips(dir: &Path, tasks: &[Task], results: &[Outcome], size: usize, per: usize) -> Result<()> {
+    if per == 0 {
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut goals = GoalRenderer::new();
+    for (name, want) in [("successes", true), ("failures", false)] {
+        let rows: Vec<&Outcome> = results
+            .iter()
+            .filter(|o| o.success == want && !o.strip.is_empty())
+            .take(per)
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let cols = rows.iter().map(|o| o.strip.len()).max().unwrap_or(1) + 1;
+        let (cell, label) = (size as u32 + 4, 14u32);
+        let mut img = image::RgbImage::from_pixel(cols as u32 * cell, rows.len() as u32 * (cell + label), image::Rgb([30, 30, 30]));
+        for (r, o) in rows.iter().enumerate() {
+            let task = &tasks[o.index];
+            let y0 = r as u32 * (cell + label);
+            let text = format!(
+                "TASK {} {} {} {} STEPS",
+                task.id,
+                task.family.name(),
+                task.difficulty.name(),
+                o.steps
+            );
+            rocket_tasks::font::draw_text(&mut img, 2, y0 as i64 + 3, &text, 1, [255, 255, 255]);
+            let g = goals.goal(task, size, size)?;
+            let mut frames = vec![g.rgb.clone()];
+            // The goal view with its mask tinted.
+            for (p, &m) in frames[0].chunks_exact_mut(3).zip(&g.mask) {
+                if m > 0 {
+                    p[0] = p[0] / 2 + 127;
+                }
+            }
+            frames.extend(o.strip.iter().cloned());
+            for (c, f) in frames.iter().enumerate() {
+                for y in 0..size {
+                    for x in 0..size {
+                        let i = (y * size + x) * 3;
+                        img.put_pixel(
+                            c as u32 * cell + 2 + x as u32,
+                            y0 + label + 2 + y as u32,
+                            image::Rgb([f[i], f[i + 1], f[i + 2]]),
+                        );
+                    }
+                }
+            }
+        }
+        let path = dir.join(format!("{name}.png"));
+        let tmp = path.with_extension("png.tmp");
+        img.save_with_format(&tmp, image::ImageFormat::Png)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, &path).with_context(|| format!("renaming into {}", path.display()))?;
+    }
+    Ok(())
+}

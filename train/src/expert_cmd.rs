@@ -1,0 +1,150 @@
+//! `rocket-train expert`: the scripted expert on a task store, written as a demonstration set
+//! (`rocket_tasks::demo`) with a success report per family × difficulty.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use rocket_tasks::demo::{record_episode, DemoConfig, DemoWriter, EpisodeRecord};
+use rocket_tasks::expert::{Expert, ExpertConfig};
+use rocket_tasks::report::Tally;
+use rocket_tasks::{GoalRenderer, TaskEnv, TaskStore};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+use voxel_sim::pixel_env::ObsConfig;
+
+/// What `rocket-train expert` runs.
+#[derive(Clone, Debug)]
+pub struct ExpertArgs {
+    pub tasks: PathBuf,
+    /// Episodes: the store's tasks in order, cycling (each pass with new perturbations).
+    pub episodes: usize,
+    pub out: PathBuf,
+    pub size: usize,
+    pub epsilon: f64,
+    pub burst: u32,
+    pub seed: u64,
+    pub threads: usize,
+    pub shard_frames: usize,
+    pub report: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+/// Runs the expert and writes the set; returns the tally.
+pub fn expert(a: &ExpertArgs) -> Result<Tally> {
+    if a.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    if !(16..=512).contains(&a.size) {
+        bail!("--size {}: expected 16 to 512 pixels", a.size);
+    }
+    if !(0.0..=1.0).contains(&a.epsilon) {
+        bail!("--epsilon {}: expected a probability in [0, 1]", a.epsilon);
+    }
+    if a.threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let store = TaskStore::open(&a.tasks)?;
+    if store.tasks.is_empty() {
+        bail!("{}: the store has no tasks", a.tasks.display());
+    }
+    let mut source = BTreeMap::new();
+    source.insert("tasks".into(), a.tasks.display().to_string());
+    source.insert("epsilon".into(), a.epsilon.to_string());
+    source.insert("burst".into(), a.burst.to_string());
+    source.insert("seed".into(), a.seed.to_string());
+    source.insert("argv".into(), std::env::args().collect::<Vec<_>>().join(" "));
+    let config = DemoConfig {
+        image_size: a.size,
+        shard_frames: a.shard_frames,
+        ..DemoConfig::default()
+    };
+    let mut writer = DemoWriter::create(&a.out, config.clone(), source)?;
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(a.episodes as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} expert [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let next = AtomicUsize::new(0);
+    let t0 = Instant::now();
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<EpisodeRecord>)>(2 * a.threads);
+    let mut tally = Tally::default();
+    let mut frames = 0usize;
+    std::thread::scope(|s| -> Result<()> {
+        for _ in 0..a.threads {
+            let (tx, next, store) = (tx.clone(), &next, &store);
+            s.spawn(move || {
+                let mut env = TaskEnv::new(ObsConfig {
+                    width: a.size,
+                    height: a.size,
+                    ids: true,
+                });
+                let mut goals = GoalRenderer::new();
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= a.episodes {
+                        return;
+                    }
+                    let task = &store.tasks[i % store.tasks.len()];
+                    let mut ex = Expert::new(ExpertConfig {
+                        epsilon: a.epsilon,
+                        burst: a.burst,
+                        seed: rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37)),
+                    });
+                    let rec = record_episode(&mut env, task, &mut ex, &mut goals, config.min_relabel_len)
+                        .with_context(|| format!("task {}", task.id));
+                    if tx.send((i, rec)).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        // Write in episode order whatever order the workers finish in: the set does not
+        // depend on the thread count.
+        let mut pending = BTreeMap::new();
+        let mut want = 0;
+        for (i, rec) in rx {
+            pending.insert(i, rec?);
+            while let Some(rec) = pending.remove(&want) {
+                let task = &store.tasks[want % store.tasks.len()];
+                tally.add(task.family, task.difficulty, rec.success, rec.steps.len() as u32);
+                frames += rec.steps.len();
+                writer.add(&rec)?;
+                want += 1;
+                bar.inc(1);
+                bar.set_message(format!("{frames} frames"));
+            }
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    let m = writer.finish()?;
+    let report = tally.report();
+    let dt = t0.elapsed().as_secs_f64();
+    println!(
+        "{} episodes, {} frames, {} segments in {:.1} s ({:.0} frames/s on {} threads) -> {}",
+        m.episodes,
+        m.frames,
+        m.segments,
+        dt,
+        m.frames as f64 / dt,
+        a.threads,
+        a.out.display()
+    );
+    print!("{}", report.to_markdown());
+    if let Some(p) = &a.report {
+        report
+            .write(p)
+            .with_context(|| format!("writing {}", p.display()))?;
+        println!("report: {} (+ .md)", p.display());
+    }
+    Ok(tally)
+}

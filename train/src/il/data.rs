@@ -1,0 +1,257 @@
+//! Training batches from a demonstration set (`rocket_tasks::demo`): windows of `seq_len`
+//! steps cut from segments (a run of frames with one goal view), with the goal, the
+//! interaction id, the previous executed action and the BC and aux targets.
+//!
+//! Episodes whose task id is a multiple of [`VAL_EVERY`] form the validation split; the
+//! rest train. Windows start at a uniformly random offset of a uniformly random segment, and
+//! a window longer than what is left of its segment is padded (`valid = 0`). The sampler is
+//! a seeded xoshiro whose state is saved with the checkpoint, so a resumed run draws the same
+//! batches as an uninterrupted one.
+
+use anyhow::{bail, Context, Result};
+use export::vpt::{agent_to_env, AgentAction, NUM_BINARY_KEYS};
+use rocket_rng::Xoshiro256StarStar;
+use rocket_tasks::demo::{DemoSet, Shard, AUX_DIM};
+use tch::{Device, Kind, Tensor};
+
+/// Every `VAL_EVERY`-th task (by id) is held out for validation.
+pub const VAL_EVERY: i64 = 20;
+
+/// One shard in memory with the previous executed action of every frame precomputed.
+struct Loaded {
+    shard: Shard,
+    prev_buttons: Vec<i64>,
+    prev_camera: Vec<f32>,
+    /// Task id of each frame's episode.
+    task_of_frame: Vec<i64>,
+}
+
+/// A window: shard, first frame, length (≤ seq_len), goal index, obj_id.
+#[derive(Clone, Copy, Debug)]
+struct Window {
+    shard: usize,
+    segment: usize,
+}
+
+/// The demonstrations, in memory, split into train and validation segments.
+pub struct Demos {
+    pub image_size: usize,
+    shards: Vec<Loaded>,
+    train: Vec<Window>,
+    val: Vec<Window>,
+    pub frames: usize,
+}
+
+/// A batch: B windows of L steps.
+pub struct Batch {
+    /// (B, L, S, S, 3) u8.
+    pub image: Tensor,
+    /// (B, S, S, 3) u8 and (B, S, S) u8.
+    pub goal_image: Tensor,
+    pub goal_mask: Tensor,
+    /// (B, L) i64.
+    pub obj_id: Tensor,
+    /// (B, L, 19) i64 and (B, L, 2) f32.
+    pub prev_buttons: Tensor,
+    pub prev_camera: Tensor,
+    /// (B, L) i64 BC targets.
+    pub label_buttons: Tensor,
+    pub label_camera: Tensor,
+    /// (B, L, 7) f32 aux targets.
+    pub aux: Tensor,
+    /// (B, L) f32: 1 on real steps, 0 on padding.
+    pub valid: Tensor,
+    /// Real steps in the batch.
+    pub steps: usize,
+}
+
+impl Demos {
+    /// Reads every shard of the set at `dir`.
+    pub fn load(dir: &std::path::Path) -> Result<Demos> {
+        let set = DemoSet::open(dir)?;
+        let s = set.manifest.config.image_size;
+        let mut shards = Vec::new();
+        let (mut train, mut val) = (Vec::new(), Vec::new());
+        let mut frames = 0;
+        for i in 0..set.manifest.shards.len() {
+            let shard = set.shard(i)?;
+            let n = shard.len();
+            frames += n;
+            let mut prev_buttons = vec![0i64; n * NUM_BINARY_KEYS];
+            let mut prev_camera = vec![0f32; n * 2];
+            let mut task_of_frame = vec![0i64; n];
+            for ep in &shard.episodes {
+                let (start, len, task) = (ep[0] as usize, ep[1] as usize, ep[2]);
+                for t in start..start + len {
+                    task_of_frame[t] = task;
+                    if t == start {
+                        continue; // the previous action at an episode's start is a no-op
+                    }
+                    let a = AgentAction {
+                        buttons: shard.exec_buttons[t - 1] as u16,
+                        camera: shard.exec_camera[t - 1],
+                    };
+                    let env = agent_to_env(&a);
+                    prev_buttons[t * NUM_BINARY_KEYS..(t + 1) * NUM_BINARY_KEYS]
+                        .copy_from_slice(&env.binary_values());
+                    prev_camera[t * 2..t * 2 + 2].copy_from_slice(&env.camera);
+                }
+            }
+            for (k, seg) in shard.segments.iter().enumerate() {
+                let w = Window {
+                    shard: i,
+                    segment: k,
+                };
+                if task_of_frame[seg[0] as usize] % VAL_EVERY == 0 {
+                    val.push(w);
+                } else {
+                    train.push(w);
+                }
+            }
+            shards.push(Loaded {
+                shard,
+                prev_buttons,
+                prev_camera,
+                task_of_frame,
+            });
+        }
+        if train.is_empty() {
+            bail!(
+                "{}: no training segments (the set has {} segments, all held out)",
+                dir.display(),
+                val.len()
+            );
+        }
+        Ok(Demos {
+            image_size: s,
+            shards,
+            train,
+            val,
+            frames,
+        })
+    }
+
+    pub fn train_segments(&self) -> usize {
+        self.train.len()
+    }
+
+    pub fn val_segments(&self) -> usize {
+        self.val.len()
+    }
+
+    /// A training batch drawn with `rng`.
+    pub fn sample(
+        &self,
+        rng: &mut Xoshiro256StarStar,
+        batch: usize,
+        seq_len: usize,
+        device: Device,
+    ) -> Batch {
+        let picks: Vec<(Window, usize)> = (0..batch)
+            .map(|_| {
+                let w = self.train[rng.below(self.train.len() as u64) as usize];
+                let len = self.shards[w.shard].shard.segments[w.segment][1] as usize;
+                let off = rng.below(len.saturating_sub(seq_len) as u64 + 1) as usize;
+                (w, off)
+            })
+            .collect();
+        self.build(&picks, seq_len, device)
+    }
+
+    /// The first `count` validation windows (fixed: the same every evaluation), from each
+    /// segment's start.
+    pub fn val_batches(&self, count: usize, batch: usize, seq_len: usize, device: Device) -> Vec<Batch> {
+        let picks: Vec<(Window, usize)> = self.val.iter().take(count).map(|&w| (w, 0)).collect();
+        picks
+            .chunks(batch)
+            .map(|c| self.build(c, seq_len, device))
+            .collect()
+    }
+
+    fn build(&self, picks: &[(Window, usize)], l: usize, device: Device) -> Batch {
+        let s = self.image_size;
+        let b = picks.len();
+        let fr = s * s * 3;
+        let mut image = vec![0u8; b * l * fr];
+        let mut goal_image = vec![0u8; b * fr];
+        let mut goal_mask = vec![0u8; b * s * s];
+        let mut obj_id = vec![-1i64; b * l];
+        let mut prev_buttons = vec![0i64; b * l * NUM_BINARY_KEYS];
+        let mut prev_camera = vec![0f32; b * l * 2];
+        let mut label_buttons = vec![0i64; b * l];
+        let mut label_camera = vec![60i64; b * l];
+        let mut aux = vec![0f32; b * l * AUX_DIM];
+        let mut valid = vec![0f32; b * l];
+        let mut steps = 0;
+        for (i, &(w, off)) in picks.iter().enumerate() {
+            let ld = &self.shards[w.shard];
+            let sh = &ld.shard;
+            let seg = sh.segments[w.segment];
+            let (start, len, goal, obj) = (seg[0] as usize, seg[1] as usize, seg[2] as usize, seg[3]);
+            goal_image[i * fr..(i + 1) * fr].copy_from_slice(&sh.goal_images[goal * fr..(goal + 1) * fr]);
+            goal_mask[i * s * s..(i + 1) * s * s]
+                .copy_from_slice(&sh.goal_masks[goal * s * s..(goal + 1) * s * s]);
+            let n = l.min(len - off);
+            for t in 0..n {
+                let f = start + off + t;
+                let j = i * l + t;
+                image[j * fr..(j + 1) * fr].copy_from_slice(&sh.frames[f * fr..(f + 1) * fr]);
+                obj_id[j] = obj;
+                prev_buttons[j * NUM_BINARY_KEYS..(j + 1) * NUM_BINARY_KEYS]
+                    .copy_from_slice(&ld.prev_buttons[f * NUM_BINARY_KEYS..(f + 1) * NUM_BINARY_KEYS]);
+                prev_camera[j * 2..j * 2 + 2].copy_from_slice(&ld.prev_camera[f * 2..f * 2 + 2]);
+                label_buttons[j] = i64::from(sh.label_buttons[f]);
+                label_camera[j] = i64::from(sh.label_camera[f]);
+                aux[j * AUX_DIM..(j + 1) * AUX_DIM].copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
+                valid[j] = 1.0;
+            }
+            let _ = &ld.task_of_frame;
+            steps += n;
+        }
+        let (bi, li, si) = (b as i64, l as i64, s as i64);
+        let t = |v: Tensor, shape: &[i64]| v.view(shape).to_device(device);
+        Batch {
+            image: t(Tensor::from_slice(&image), &[bi, li, si, si, 3]),
+            goal_image: t(Tensor::from_slice(&goal_image), &[bi, si, si, 3]),
+            goal_mask: t(Tensor::from_slice(&goal_mask), &[bi, si, si]),
+            obj_id: t(Tensor::from_slice(&obj_id), &[bi, li]),
+            prev_buttons: t(Tensor::from_slice(&prev_buttons), &[bi, li, NUM_BINARY_KEYS as i64]),
+            prev_camera: t(Tensor::from_slice(&prev_camera), &[bi, li, 2]),
+            label_buttons: t(Tensor::from_slice(&label_buttons), &[bi, li]),
+            label_camera: t(Tensor::from_slice(&label_camera), &[bi, li]),
+            aux: t(Tensor::from_slice(&aux), &[bi, li, AUX_DIM as i64]),
+            valid: t(Tensor::from_slice(&valid), &[bi, li]).to_kind(Kind::Float),
+            steps,
+        }
+    }
+}
+
+impl Batch {
+    /// Steps `[t0, t0 + len)` of every window.
+    pub fn chunk(&self, t0: i64, len: i64) -> Batch {
+        let n = |x: &Tensor| x.narrow(1, t0, len);
+        let valid = n(&self.valid);
+        let steps = valid.sum(Kind::Float).double_value(&[]) as usize;
+        Batch {
+            image: n(&self.image),
+            goal_image: self.goal_image.shallow_clone(),
+            goal_mask: self.goal_mask.shallow_clone(),
+            obj_id: n(&self.obj_id),
+            prev_buttons: n(&self.prev_buttons),
+            prev_camera: n(&self.prev_camera),
+            label_buttons: n(&self.label_buttons),
+            label_camera: n(&self.label_camera),
+            aux: n(&self.aux),
+            valid,
+            steps,
+        }
+    }
+}
+
+/// A readable error for a missing set.
+pub fn check_data_dir(dir: &std::path::Path) -> Result<()> {
+    let m = dir.join(rocket_tasks::demo::MANIFEST_FILE);
+    std::fs::metadata(&m)
+        .map(|_| ())
+        .with_context(|| format!("--data {}: no {} (write one with `rocket-train expert`)", dir.display(), m.display()))
+}

@@ -1,0 +1,579 @@
+//! Demonstrations: the expert's trajectories, stored for imitation learning.
+//!
+//! A demonstration set is a directory:
+//!
+//! * `demos.json`: the [`DemoManifest`]: format, frame size, counts, the shard list, where the
+//!   tasks came from and how the expert ran.
+//! * `shard-NNNNN.safetensors`: whole episodes, up to about [`DemoConfig::shard_frames`]
+//!   frames a shard. Each shard is written to a temp file and renamed, so a shard that exists
+//!   is complete. The manifest is rewritten after every shard.
+//!
+//! Tensors of a shard (N frames, E episodes, G goal views, K segments, S the frame size):
+//!
+//! | name | dtype | shape | what |
+//! |---|---|---|---|
+//! | `frames` | u8 | (N, S, S, 3) | what the agent saw before acting |
+//! | `label_buttons`, `label_camera` | i32, u8 | (N) | the expert's action: VPT button and camera classes (the BC target) |
+//! | `exec_buttons`, `exec_camera` | i32, u8 | (N) | what was executed (differs on perturbed steps); the next step's previous action |
+//! | `perturbed` | u8 | (N) | 1 on perturbation steps |
+//! | `reward` | f32 | (N) | the task's reward for the step |
+//! | `aux` | f32 | (N, 7) | the target in the agent's own frame, from the id buffer: visible (0/1), centroid (y, x), box (x0, y0, x1, y1), all in [0, 1] (ROCKET-2's `aux_vis` layout and normalisation); zeros when not visible |
+//! | `episodes` | i64 | (E, 6) | start, length, task id, obj_id, success (0/1), family index |
+//! | `goal_images`, `goal_masks` | u8 | (G, S, S, 3), (G, S, S) | goal views and their 0/1 target masks |
+//! | `segments` | i64 | (K, 5) | start, length, goal view index, obj_id, kind (0: the task's own goal view; 1: backward-relabelled) |
+//!
+//! **Segments** are what training samples from: a run of frames with one goal. Each episode
+//! gives one with the task's goal view O_g and mask M_g, rendered from the task record
+//! at the frame size. It also gives one *backward-relabelled* segment, as ROCKET-2 builds
+//! its training pairs: the goal is a later frame of the same trajectory, where the target is
+//! visible, masked on the target's pixels in that frame. The segment runs from the episode's
+//! start to that frame.
+
+use crate::scene::{mask_stats, target_pixel_id};
+use crate::task::{Family, Task};
+use safetensors::tensor::{Dtype, TensorView};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The format tag in `demos.json`.
+pub const DEMO_FORMAT: &str = "rocket-demos-v1";
+/// The manifest's file name.
+pub const MANIFEST_FILE: &str = "demos.json";
+/// Length of a per-frame aux target.
+pub const AUX_DIM: usize = 7;
+
+/// Why a demonstration set could not be written or read. Names the file and what was wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {message}", path.display())]
+    Format { path: PathBuf, message: String },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> DemoError + '_ {
+    move |source| DemoError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// How a set is written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemoConfig {
+    /// Frame (and goal view) size, pixels, square.
+    pub image_size: usize,
+    /// A shard is closed once it holds at least this many frames.
+    pub shard_frames: usize,
+    /// Whether to add a backward-relabelled segment per episode.
+    pub relabel: bool,
+    /// Shortest relabelled segment, frames.
+    pub min_relabel_len: usize,
+}
+
+impl Default for DemoConfig {
+    fn default() -> Self {
+        DemoConfig {
+            image_size: 64,
+            shard_frames: 16_384,
+            relabel: true,
+            min_relabel_len: 16,
+        }
+    }
+}
+
+/// `demos.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemoManifest {
+    pub format: String,
+    pub config: DemoConfig,
+    pub shards: Vec<ShardEntry>,
+    pub frames: usize,
+    pub episodes: usize,
+    pub successes: usize,
+    pub segments: usize,
+    /// Free-form provenance: the task store, the expert's settings, the command line.
+    pub source: BTreeMap<String, String>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardEntry {
+    pub file: String,
+    pub frames: usize,
+    pub episodes: usize,
+    pub segments: usize,
+}
+
+/// One step of an episode being recorded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    pub label: export::vpt::AgentAction,
+    pub executed: export::vpt::AgentAction,
+    pub perturbed: bool,
+    pub reward: f32,
+    pub aux: [f32; AUX_DIM],
+}
+
+/// An episode in memory until it is added to the writer.
+#[derive(Clone, Debug, Default)]
+pub struct EpisodeRecord {
+    pub task_id: u64,
+    pub obj_id: i64,
+    pub family: usize,
+    pub success: bool,
+    /// `steps.len()` frames of S×S×3.
+    pub frames: Vec<u8>,
+    pub steps: Vec<StepRecord>,
+    /// The task's goal view and mask at S×S.
+    pub goal: (Vec<u8>, Vec<u8>),
+    /// The relabelled goal: the frame index used and the target's mask in it.
+    pub relabel: Option<(usize, Vec<u8>)>,
+}
+
+/// The aux target of one frame: the target's pixels in the agent's own id buffer.
+pub fn aux_target(task: &Task, mobs: &[voxel_sim::mob::Mob], ids: &[u32], size: usize) -> [f32; AUX_DIM] {
+    let Some(id) = target_pixel_id(&task.target, mobs) else {
+        return [0.0; AUX_DIM];
+    };
+    match mask_stats(ids, size, id) {
+        Some(s) if s.pixels > 0 => {
+            let (c, b) = s.normalised(size, size);
+            // ROCKET-2's layout: exist, point (y, x), box (x0, y0, x1, y1), all in [0, 1].
+            [
+                1.0,
+                c[1] as f32,
+                c[0] as f32,
+                b[0] as f32,
+                b[1] as f32,
+                b[2] as f32,
+                b[3] as f32,
+            ]
+        }
+        _ => [0.0; AUX_DIM],
+    }
+}
+
+/// The 0/1 mask of the target's pixels in an id buffer.
+pub fn target_mask(task: &Task, mobs: &[voxel_sim::mob::Mob], ids: &[u32]) -> Vec<u8> {
+    let id = target_pixel_id(&task.target, mobs);
+    ids.iter().map(|&p| u8::from(Some(p) == id)).collect()
+}
+
+/// The family's index in [`Family::ALL`] order.
+pub fn family_index(f: Family) -> usize {
+    Family::ALL.iter().position(|&g| g == f).unwrap_or(0)
+}
+
+#[derive(Default)]
+struct ShardBuf {
+    frames: Vec<u8>,
+    label_buttons: Vec<i32>,
+    label_camera: Vec<u8>,
+    exec_buttons: Vec<i32>,
+    exec_camera: Vec<u8>,
+    perturbed: Vec<u8>,
+    reward: Vec<f32>,
+    aux: Vec<f32>,
+    episodes: Vec<i64>,
+    goal_images: Vec<u8>,
+    goal_masks: Vec<u8>,
+    segments: Vec<i64>,
+}
+
+impl ShardBuf {
+    fn frames(&self) -> usize {
+        self.label_camera.len()
+    }
+}
+
+fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
+    // SAFETY: plain old data (integers and floats) viewed as bytes, little-endian on every
+    // platform this builds for (safetensors is little-endian).
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) }
+}
+
+/// Writes a demonstration set shard by shard.
+pub struct DemoWriter {
+    dir: PathBuf,
+    manifest: DemoManifest,
+    buf: ShardBuf,
+}
+
+impl DemoWriter {
+    /// Starts a set in `dir` (created; refuses a directory that already holds a manifest).
+    pub fn create(
+        dir: &Path,
+        config: DemoConfig,
+        source: BTreeMap<String, String>,
+    ) -> Result<Self, DemoError> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let m = dir.join(MANIFEST_FILE);
+        if m.exists() {
+            return Err(DemoError::Format {
+                path: m,
+                message: "a demonstration set is already here; write to a new directory".into(),
+            });
+        }
+        Ok(DemoWriter {
+            dir: dir.to_path_buf(),
+            manifest: DemoManifest {
+                format: DEMO_FORMAT.into(),
+                config,
+                shards: Vec::new(),
+                frames: 0,
+                episodes: 0,
+                successes: 0,
+                segments: 0,
+                source,
+            },
+            buf: ShardBuf::default(),
+        })
+    }
+
+    pub fn manifest(&self) -> &DemoManifest {
+        &self.manifest
+    }
+
+    /// Adds an episode; closes the shard once it is full.
+    pub fn add(&mut self, ep: &EpisodeRecord) -> Result<(), DemoError> {
+        let s = self.manifest.config.image_size;
+        let n = ep.steps.len();
+        if n == 0 || ep.frames.len() != n * s * s * 3 || ep.goal.0.len() != s * s * 3 || ep.goal.1.len() != s * s
+        {
+            return Err(DemoError::Format {
+                path: self.dir.clone(),
+                message: format!(
+                    "episode of task {}: {n} steps but {} frame bytes (expected {} at {s}×{s}), goal {} + {} bytes",
+                    ep.task_id,
+                    ep.frames.len(),
+                    n * s * s * 3,
+                    ep.goal.0.len(),
+                    ep.goal.1.len()
+                ),
+            });
+        }
+        let b = &mut self.buf;
+        let start = b.frames() as i64;
+        b.frames.extend_from_slice(&ep.frames);
+        for st in &ep.steps {
+            b.label_buttons.push(i32::from(st.label.buttons));
+            b.label_camera.push(st.label.camera);
+            b.exec_buttons.push(i32::from(st.executed.buttons));
+            b.exec_camera.push(st.executed.camera);
+            b.perturbed.push(u8::from(st.perturbed));
+            b.reward.push(st.reward);
+            b.aux.extend_from_slice(&st.aux);
+        }
+        b.episodes.extend_from_slice(&[
+            start,
+            n as i64,
+            ep.task_id as i64,
+            ep.obj_id,
+            i64::from(ep.success),
+            ep.family as i64,
+        ]);
+        let add_goal = |b: &mut ShardBuf, rgb: &[u8], mask: &[u8], len: usize, kind: i64| {
+            let g = (b.goal_masks.len() / (s * s)) as i64;
+            b.goal_images.extend_from_slice(rgb);
+            b.goal_masks.extend_from_slice(mask);
+            b.segments
+                .extend_from_slice(&[start, len as i64, g, ep.obj_id, kind]);
+        };
+        add_goal(b, &ep.goal.0, &ep.goal.1, n, 0);
+        let mut segments = 1;
+        if let Some((t, mask)) = &ep.relabel {
+            if self.manifest.config.relabel && *t < n && mask.len() == s * s {
+                let rgb = ep.frames[t * s * s * 3..(t + 1) * s * s * 3].to_vec();
+                add_goal(b, &rgb, mask, t + 1, 1);
+                segments += 1;
+            }
+        }
+        self.manifest.frames += n;
+        self.manifest.episodes += 1;
+        self.manifest.successes += usize::from(ep.success);
+        self.manifest.segments += segments;
+        if self.buf.frames() >= self.manifest.config.shard_frames {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), DemoError> {
+        let b = std::mem::take(&mut self.buf);
+        let n = b.frames();
+        if n == 0 {
+            return Ok(());
+        }
+        let s = self.manifest.config.image_size;
+        let e = b.episodes.len() / 6;
+        let g = b.goal_masks.len() / (s * s);
+        let k = b.segments.len() / 5;
+        let file = format!("shard-{:05}.safetensors", self.manifest.shards.len());
+        let path = self.dir.join(&file);
+        let fmt = |m: String| DemoError::Format {
+            path: path.clone(),
+            message: m,
+        };
+        let tensors: Vec<(&str, Dtype, Vec<usize>, &[u8])> = vec![
+            ("frames", Dtype::U8, vec![n, s, s, 3], &b.frames),
+            ("label_buttons", Dtype::I32, vec![n], bytes_of(&b.label_buttons)),
+            ("label_camera", Dtype::U8, vec![n], &b.label_camera),
+            ("exec_buttons", Dtype::I32, vec![n], bytes_of(&b.exec_buttons)),
+            ("exec_camera", Dtype::U8, vec![n], &b.exec_camera),
+            ("perturbed", Dtype::U8, vec![n], &b.perturbed),
+            ("reward", Dtype::F32, vec![n], bytes_of(&b.reward)),
+            ("aux", Dtype::F32, vec![n, AUX_DIM], bytes_of(&b.aux)),
+            ("episodes", Dtype::I64, vec![e, 6], bytes_of(&b.episodes)),
+            ("goal_images", Dtype::U8, vec![g, s, s, 3], &b.goal_images),
+            ("goal_masks", Dtype::U8, vec![g, s, s], &b.goal_masks),
+            ("segments", Dtype::I64, vec![k, 5], bytes_of(&b.segments)),
+        ];
+        let mut views = Vec::with_capacity(tensors.len());
+        for (name, dtype, shape, data) in tensors {
+            let v = TensorView::new(dtype, shape, data).map_err(|e| fmt(format!("{name}: {e}")))?;
+            views.push((name, v));
+        }
+        let tmp = path.with_extension("safetensors.tmp");
+        safetensors::serialize_to_file(views, None, &tmp).map_err(|e| fmt(e.to_string()))?;
+        std::fs::rename(&tmp, &path).map_err(io(&path))?;
+        self.manifest.shards.push(ShardEntry {
+            file,
+            frames: n,
+            episodes: e,
+            segments: k,
+        });
+        self.write_manifest()
+    }
+
+    fn write_manifest(&self) -> Result<(), DemoError> {
+        let path = self.dir.join(MANIFEST_FILE);
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_string_pretty(&self.manifest).expect("a manifest serializes");
+        std::fs::write(&tmp, text + "\n").map_err(io(&tmp))?;
+        std::fs::rename(&tmp, &path).map_err(io(&path))
+    }
+
+    /// Writes the last shard and the manifest.
+    pub fn finish(mut self) -> Result<DemoManifest, DemoError> {
+        self.flush()?;
+        self.write_manifest()?;
+        Ok(self.manifest)
+    }
+}
+
+/// One shard, read into memory.
+#[derive(Clone, Debug)]
+pub struct Shard {
+    pub image_size: usize,
+    pub frames: Vec<u8>,
+    pub label_buttons: Vec<i32>,
+    pub label_camera: Vec<u8>,
+    pub exec_buttons: Vec<i32>,
+    pub exec_camera: Vec<u8>,
+    pub perturbed: Vec<u8>,
+    pub reward: Vec<f32>,
+    pub aux: Vec<f32>,
+    /// (E, 6), see the module docs.
+    pub episodes: Vec<[i64; 6]>,
+    pub goal_images: Vec<u8>,
+    pub goal_masks: Vec<u8>,
+    /// (K, 5), see the module docs.
+    pub segments: Vec<[i64; 5]>,
+}
+
+impl Shard {
+    pub fn len(&self) -> usize {
+        self.label_camera.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+fn tensor<'a>(
+    st: &'a safetensors::SafeTensors<'a>,
+    path: &Path,
+    name: &str,
+    dtype: Dtype,
+    shape: &[usize],
+) -> Result<&'a [u8], DemoError> {
+    let t = st.tensor(name).map_err(|e| DemoError::Format {
+        path: path.to_path_buf(),
+        message: format!("tensor `{name}`: {e}"),
+    })?;
+    if t.dtype() != dtype || t.shape() != shape {
+        return Err(DemoError::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "tensor `{name}`: {:?} {:?}, expected {dtype:?} {shape:?}",
+                t.dtype(),
+                t.shape()
+            ),
+        });
+    }
+    Ok(t.data())
+}
+
+fn pod<T: Copy + Default>(bytes: &[u8]) -> Vec<T> {
+    let n = bytes.len() / std::mem::size_of::<T>();
+    let mut v = vec![T::default(); n];
+    // SAFETY: `v` has room for exactly `bytes.len()` bytes of plain old data.
+    unsafe {
+        std::ptr::copy_nonoverlapping(bytes.as_ptr(), v.as_mut_ptr().cast::<u8>(), n * std::mem::size_of::<T>());
+    }
+    v
+}
+
+/// A demonstration set on disk: the manifest, and its shards read one at a time.
+#[derive(Clone, Debug)]
+pub struct DemoSet {
+    pub dir: PathBuf,
+    pub manifest: DemoManifest,
+}
+
+impl DemoSet {
+    pub fn open(dir: &Path) -> Result<Self, DemoError> {
+        let path = dir.join(MANIFEST_FILE);
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let manifest: DemoManifest = serde_json::from_str(&text).map_err(|e| DemoError::Format {
+            path: path.clone(),
+            message: format!("not a demonstration manifest: {e}"),
+        })?;
+        if manifest.format != DEMO_FORMAT {
+            return Err(DemoError::Format {
+                path,
+                message: format!("format `{}`, expected `{DEMO_FORMAT}`", manifest.format),
+            });
+        }
+        Ok(DemoSet {
+            dir: dir.to_path_buf(),
+            manifest,
+        })
+    }
+
+    /// Reads shard `i` and checks every tensor's dtype and shape against the manifest.
+    pub fn shard(&self, i: usize) -> Result<Shard, DemoError> {
+        let entry = self.manifest.shards.get(i).ok_or_else(|| DemoError::Format {
+            path: self.dir.join(MANIFEST_FILE),
+            message: format!("no shard {i} (the set has {})", self.manifest.shards.len()),
+        })?;
+        let path = self.dir.join(&entry.file);
+        let bytes = std::fs::read(&path).map_err(io(&path))?;
+        let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| DemoError::Format {
+            path: path.clone(),
+            message: format!("not a safetensors file: {e}"),
+        })?;
+        let s = self.manifest.config.image_size;
+        let (n, e, k) = (entry.frames, entry.episodes, entry.segments);
+        let g_len = st
+            .tensor("goal_masks")
+            .map(|t| t.shape().first().copied().unwrap_or(0))
+            .unwrap_or(0);
+        let t = |name: &str, dtype: Dtype, shape: &[usize]| tensor(&st, &path, name, dtype, shape);
+        let episodes: Vec<i64> = pod(t("episodes", Dtype::I64, &[e, 6])?);
+        let segments: Vec<i64> = pod(t("segments", Dtype::I64, &[k, 5])?);
+        let shard = Shard {
+            image_size: s,
+            frames: t("frames", Dtype::U8, &[n, s, s, 3])?.to_vec(),
+            label_buttons: pod(t("label_buttons", Dtype::I32, &[n])?),
+            label_camera: t("label_camera", Dtype::U8, &[n])?.to_vec(),
+            exec_buttons: pod(t("exec_buttons", Dtype::I32, &[n])?),
+            exec_camera: t("exec_camera", Dtype::U8, &[n])?.to_vec(),
+            perturbed: t("perturbed", Dtype::U8, &[n])?.to_vec(),
+            reward: pod(t("reward", Dtype::F32, &[n])?),
+            aux: pod(t("aux", Dtype::F32, &[n, AUX_DIM])?),
+            episodes: episodes
+                .chunks_exact(6)
+                .map(|c| c.try_into().expect("6"))
+                .collect(),
+            goal_images: t("goal_images", Dtype::U8, &[g_len, s, s, 3])?.to_vec(),
+            goal_masks: t("goal_masks", Dtype::U8, &[g_len, s, s])?.to_vec(),
+            segments: segments
+                .chunks_exact(5)
+                .map(|c| c.try_into().expect("5"))
+                .collect(),
+        };
+        for seg in &shard.segments {
+            let (start, len, goal) = (seg[0], seg[1], seg[2]);
+            if start < 0 || len < 1 || (start + len) as usize > n || goal < 0 || goal as usize >= g_len {
+                return Err(DemoError::Format {
+                    path,
+                    message: format!("segment {seg:?} outside the shard's {n} frames / {g_len} goals"),
+                });
+            }
+        }
+        Ok(shard)
+    }
+}
+
+/// Runs the expert on `task` and records the episode at `size`×`size` (the env must render
+/// at that size): frames, labels, executed actions, rewards, aux targets, the task's goal
+/// view (rendered from the record) and the relabelled goal. The relabelled goal is the last
+/// frame with at least `min_pixels` target pixels that leaves a segment of at least
+/// `min_len` frames.
+pub fn record_episode(
+    env: &mut crate::TaskEnv,
+    task: &Task,
+    expert: &mut crate::expert::Expert,
+    goals: &mut crate::GoalRenderer,
+    min_len: usize,
+) -> Result<EpisodeRecord, crate::TaskError> {
+    let first = env.reset(task)?;
+    let size = first.width;
+    let mut frames = first.rgb.to_vec();
+    let mut masks: Vec<(usize, u32, Vec<u8>)> = Vec::new();
+    let mut steps = Vec::new();
+    let mut success = false;
+    expert.reset();
+    const MIN_PIXELS: u32 = 6;
+    while !env.done() {
+        // The frame the agent sees now (the last one pushed) and its target statistics.
+        let obs = env.obs();
+        let ids = obs.ids.expect("TaskEnv draws ids");
+        let mobs = &env.env().mobs;
+        let aux = aux_target(task, mobs, ids, size);
+        let t = steps.len();
+        if aux[0] > 0.0 {
+            let mask = target_mask(task, mobs, ids);
+            let px = mask.iter().map(|&m| u32::from(m)).sum::<u32>();
+            if px >= MIN_PIXELS {
+                masks.push((t, px, mask));
+            }
+        }
+        let a = expert.act(env);
+        let (_, step) = env.step(&a.executed);
+        success |= step.success;
+        steps.push(StepRecord {
+            label: crate::expert::classes(&a.label),
+            executed: crate::expert::classes(&a.executed),
+            perturbed: a.perturbed,
+            reward: step.reward,
+            aux,
+        });
+        if !env.done() {
+            frames.extend_from_slice(env.obs().rgb);
+        }
+    }
+    let goal = goals.goal(task, size, size)?;
+    let relabel = masks
+        .into_iter()
+        .rev()
+        .find(|(t, _, _)| t + 1 >= min_len)
+        .map(|(t, _, m)| (t, m));
+    Ok(EpisodeRecord {
+        task_id: task.id,
+        obj_id: task.obj_id,
+        family: family_index(task.family),
+        success,
+        frames,
+        steps,
+        goal: (goal.rgb, goal.mask),
+        relabel,
+    })
+}

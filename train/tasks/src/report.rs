@@ -1,0 +1,194 @@
+//! Success tables: per family × difficulty, with 95% Wilson score intervals and the mean steps
+//! to success. The expert's report and `rocket-train eval` both write them, as JSON:
+//!
+//! ```json
+//! {"overall": {"success": 0.8, "episodes": 300},
+//!  "cells": [{"family": "approach", "difficulty": "easy", "episodes": 20, "success": 0.95,
+//!             "ci_low": 0.76, "ci_high": 0.99, "mean_steps_to_success": 72.0}, …]}
+//! ```
+//!
+//! and as the same table in Markdown.
+
+use crate::task::{Difficulty, Family};
+use serde::{Deserialize, Serialize};
+
+/// The 95% Wilson score interval of `k` successes in `n` trials (z = 1.96); `(0, 1)` for
+/// `n = 0`.
+pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let z = 1.959_963_984_540_054f64;
+    let (k, n) = (k as f64, n as f64);
+    let p = k / n;
+    let z2 = z * z;
+    let den = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / den;
+    let half = z * ((p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt()) / den;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Overall {
+    pub success: f64,
+    pub episodes: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    pub family: String,
+    pub difficulty: String,
+    pub episodes: usize,
+    pub success: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+    /// `null` when no episode succeeded.
+    pub mean_steps_to_success: Option<f64>,
+}
+
+/// The report file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SuccessReport {
+    pub overall: Overall,
+    pub cells: Vec<Cell>,
+}
+
+/// Counts episodes as they finish.
+#[derive(Clone, Debug, Default)]
+pub struct Tally {
+    /// (episodes, successes, steps summed over successes) per [family][difficulty].
+    counts: [[(usize, usize, u64); 3]; 5],
+}
+
+impl Tally {
+    pub fn add(&mut self, family: Family, difficulty: Difficulty, success: bool, steps: u32) {
+        let f = Family::ALL.iter().position(|&x| x == family).unwrap_or(0);
+        let d = Difficulty::ALL
+            .iter()
+            .position(|&x| x == difficulty)
+            .unwrap_or(0);
+        let c = &mut self.counts[f][d];
+        c.0 += 1;
+        if success {
+            c.1 += 1;
+            c.2 += u64::from(steps);
+        }
+    }
+
+    /// The table: every cell with at least one episode, in family then difficulty order.
+    pub fn report(&self) -> SuccessReport {
+        let mut cells = Vec::new();
+        let (mut n, mut k) = (0, 0);
+        for (fi, f) in Family::ALL.iter().enumerate() {
+            for (di, d) in Difficulty::ALL.iter().enumerate() {
+                let (e, s, steps) = self.counts[fi][di];
+                if e == 0 {
+                    continue;
+                }
+                n += e;
+                k += s;
+                let (lo, hi) = wilson(s, e);
+                cells.push(Cell {
+                    family: f.name().into(),
+                    difficulty: d.name().into(),
+                    episodes: e,
+                    success: s as f64 / e as f64,
+                    ci_low: lo,
+                    ci_high: hi,
+                    mean_steps_to_success: (s > 0).then(|| steps as f64 / s as f64),
+                });
+            }
+        }
+        SuccessReport {
+            overall: Overall {
+                success: if n > 0 { k as f64 / n as f64 } else { 0.0 },
+                episodes: n,
+            },
+            cells,
+        }
+    }
+}
+
+impl SuccessReport {
+    /// The table in Markdown, one row a cell, then the overall line.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::from(
+            "| family | difficulty | episodes | success | 95% CI | mean steps to success |\n|---|---|---:|---:|---|---:|\n",
+        );
+        for c in &self.cells {
+            s.push_str(&format!(
+                "| {} | {} | {} | {:.1}% | {:.1}–{:.1}% | {} |\n",
+                c.family,
+                c.difficulty,
+                c.episodes,
+                100.0 * c.success,
+                100.0 * c.ci_low,
+                100.0 * c.ci_high,
+                c.mean_steps_to_success
+                    .map_or("–".into(), |m| format!("{m:.0}"))
+            ));
+        }
+        s.push_str(&format!(
+            "\nOverall: {:.1}% of {} episodes.\n",
+            100.0 * self.overall.success,
+            self.overall.episodes
+        ));
+        s
+    }
+
+    /// Writes `FILE.json` and `FILE.md` next to it (each to a temp file, then renamed).
+    pub fn write(&self, json_path: &std::path::Path) -> std::io::Result<()> {
+        let write = |path: &std::path::Path, text: String| -> std::io::Result<()> {
+            let tmp = path.with_extension("tmp");
+            std::fs::write(&tmp, text)?;
+            std::fs::rename(&tmp, path)
+        };
+        write(
+            json_path,
+            serde_json::to_string_pretty(self).expect("a report serializes") + "\n",
+        )?;
+        write(&json_path.with_extension("md"), self.to_markdown())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_known_values() {
+        // Reference values (statsmodels proportion_confint(method="wilson")).
+        let (lo, hi) = wilson(8, 10);
+        assert!((lo - 0.4901625).abs() < 1e-6 && (hi - 0.9433178).abs() < 1e-6, "{lo} {hi}");
+        let (lo, hi) = wilson(0, 20);
+        assert!(lo == 0.0 && (hi - 0.1611252).abs() < 1e-6, "{hi}");
+        let (lo, hi) = wilson(200, 200);
+        assert!((lo - 0.9811551).abs() < 1e-6 && hi == 1.0, "{lo}");
+        assert_eq!(wilson(0, 0), (0.0, 1.0));
+    }
+
+    #[test]
+    fn the_tally_reports_cells_in_order_with_their_intervals() {
+        let mut t = Tally::default();
+        for i in 0..10 {
+            t.add(Family::Break, Difficulty::Hard, i < 7, 100 + i);
+            t.add(Family::Approach, Difficulty::Easy, true, 50);
+        }
+        let r = t.report();
+        assert_eq!(r.overall.episodes, 20);
+        assert!((r.overall.success - 0.85).abs() < 1e-12);
+        assert_eq!(r.cells.len(), 2);
+        assert_eq!((r.cells[0].family.as_str(), r.cells[0].difficulty.as_str()), ("approach", "easy"));
+        let b = &r.cells[1];
+        assert_eq!((b.episodes, b.success), (10, 0.7));
+        assert_eq!(b.mean_steps_to_success, Some(103.0));
+        assert!(b.ci_low < 0.7 && b.ci_high > 0.7);
+        let md = r.to_markdown();
+        assert!(md.contains("| break | hard | 10 | 70.0% |"), "{md}");
+        let json: serde_json::Value = serde_json::to_value(&r).unwrap();
+        for key in ["family", "difficulty", "episodes", "success", "ci_low", "ci_high"] {
+            assert!(json["cells"][0].get(key).is_some(), "{key}");
+        }
+        assert!(json["overall"]["success"].is_number());
+    }
+}

@@ -224,7 +224,7 @@ pub struct Metrics {
 pub fn run_batch(model: &Rocket2, cfg: &ModelConfig, b: &Batch, device: Device, train: bool) -> Metrics {
     let t_len = b.valid.size()[1];
     let chunk = (cfg.file.timesteps as i64).min(t_len);
-    let mut state = PolicyState::initial(cfg, b.valid.size()[0] as usize, device);
+    let mut state = PolicyState::initial_kind(cfg, b.valid.size()[0] as usize, device, model.kind());
     let mut m = Metrics::default();
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
     let mut t0 = 0;

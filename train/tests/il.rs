@@ -1,0 +1,174 @@
+//! The imitation pipeline at CI size: a few synthesized tasks, expert demonstrations written
+//! and read back, a few hundred training steps of rocket2-tiny. The training loss falls, a
+//! checkpoint round-trips to identical logits, and `--resume` continues from the saved step to
+//! the same weights as an uninterrupted run.
+
+use export::model_config::ModelConfig;
+use rocket_tasks::demo::{record_episode, DemoConfig, DemoSet, DemoWriter};
+use rocket_tasks::expert::{Expert, ExpertConfig};
+use rocket_tasks::{synthesize, Difficulty, GoalRenderer, SynthConfig, TaskEnv};
+use std::path::Path;
+use tch::{nn, Device, Kind, Tensor};
+use train::checkpoint;
+use train::il::{self, IlOptions, Metrics};
+use train::model::{PolicyInput, PolicyState, Rocket2};
+use voxel_sim::pixel_env::ObsConfig;
+
+/// A small demonstration set: 10 easy tasks of 80 steps, the expert with perturbations.
+fn demos(dir: &Path) {
+    let config = SynthConfig {
+        seed: 5,
+        difficulties: vec![Difficulty::Easy],
+        time_limit: 80,
+        ..SynthConfig::default()
+    };
+    let (tasks, _) = synthesize(&config, 10, 2, &()).unwrap();
+    let mut w = DemoWriter::create(
+        dir,
+        DemoConfig {
+            image_size: 64,
+            shard_frames: 300,
+            ..DemoConfig::default()
+        },
+        Default::default(),
+    )
+    .unwrap();
+    let mut env = TaskEnv::new(ObsConfig {
+        width: 64,
+        height: 64,
+        ids: true,
+    });
+    let mut goals = GoalRenderer::new();
+    for t in &tasks {
+        let mut ex = Expert::new(ExpertConfig {
+            epsilon: 0.05,
+            seed: t.id,
+            ..ExpertConfig::default()
+        });
+        let rec = record_episode(&mut env, t, &mut ex, &mut goals, 8).unwrap();
+        assert_eq!(rec.frames.len(), rec.steps.len() * 64 * 64 * 3);
+        w.add(&rec).unwrap();
+    }
+    let m = w.finish().unwrap();
+    assert_eq!(m.episodes, 10);
+    assert!(m.shards.len() >= 2, "several shards: {:?}", m.shards);
+    // Read back: every shard, and the segments point inside them.
+    let set = DemoSet::open(dir).unwrap();
+    let mut frames = 0;
+    for i in 0..set.manifest.shards.len() {
+        let s = set.shard(i).unwrap();
+        frames += s.len();
+        assert!(s.segments.iter().all(|g| g[0] >= 0 && (g[0] + g[1]) as usize <= s.len()));
+        assert!(s.label_camera.iter().all(|&c| (c as usize) < 121));
+    }
+    assert_eq!(frames, m.frames);
+    assert!(m.segments > m.episodes, "relabelled segments were added: {}", m.segments);
+}
+
+fn options(data: &Path, out: &Path, steps: u64) -> IlOptions {
+    IlOptions {
+        data: data.to_path_buf(),
+        out: out.to_path_buf(),
+        steps,
+        batch: 4,
+        seq_len: 32,
+        lr: 1e-3,
+        warmup: 20,
+        log_every: 10,
+        val_every: 100,
+        checkpoint_every: 50,
+        val_windows: 8,
+        quiet: true,
+        ..IlOptions::default()
+    }
+}
+
+fn history(run: &Path) -> Vec<Metrics> {
+    train::il::plot::read_history(&run.join("metrics.jsonl"))
+}
+
+fn weights(path: &Path) -> Vec<(String, Tensor)> {
+    let mut v = Tensor::read_safetensors(path).unwrap();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+#[test]
+fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("demos");
+    demos(&data);
+    tch::set_num_threads(2);
+
+    // The loss falls.
+    let run = tmp.path().join("run");
+    il::train(&options(&data, &run, 150), false).unwrap();
+    let h = history(&run);
+    assert_eq!(h.len(), 15);
+    let mean = |m: &[Metrics]| m.iter().map(|x| x.loss).sum::<f64>() / m.len() as f64;
+    let (first, last) = (mean(&h[..3]), mean(&h[h.len() - 3..]));
+    assert!(last < 0.7 * first, "loss {first:.4} → {last:.4}");
+    for f in ["loss.png", "accuracy.png"] {
+        image::open(run.join("plots").join(f)).unwrap();
+    }
+    // A second run into the same directory without --resume is refused.
+    let e = il::train(&options(&data, &run, 150), false).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+
+    // Save → load → identical logits.
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let load = |path: &Path| {
+        let mut vs = nn::VarStore::new(Device::Cpu);
+        let m = Rocket2::new(&vs, &cfg);
+        checkpoint::load_into(&mut vs, &checkpoint::StateDict::read(path).unwrap()).unwrap();
+        (vs, m)
+    };
+    let (vs_a, a) = load(&run.join("checkpoint.safetensors"));
+    checkpoint::save(&vs_a, tmp.path().join("again.safetensors")).unwrap();
+    let (_vs_b, b) = load(&tmp.path().join("again.safetensors"));
+    let _g = tch::no_grad_guard();
+    tch::manual_seed(3);
+    let img = Tensor::randint(256, [2, 3, 64, 64, 3], (Kind::Uint8, Device::Cpu));
+    let goal = Tensor::randint(256, [2, 64, 64, 3], (Kind::Uint8, Device::Cpu));
+    let mask = Tensor::randint(2, [2, 64, 64], (Kind::Uint8, Device::Cpu));
+    let obj = Tensor::full([2, 3], 6, (Kind::Int64, Device::Cpu));
+    let pb = Tensor::zeros([2, 3, 19], (Kind::Int64, Device::Cpu));
+    let pc = Tensor::zeros([2, 3, 2], (Kind::Float, Device::Cpu));
+    let logits = |m: &Rocket2| {
+        let cross = m.encode_goal(&goal, &mask);
+        let input = PolicyInput {
+            image: &img,
+            obj_id: &obj,
+            prev_buttons: &pb,
+            prev_camera: &pc,
+        };
+        m.forward(&input, &cross, &mut PolicyState::initial(&cfg, 2, Device::Cpu))
+            .buttons_logp
+    };
+    assert!(logits(&a).equal(&logits(&b)), "logits differ after a round trip");
+    drop(_g);
+
+    // --resume: 30 steps, then resume to 50, equals 50 straight.
+    let straight = tmp.path().join("straight");
+    il::train(&options(&data, &straight, 50), false).unwrap();
+    let resumed = tmp.path().join("resumed");
+    il::train(&options(&data, &resumed, 30), false).unwrap();
+    let st: il::TrainState =
+        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap()).unwrap();
+    assert_eq!(st.step, 30);
+    il::train(&options(&data, &resumed, 50), true).unwrap();
+    let st: il::TrainState =
+        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap()).unwrap();
+    assert_eq!(st.step, 50);
+    let h = history(&resumed);
+    let steps: Vec<u64> = h.iter().map(|m| m.step).collect();
+    assert_eq!(steps, (1..=5).map(|k| k * 10).collect::<Vec<_>>(), "the log continues from step 30");
+    let (ws, wr) = (weights(&straight.join("checkpoint.safetensors")), weights(&resumed.join("checkpoint.safetensors")));
+    assert_eq!(ws.len(), wr.len());
+    let mut worst = 0f64;
+    for ((n1, t1), (n2, t2)) in ws.iter().zip(&wr) {
+        assert_eq!(n1, n2);
+        worst = worst.max((t1 - t2).abs().max().double_value(&[]));
+    }
+    assert!(worst < 1e-5, "resumed weights differ from the straight run by {worst}");
+}

@@ -117,14 +117,71 @@ fn random_action(rng: &mut Xoshiro256StarStar) -> Action {
     from_env(&agent_to_env(&a))
 }
 
-/// Runs `tasks[i]` for every `i` the shared counter hands out, with a per-step policy.
+/// A policy that acts one step at a time on its own episode (one per worker thread).
+trait StepPolicy {
+    /// A new episode of `task` starts (the env is reset).
+    fn begin(&mut self, env: &mut TaskEnv, task: &Task) -> Result<()>;
+    fn act(&mut self, env: &mut TaskEnv) -> Result<Action>;
+}
+
+struct ExpertPolicy(Expert);
+
+impl StepPolicy for ExpertPolicy {
+    fn begin(&mut self, _: &mut TaskEnv, _: &Task) -> Result<()> {
+        self.0.reset();
+        Ok(())
+    }
+    fn act(&mut self, env: &mut TaskEnv) -> Result<Action> {
+        Ok(self.0.act(env).executed)
+    }
+}
+
+struct RandomPolicy(Xoshiro256StarStar);
+
+impl StepPolicy for RandomPolicy {
+    fn begin(&mut self, _: &mut TaskEnv, _: &Task) -> Result<()> {
+        Ok(())
+    }
+    fn act(&mut self, _: &mut TaskEnv) -> Result<Action> {
+        Ok(random_action(&mut self.0))
+    }
+}
+
+/// The deployed artefact: `EdgeModel` graphs, `vpt::greedy` decoding, the previous action fed
+/// back, as `edge-run` does.
+struct OnnxPolicy<'m> {
+    model: &'m runtime::policy::EdgeModel,
+    state: runtime::policy::EpisodeState,
+    prev: vpt::EnvAction,
+    goals: GoalRenderer,
+    size: usize,
+}
+
+impl StepPolicy for OnnxPolicy<'_> {
+    fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
+        let g = self.goals.goal(task, self.size, self.size)?;
+        self.model
+            .begin_episode(&mut self.state, &g.rgb, &g.mask, task.obj_id)?;
+        self.prev = vpt::EnvAction::noop();
+        Ok(())
+    }
+    fn act(&mut self, env: &mut TaskEnv) -> Result<Action> {
+        let (b, c) = (self.prev.binary_values(), self.prev.camera);
+        self.state.set_prev_action(&b, c);
+        self.model.vision(&mut self.state, env.obs().rgb)?;
+        let o = self.model.step(&mut self.state)?;
+        self.prev = agent_to_env(&vpt::greedy(o.buttons_logp, o.camera_logp));
+        Ok(from_env(&self.prev))
+    }
+}
+
+/// Runs `tasks[i]` for every `i` the shared counter hands out, with `policy`.
 fn run_stepwise(
     tasks: &[Task],
     size: usize,
     next: &AtomicUsize,
     keep_strip: &dyn Fn(usize) -> bool,
-    mut policy: impl FnMut(&mut TaskEnv, usize, u32) -> Result<Action>,
-    mut begin: impl FnMut(&mut TaskEnv, usize) -> Result<()>,
+    policy: &mut dyn StepPolicy,
     out: &Mutex<Vec<Outcome>>,
     bar: &ProgressBar,
 ) -> Result<()> {
@@ -139,7 +196,7 @@ fn run_stepwise(
             return Ok(());
         }
         env.reset(&tasks[i]).with_context(|| format!("task {}", tasks[i].id))?;
-        begin(&mut env, i)?;
+        policy.begin(&mut env, &tasks[i])?;
         let keep = keep_strip(i);
         let mut strip = Vec::new();
         let (mut t, mut success) = (0u32, false);
@@ -147,7 +204,7 @@ fn run_stepwise(
             if keep && t % STRIP_EVERY == 0 {
                 strip.push(env.obs().rgb.to_vec());
             }
-            let a = policy(&mut env, i, t)?;
+            let a = policy.act(&mut env)?;
             success |= env.step(&a).1.success;
             t += 1;
         }
@@ -159,6 +216,34 @@ fn run_stepwise(
         });
         bar.inc(1);
     }
+}
+
+/// `threads` workers, each with the policy `make(worker)` builds, over the shared task counter.
+fn run_workers<'a>(
+    threads: usize,
+    tasks: &[Task],
+    size: usize,
+    keep: &(dyn Fn(usize) -> bool + Sync),
+    results: &Mutex<Vec<Outcome>>,
+    bar: &ProgressBar,
+    make: &(dyn Fn(usize) -> Result<Box<dyn StepPolicy + 'a>> + Sync),
+) -> Result<()> {
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|sc| -> Result<()> {
+        let hs: Vec<_> = (0..threads)
+            .map(|w| {
+                let next = &next;
+                sc.spawn(move || -> Result<()> {
+                    let mut policy = make(w)?;
+                    run_stepwise(tasks, size, next, keep, policy.as_mut(), results, bar)
+                })
+            })
+            .collect();
+        for h in hs {
+            h.join().expect("eval worker")?;
+        }
+        Ok(())
+    })
 }
 
 /// Greedy checkpoint evaluation, `batch` episodes per forward pass on one thread.
@@ -279,12 +364,6 @@ fn run_checkpoint(
     }
 }
 
-/// The ONNX policy's per-episode loop state.
-struct OnnxEpisode {
-    state: runtime::policy::EpisodeState,
-    prev: vpt::EnvAction,
-}
-
 /// `rocket-train eval`.
 pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     let store = TaskStore::open(&args.tasks)?;
@@ -315,93 +394,28 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     // Strips for the first few of each family, success or not; chosen again below.
     let keep = |i: usize| i < 200;
     let results = Mutex::new(Vec::new());
-    let next = AtomicUsize::new(0);
     match &args.policy {
-        PolicySpec::Expert | PolicySpec::Random => {
-            let random = args.policy == PolicySpec::Random;
-            std::thread::scope(|sc| -> Result<()> {
-                let hs: Vec<_> = (0..args.threads)
-                    .map(|w| {
-                        let (tasks, next, results, bar) = (&tasks, &next, &results, &bar);
-                        sc.spawn(move || {
-                            let mut expert = Expert::new(ExpertConfig::default());
-                            let mut rng = Xoshiro256StarStar::new(args.seed ^ (w as u64 + 1));
-                            let ex = std::cell::RefCell::new(&mut expert);
-                            run_stepwise(
-                                tasks,
-                                size,
-                                next,
-                                &keep,
-                                |env, _, _| {
-                                    Ok(if random {
-                                        random_action(&mut rng)
-                                    } else {
-                                        ex.borrow_mut().act(env).executed
-                                    })
-                                },
-                                |_, _| {
-                                    ex.borrow_mut().reset();
-                                    Ok(())
-                                },
-                                results,
-                                bar,
-                            )
-                        })
-                    })
-                    .collect();
-                for h in hs {
-                    h.join().expect("eval worker")?;
-                }
-                Ok(())
-            })?;
-        }
+        PolicySpec::Expert => run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
+            Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default()))))
+        })?,
+        PolicySpec::Random => run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
+            Ok(Box::new(RandomPolicy(Xoshiro256StarStar::new(
+                args.seed ^ (w as u64 + 1),
+            ))))
+        })?,
         PolicySpec::Onnx(dir) => {
             let model = runtime::policy::EdgeModel::load(dir, 1)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
-            std::thread::scope(|sc| -> Result<()> {
-                let hs: Vec<_> = (0..args.threads)
-                    .map(|_| {
-                        let (tasks, next, results, bar, model) = (&tasks, &next, &results, &bar, &model);
-                        sc.spawn(move || -> Result<()> {
-                            let mut goals = GoalRenderer::new();
-                            let ep = std::cell::RefCell::new(OnnxEpisode {
-                                state: model.new_state()?,
-                                prev: vpt::EnvAction::noop(),
-                            });
-                            run_stepwise(
-                                tasks,
-                                size,
-                                next,
-                                &keep,
-                                |env, _, _| {
-                                    let mut e = ep.borrow_mut();
-                                    let (b, c) = (e.prev.binary_values(), e.prev.camera);
-                                    e.state.set_prev_action(&b, c);
-                                    model.vision(&mut e.state, env.obs().rgb)?;
-                                    let o = model.step(&mut e.state)?;
-                                    let a = agent_to_env(&vpt::greedy(o.buttons_logp, o.camera_logp));
-                                    e.prev = a;
-                                    Ok(from_env(&a))
-                                },
-                                |env, i| {
-                                    let g = goals.goal(&tasks[i], size, size)?;
-                                    let mut e = ep.borrow_mut();
-                                    model.begin_episode(&mut e.state, &g.rgb, &g.mask, tasks[i].obj_id)?;
-                                    e.prev = vpt::EnvAction::noop();
-                                    let _ = env;
-                                    Ok(())
-                                },
-                                results,
-                                bar,
-                            )
-                        })
-                    })
-                    .collect();
-                for h in hs {
-                    h.join().expect("eval worker")?;
-                }
-                Ok(())
-            })?;
+            let model = &model;
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
+                Ok(Box::new(OnnxPolicy {
+                    model,
+                    state: model.new_state()?,
+                    prev: vpt::EnvAction::noop(),
+                    goals: GoalRenderer::new(),
+                    size,
+                }))
+            })?
         }
         PolicySpec::Checkpoint(w) => {
             let cfg = ModelConfig::preset_or_file(&args.config)?;

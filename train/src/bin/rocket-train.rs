@@ -189,6 +189,11 @@ enum Command {
     },
 }
 
+/// The default worker count: every core.
+fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 fn main() {
     if let Err(e) = run(Cli::parse()) {
         eprintln!("rocket-train: error: {e:#}");
@@ -227,8 +232,7 @@ fn run(cli: Cli) -> Result<()> {
                 tasks_per_site: tasks_per_site.unwrap_or(d.tasks_per_site),
                 ..d
             };
-            let threads = threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let threads = threads.unwrap_or_else(all_cores);
             train::cli::synth(config, count, threads, &out, quiet)
         }
         Command::TasksGallery {
@@ -306,8 +310,7 @@ fn run(cli: Cli) -> Result<()> {
                 tasks,
                 report,
                 episodes,
-                threads: threads
-                    .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+                threads: threads.unwrap_or_else(all_cores),
                 config,
                 batch: batch.max(1),
                 seed,
@@ -341,8 +344,7 @@ fn run(cli: Cli) -> Result<()> {
             epsilon,
             burst,
             seed,
-            threads: threads
-                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            threads: threads.unwrap_or_else(all_cores),
             shard_frames,
             report,
             quiet,

@@ -11,9 +11,9 @@ use crate::task::{Family, Target};
 use voxel_sim::physics::{raycast, EYE_HEIGHT};
 use voxel_sim::Action;
 
-/// Where to aim at the target now (a block's centre, a mob's upper body) and, for blocks,
-/// its cell.
-fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
+/// Where to aim at the target now (a block's centre, a mob at `mob_height` of its height)
+/// and, for blocks, its cell; `None` for a mob target that is gone.
+pub(crate) fn target_at(env: &TaskEnv, mob_height: f64) -> Option<([f64; 3], Option<[i32; 3]>)> {
     let task = env.task()?;
     match task.target {
         Target::Block { block, pos } => {
@@ -21,13 +21,17 @@ fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
             Some(([0, 1, 2].map(|i| (lo[i] + hi[i]) / 2.0), Some(pos)))
         }
         Target::Mob { uid, .. } => {
-            // The upper body: from a standing eye the line to it clears small bumps in
-            // the ground that hide a low mob's centre.
             let m = env.env().mob(uid)?;
             let p = m.body.pos;
-            Some(([p[0], p[1] + m.body.height * 0.8, p[2]], None))
+            Some(([p[0], p[1] + m.body.height * mob_height, p[2]], None))
         }
     }
+}
+
+/// The upper body: from a standing eye the line to it clears small bumps in the ground
+/// that hide a low mob's centre.
+fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
+    target_at(env, 0.8)
 }
 
 /// Stand distance rings for the family, tried in order.

@@ -100,20 +100,10 @@ pub struct Expert {
     close_in: bool,
 }
 
-/// Where the target is now: the point to aim at, and its block cell for block targets.
+/// Where the target is now: a block's centre, or a mob's body at 60% of its height (arrows
+/// and hits land on the body); its cell for block targets.
 fn target_now(env: &TaskEnv) -> Option<([f64; 3], Option<[i32; 3]>)> {
-    let task = env.task()?;
-    match task.target {
-        Target::Block { block, pos } => {
-            let (lo, hi) = block.bounds_at(pos[0], pos[1], pos[2]);
-            Some(([0, 1, 2].map(|i| (lo[i] + hi[i]) / 2.0), Some(pos)))
-        }
-        Target::Mob { uid, .. } => {
-            let m = env.env().mob(uid)?;
-            let p = m.body.pos;
-            Some(([p[0], p[1] + m.body.height * 0.6, p[2]], None))
-        }
-    }
+    crate::cheat::target_at(env, 0.6)
 }
 
 fn wrap180(d: f64) -> f64 {

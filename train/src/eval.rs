@@ -85,6 +85,9 @@ pub struct EvalArgs {
     /// Strips per outcome (successes, failures).
     pub strips_per_outcome: usize,
     pub device: String,
+    /// Sample actions (seeded Gumbel-max, as `edge-run --seed`) instead of greedy decoding;
+    /// exported models only.
+    pub sample: Option<u64>,
     pub quiet: bool,
 }
 
@@ -155,6 +158,7 @@ struct OnnxPolicy<'m> {
     prev: vpt::EnvAction,
     goals: GoalRenderer,
     size: usize,
+    sampler: Option<vpt::Sampler>,
 }
 
 impl StepPolicy for OnnxPolicy<'_> {
@@ -170,7 +174,11 @@ impl StepPolicy for OnnxPolicy<'_> {
         self.state.set_prev_action(&b, c);
         self.model.vision(&mut self.state, env.obs().rgb)?;
         let o = self.model.step(&mut self.state)?;
-        self.prev = agent_to_env(&vpt::greedy(o.buttons_logp, o.camera_logp));
+        let a = match self.sampler.as_mut() {
+            Some(s) => s.sample(o.buttons_logp, o.camera_logp),
+            None => vpt::greedy(o.buttons_logp, o.camera_logp),
+        };
+        self.prev = agent_to_env(&a);
         Ok(from_env(&self.prev))
     }
 }
@@ -407,15 +415,19 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             let model = runtime::policy::EdgeModel::load(dir, 1)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
                 Ok(Box::new(OnnxPolicy {
                     model,
                     state: model.new_state()?,
                     prev: vpt::EnvAction::noop(),
                     goals: GoalRenderer::new(),
                     size,
+                    sampler: args.sample.map(|s| vpt::Sampler::new(s ^ (w as u64 + 1))),
                 }))
             })?
+        }
+        PolicySpec::Checkpoint(_) if args.sample.is_some() => {
+            bail!("--sample: only exported models (and edge-run) sample; evaluate the export")
         }
         PolicySpec::Checkpoint(w) => {
             let cfg = ModelConfig::preset_or_file(&args.config)?;

@@ -174,6 +174,10 @@ enum Command {
         strips_per_outcome: usize,
         #[arg(long, default_value = "cpu")]
         device: String,
+        /// Sample actions with this seed (seeded Gumbel-max, as edge-run --seed) instead of
+        /// greedy decoding (exported models).
+        #[arg(long)]
+        sample: Option<u64>,
         #[arg(long)]
         quiet: bool,
     },
@@ -303,6 +307,7 @@ fn run(cli: Cli) -> Result<()> {
             strips,
             strips_per_outcome,
             device,
+            sample,
             quiet,
         } => {
             let args = train::eval::EvalArgs {
@@ -317,6 +322,7 @@ fn run(cli: Cli) -> Result<()> {
                 strips,
                 strips_per_outcome,
                 device,
+                sample,
                 quiet,
             };
             let r = train::eval::eval(&args)?;

@@ -193,7 +193,7 @@ impl Expert {
         let Some((aim, cell)) = target_now(env) else {
             return Action::noop(); // a mob target that died another way
         };
-        let body = env.env().player.body.clone();
+        let body = env.env().player.body;
         let eye = env.env().player.eye();
         let dist = horizontal(eye, aim);
         let moving_target = cell.is_none();
@@ -437,7 +437,7 @@ impl Expert {
 /// Whether a step forward (along the body's yaw) lands on safe ground: a standable cell at
 /// the feet's level, one up, or at most [`path::MAX_DROP`] down, with no liquid on the way.
 fn engage_path_safe(env: &mut TaskEnv) -> bool {
-    let b = env.env().player.body.clone();
+    let b = env.env().player.body;
     let yaw = b.yaw.to_radians();
     let ahead = [b.pos[0] - yaw.sin() * 0.9, b.pos[1], b.pos[2] + yaw.cos() * 0.9];
     let (x, z) = (ahead[0].floor() as i32, ahead[2].floor() as i32);

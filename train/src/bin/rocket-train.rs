@@ -89,56 +89,14 @@ enum Command {
     },
     /// Imitation pre-training on a demonstration set: BC + ROCKET-2's aux heads, tBPTT, AdamW.
     Il {
-        /// The demonstration set (from `rocket-train expert`).
-        #[arg(long)]
-        data: PathBuf,
-        /// Model preset or TOML file.
-        #[arg(long, default_value = "rocket2-tiny")]
-        config: String,
-        /// Run directory: checkpoint, optimizer, state, metrics, plots.
-        #[arg(long)]
-        out: PathBuf,
-        /// Total optimizer steps (with --resume: the total to reach).
-        #[arg(long, default_value_t = 1000)]
-        steps: u64,
-        /// Windows per batch.
-        #[arg(long, default_value_t = 16)]
-        batch: usize,
-        /// Steps per window (cut into chunks of the model's timesteps).
-        #[arg(long, default_value_t = 32)]
-        seq_len: usize,
-        #[arg(long, default_value_t = 3e-4)]
-        lr: f64,
-        /// Linear warmup steps.
-        #[arg(long, default_value_t = 200)]
-        warmup: u64,
-        #[arg(long, default_value_t = 0.001)]
-        weight_decay: f64,
-        /// Global gradient-norm clip.
-        #[arg(long, default_value_t = 1.0)]
-        clip: f64,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long, default_value_t = 10)]
-        log_every: u64,
-        #[arg(long, default_value_t = 200)]
-        val_every: u64,
-        #[arg(long, default_value_t = 200)]
-        checkpoint_every: u64,
-        /// Validation windows per evaluation.
-        #[arg(long, default_value_t = 64)]
-        val_windows: usize,
-        /// cpu, cuda or cuda:N.
-        #[arg(long, default_value = "cpu")]
-        device: String,
+        #[command(flatten)]
+        opts: train::il::IlOptions,
         /// libtorch intra-op threads (default: libtorch's choice).
         #[arg(long)]
         threads: Option<i32>,
         /// Continue the run in --out from its last checkpoint.
         #[arg(long)]
         resume: bool,
-        #[arg(long)]
-        quiet: bool,
     },
     /// Evaluate a policy on a task store: success per family × difficulty with 95% Wilson
     /// intervals (JSON + Markdown) and episode strips.
@@ -245,48 +203,13 @@ fn run(cli: Cli) -> Result<()> {
             per_sheet,
         } => train::cli::tasks_gallery(&dir, &out, per_sheet),
         Command::Il {
-            data,
-            config,
-            out,
-            steps,
-            batch,
-            seq_len,
-            lr,
-            warmup,
-            weight_decay,
-            clip,
-            seed,
-            log_every,
-            val_every,
-            checkpoint_every,
-            val_windows,
-            device,
+            opts,
             threads,
             resume,
-            quiet,
         } => {
             if let Some(n) = threads {
                 train::tch::set_num_threads(n);
             }
-            let opts = train::il::IlOptions {
-                data,
-                config,
-                out,
-                steps,
-                batch,
-                seq_len,
-                lr,
-                warmup,
-                weight_decay,
-                clip,
-                seed,
-                log_every: log_every.max(1),
-                val_every: val_every.max(1),
-                checkpoint_every: checkpoint_every.max(1),
-                val_windows,
-                device,
-                quiet,
-            };
             let m = train::il::train(&opts, resume)?;
             println!(
                 "step {}: loss {:.4} (bc {:.3}, exist {:.3}, point {:.4}, box {:.4}), accuracy buttons {:.3} camera {:.3}, {:.0} frames/s -> {}",

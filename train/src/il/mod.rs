@@ -48,25 +48,54 @@ pub const BBOX_WEIGHT: f64 = 0.1;
 /// The camera class of "no camera move".
 pub const NULL_CAMERA: i64 = export::vpt::NULL_CAMERA_CLASS as i64;
 
-/// The training options (saved in `train_state.json`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The training options: `rocket-train il`'s flags, saved in `train_state.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, clap::Args)]
 pub struct IlOptions {
+    /// The demonstration set (from `rocket-train expert`).
+    #[arg(long)]
     pub data: PathBuf,
+    /// Model preset or TOML file.
+    #[arg(long, default_value = "rocket2-tiny")]
     pub config: String,
+    /// Run directory: checkpoint, optimizer, state, metrics, plots.
+    #[arg(long)]
     pub out: PathBuf,
+    /// Total optimizer steps (with --resume: the total to reach).
+    #[arg(long, default_value_t = 1000)]
     pub steps: u64,
+    /// Windows per batch.
+    #[arg(long, default_value_t = 16)]
     pub batch: usize,
+    /// Steps per window (cut into chunks of the model's timesteps).
+    #[arg(long, default_value_t = 32)]
     pub seq_len: usize,
+    #[arg(long, default_value_t = 3e-4)]
     pub lr: f64,
+    /// Linear warmup steps.
+    #[arg(long, default_value_t = 200)]
     pub warmup: u64,
+    #[arg(long, default_value_t = 0.001)]
     pub weight_decay: f64,
+    /// Global gradient-norm clip.
+    #[arg(long, default_value_t = 1.0)]
     pub clip: f64,
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Log metrics every N steps.
+    #[arg(long, default_value_t = 10)]
     pub log_every: u64,
+    /// Validate (and redraw the plots) every N steps.
+    #[arg(long, default_value_t = 200)]
     pub val_every: u64,
+    #[arg(long, default_value_t = 200)]
     pub checkpoint_every: u64,
+    /// Validation windows per evaluation.
+    #[arg(long, default_value_t = 64)]
     pub val_windows: usize,
+    /// cpu, cuda or cuda:N.
+    #[arg(long, default_value = "cpu")]
     pub device: String,
+    #[arg(long)]
     pub quiet: bool,
 }
 
@@ -280,6 +309,9 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     data::check_data_dir(&opts.data)?;
     if opts.batch == 0 || opts.seq_len == 0 || opts.steps == 0 {
         bail!("--batch, --seq-len and --steps must be at least 1");
+    }
+    if opts.log_every == 0 || opts.val_every == 0 || opts.checkpoint_every == 0 {
+        bail!("--log-every, --val-every and --checkpoint-every must be at least 1");
     }
     if !(opts.lr.is_finite() && opts.lr > 0.0) {
         bail!("--lr {}: expected a positive learning rate", opts.lr);

@@ -22,11 +22,9 @@ struct Loaded {
     shard: Shard,
     prev_buttons: Vec<i64>,
     prev_camera: Vec<f32>,
-    /// Task id of each frame's episode.
-    task_of_frame: Vec<i64>,
 }
 
-/// A window: shard, first frame, length (≤ seq_len), goal index, obj_id.
+/// A segment windows are cut from: its shard and its index there.
 #[derive(Clone, Copy, Debug)]
 struct Window {
     shard: usize,
@@ -112,7 +110,6 @@ impl Demos {
                 shard,
                 prev_buttons,
                 prev_camera,
-                task_of_frame,
             });
         }
         if train.is_empty() {
@@ -205,7 +202,6 @@ impl Demos {
                 aux[j * AUX_DIM..(j + 1) * AUX_DIM].copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
                 valid[j] = 1.0;
             }
-            let _ = &ld.task_of_frame;
             steps += n;
         }
         let (bi, li, si) = (b as i64, l as i64, s as i64);

@@ -527,7 +527,9 @@ pub fn record_episode(
     let first = env.reset(task)?;
     let size = first.width;
     let mut frames = first.rgb.to_vec();
-    let mut masks: Vec<(usize, u32, Vec<u8>)> = Vec::new();
+    // The latest frame that can be a relabelled goal: enough target pixels, and a segment of
+    // at least `min_len` frames up to it.
+    let mut relabel: Option<(usize, Vec<u8>)> = None;
     let mut steps = Vec::new();
     let mut success = false;
     expert.reset();
@@ -539,11 +541,11 @@ pub fn record_episode(
         let mobs = &env.env().mobs;
         let aux = aux_target(task, mobs, ids, size);
         let t = steps.len();
-        if aux[0] > 0.0 {
+        if aux[0] > 0.0 && t + 1 >= min_len {
             let mask = target_mask(task, mobs, ids);
             let px = mask.iter().map(|&m| u32::from(m)).sum::<u32>();
             if px >= MIN_PIXELS {
-                masks.push((t, px, mask));
+                relabel = Some((t, mask));
             }
         }
         let a = expert.act(env);
@@ -561,11 +563,6 @@ pub fn record_episode(
         }
     }
     let goal = goals.goal(task, size, size)?;
-    let relabel = masks
-        .into_iter()
-        .rev()
-        .find(|(t, _, _)| t + 1 >= min_len)
-        .map(|(t, _, m)| (t, m));
     Ok(EpisodeRecord {
         task_id: task.id,
         obj_id: task.obj_id,

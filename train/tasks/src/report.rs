@@ -62,7 +62,7 @@ pub struct Tally {
 
 impl Tally {
     pub fn add(&mut self, family: Family, difficulty: Difficulty, success: bool, steps: u32) {
-        let f = Family::ALL.iter().position(|&x| x == family).unwrap_or(0);
+        let f = crate::demo::family_index(family);
         let d = Difficulty::ALL
             .iter()
             .position(|&x| x == difficulty)

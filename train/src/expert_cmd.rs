@@ -23,6 +23,7 @@ pub struct ExpertArgs {
     pub size: usize,
     pub epsilon: f64,
     pub burst: u32,
+    pub search: bool,
     pub seed: u64,
     pub threads: usize,
     pub shard_frames: usize,
@@ -52,6 +53,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     source.insert("tasks".into(), a.tasks.display().to_string());
     source.insert("epsilon".into(), a.epsilon.to_string());
     source.insert("burst".into(), a.burst.to_string());
+    source.insert("search".into(), a.search.to_string());
     source.insert("seed".into(), a.seed.to_string());
     source.insert("argv".into(), std::env::args().collect::<Vec<_>>().join(" "));
     let config = DemoConfig {
@@ -96,6 +98,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                     let mut ex = Expert::new(ExpertConfig {
                         epsilon: a.epsilon,
                         burst: a.burst,
+                        search: a.search,
                         seed: rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37)),
                     });
                     let rec = record_episode(&mut env, task, &mut ex, &mut goals, config.min_relabel_len)

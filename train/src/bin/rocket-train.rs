@@ -73,6 +73,10 @@ enum Command {
         /// Steps per perturbation burst.
         #[arg(long, default_value_t = 4)]
         burst: u32,
+        /// Observable search: turn in place until the target shows in the agent's frame,
+        /// then walk (demonstrations a policy without privileged state can imitate).
+        #[arg(long)]
+        search: bool,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Worker threads (default: all cores).
@@ -260,6 +264,7 @@ fn run(cli: Cli) -> Result<()> {
             size,
             epsilon,
             burst,
+            search,
             seed,
             threads,
             shard_frames,
@@ -272,6 +277,7 @@ fn run(cli: Cli) -> Result<()> {
             size,
             epsilon,
             burst,
+            search,
             seed,
             threads: threads.unwrap_or_else(all_cores),
             shard_frames,

@@ -1,6 +1,6 @@
 //! Development aid: the expert's success on the first N tasks of each family × difficulty
 //! cell of a store. `cargo run -p rocket-tasks --release --example expert_report -- STORE N
-//! [SIZE] [EPSILON]`.
+//! [SIZE] [EPSILON] [search]`.
 
 use rocket_tasks::expert::{run_episode, Expert, ExpertConfig};
 use rocket_tasks::{TaskEnv, TaskStore};
@@ -12,6 +12,7 @@ fn main() {
     let n: usize = args[2].parse().unwrap();
     let size: usize = args.get(3).map_or(64, |s| s.parse().unwrap());
     let epsilon: f64 = args.get(4).map_or(0.0, |s| s.parse().unwrap());
+    let search = args.get(5).is_some_and(|s| s == "search");
     let mut cells: std::collections::BTreeMap<(String, String), Vec<rocket_tasks::Task>> =
         Default::default();
     for t in &store.tasks {
@@ -35,7 +36,7 @@ fn main() {
                         let mut steps = 0;
                         let mut fails = Vec::new();
                         for t in tasks {
-                            let mut ex = Expert::new(ExpertConfig { epsilon, seed: t.id, ..Default::default() });
+                            let mut ex = Expert::new(ExpertConfig { epsilon, seed: t.id, search, ..Default::default() });
                             let ep = run_episode(&mut env, t, &mut ex, |_, _, _| {}).unwrap();
                             if ep.success {
                                 ok += 1;

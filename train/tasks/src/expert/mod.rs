@@ -36,6 +36,12 @@ use voxel_sim::physics::{ray_aabb, raycast};
 use voxel_sim::projectile::{ARROW_DRAG, ARROW_GRAVITY, BOW_SPEED};
 use voxel_sim::{Action, Block};
 
+/// Target pixels in the agent's frame that count as a sighting for [`ExpertConfig::search`].
+pub const SEEN_PIXELS: usize = 2;
+
+/// The yaw per search step (degrees): the largest camera bin, so a full turn takes 36 steps.
+pub const SEARCH_YAW: f32 = 10.0;
+
 /// Bow draw ticks the expert waits for (full power).
 pub const FULL_DRAW: u32 = 20;
 
@@ -48,6 +54,12 @@ pub struct ExpertConfig {
     pub burst: u32,
     /// Seeds the perturbations.
     pub seed: u64,
+    /// Observable search: until the target has shown in the agent's own frame (at least
+    /// [`SEEN_PIXELS`] pixels of the id buffer), turn in place rather than walk the privileged
+    /// path; after a full turn without a sighting, walk anyway. The demonstrations then only
+    /// head for the target once the frames show it, which a policy without the simulator's
+    /// state can imitate.
+    pub search: bool,
 }
 
 impl Default for ExpertConfig {
@@ -56,6 +68,7 @@ impl Default for ExpertConfig {
             epsilon: 0.0,
             burst: 4,
             seed: 0,
+            search: false,
         }
     }
 }
@@ -98,6 +111,10 @@ pub struct Expert {
     t: u64,
     /// The archery ring was tried and gave no clear shot: walk in closer.
     close_in: bool,
+    /// The search is over: the target was seen (or a full turn did not show it).
+    seen: bool,
+    /// Degrees turned searching so far.
+    searched: f32,
 }
 
 /// Where the target is now: a block's centre, or a mob's body at 60% of its height (arrows
@@ -128,6 +145,8 @@ impl Expert {
             burst_action: Action::noop(),
             t: 0,
             close_in: false,
+            seen: !cfg.search,
+            searched: 0.0,
         }
     }
 
@@ -193,6 +212,18 @@ impl Expert {
         let Some((aim, cell)) = target_now(env) else {
             return Action::noop(); // a mob target that died another way
         };
+        if !self.seen {
+            if target_pixels(env) >= SEEN_PIXELS || self.searched >= 360.0 {
+                self.seen = true;
+            } else {
+                let pitch = env.env().player.body.pitch;
+                let mut a = Action::noop();
+                a.camera = [(-pitch).clamp(-10.0, 10.0) as f32, SEARCH_YAW];
+                let a = canonical(&a);
+                self.searched += a.camera[1].abs();
+                return a;
+            }
+        }
         let body = env.env().player.body;
         let eye = env.env().player.eye();
         let dist = horizontal(eye, aim);
@@ -431,6 +462,17 @@ impl Expert {
                 }
             }
         }
+    }
+}
+
+/// The target's pixels in the agent's current frame (0 without an id buffer).
+fn target_pixels(env: &TaskEnv) -> usize {
+    let (Some(task), Some(ids)) = (env.task(), env.obs().ids) else {
+        return 0;
+    };
+    match crate::scene::target_pixel_id(&task.target, &env.env().mobs) {
+        Some(id) => ids.iter().filter(|&&p| p == id).count(),
+        None => 0,
     }
 }
 

@@ -37,12 +37,14 @@ fn main() {
                         let mut fails = Vec::new();
                         for t in tasks {
                             let mut ex = Expert::new(ExpertConfig { epsilon, seed: t.id, search, ..Default::default() });
-                            let ep = run_episode(&mut env, t, &mut ex, |_, _, _| {}).unwrap();
+                            let mut died = false;
+                            let ep = run_episode(&mut env, t, &mut ex, |_, _, s| died |= s.terminated && !s.success).unwrap();
                             if ep.success {
                                 ok += 1;
                                 steps += ep.steps;
                             } else {
-                                fails.push(t.id);
+                                // `d`: the agent died; `t`: the time ran out.
+                                fails.push(format!("{}{}", t.id, if died { "d" } else { "t" }));
                             }
                         }
                         out.push((k.clone(), ok, tasks.len(), steps, fails));
@@ -57,7 +59,7 @@ fn main() {
         println!(
             "{f:>10} {d:>6}: {ok:>3}/{n:<3} mean steps {:>5.0}  fails {:?}",
             steps as f64 / ok.max(1) as f64,
-            &fails[..fails.len().min(8)]
+            &fails[..fails.len().min(12)]
         );
     }
     eprintln!("{:.1} s", t0.elapsed().as_secs_f64());

@@ -245,7 +245,12 @@ impl Expert {
         q.from_eye = from_eye;
         q.max_dy = 5.0;
         q.line_of_sight = family == Family::Archery;
-        let arrived = q.is_goal(&mut env.env_mut().world, feet);
+        let mut arrived = q.is_goal(&mut env.env_mut().world, feet);
+        if family == Family::Archery && !arrived && dist <= 8.0 && clear_shot(env, eye, aim) {
+            // In range with a clear line: shoot from here (backing off a near mob) rather than
+            // walk to the ring with a hostile chasing.
+            arrived = true;
+        }
 
         // Replanning.
         let moved = horizontal(body.pos, self.last_pos);
@@ -454,10 +459,14 @@ impl Expert {
                     a.forward = a.camera[1].abs() < 10.0;
                 }
                 let drawn = env.env().player.bow_draw;
-                let aimed = a.camera[0].abs() < 0.7 && a.camera[1].abs() < 0.7;
+                // On target when the aim error is within a third of the mob's angular
+                // half-width: near mobs forgive more, so a close one that dodges about is
+                // still shot rather than tracked until it strikes.
+                let tol = (0.3 / dist.max(0.5)).atan().to_degrees().clamp(0.7, 6.0) as f32;
+                let aimed = a.camera[0].abs() < tol && a.camera[1].abs() < tol;
                 // Hold use until fully drawn and aimed, then release for a tick.
                 a.use_ = !(drawn >= FULL_DRAW && aimed && clear);
-                if dist < 3.0 {
+                if dist < 4.0 {
                     a.back = true;
                 }
             }

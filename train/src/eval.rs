@@ -24,7 +24,7 @@ use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::expert::{Expert, ExpertConfig};
 use rocket_tasks::report::{SuccessReport, Tally};
 use rocket_tasks::vpt::from_env;
-use rocket_tasks::{GoalRenderer, Task, TaskEnv, TaskStore};
+use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv, TaskStore};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -74,6 +74,9 @@ pub struct EvalArgs {
     pub report: PathBuf,
     /// At most this many tasks (the first of the store); `None`: all.
     pub episodes: Option<usize>,
+    /// The first N tasks of every family × difficulty cell, in store order; `None`: no
+    /// balancing. Exclusive with `episodes`.
+    pub per_cell: Option<usize>,
     pub threads: usize,
     /// The model config of a checkpoint (preset or TOML).
     pub config: String,
@@ -372,6 +375,31 @@ fn run_checkpoint(
     }
 }
 
+/// The first `n` tasks of every family × difficulty cell, in store order.
+pub fn balanced(tasks: Vec<Task>, n: usize) -> Result<Vec<Task>> {
+    if n == 0 {
+        bail!("expected at least 1 task per cell");
+    }
+    let mut count = std::collections::BTreeMap::<(&str, &str), usize>::new();
+    let mut keep = Vec::new();
+    for t in tasks {
+        let c = count.entry((t.family.name(), t.difficulty.name())).or_default();
+        if *c < n {
+            *c += 1;
+            keep.push(t);
+        }
+    }
+    for f in Family::ALL {
+        for d in Difficulty::ALL {
+            let have = count.get(&(f.name(), d.name())).copied().unwrap_or(0);
+            if have < n {
+                bail!("the store has {have} {}/{} tasks, fewer than {n}", f.name(), d.name());
+            }
+        }
+    }
+    Ok(keep)
+}
+
 /// `rocket-train eval`.
 pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     let store = TaskStore::open(&args.tasks)?;
@@ -381,6 +409,9 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             bail!("--episodes must be at least 1");
         }
         tasks.truncate(n);
+    }
+    if let Some(n) = args.per_cell {
+        tasks = balanced(tasks, n).with_context(|| format!("{}: --per-cell {n}", args.tasks.display()))?;
     }
     if tasks.is_empty() {
         bail!("{}: the store has no tasks", args.tasks.display());

@@ -115,8 +115,12 @@ enum Command {
         #[arg(long)]
         report: PathBuf,
         /// Evaluate the first N tasks of the store (default: all).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "per_cell")]
         episodes: Option<usize>,
+        /// Evaluate the first N tasks of every family × difficulty cell (a balanced sample;
+        /// an error if a cell has fewer).
+        #[arg(long)]
+        per_cell: Option<usize>,
         /// Worker threads (expert, random, ONNX).
         #[arg(long)]
         threads: Option<usize>,
@@ -227,6 +231,7 @@ fn run(cli: Cli) -> Result<()> {
             tasks,
             report,
             episodes,
+            per_cell,
             threads,
             config,
             batch,
@@ -242,6 +247,7 @@ fn run(cli: Cli) -> Result<()> {
                 tasks,
                 report,
                 episodes,
+                per_cell,
                 threads: threads.unwrap_or_else(all_cores),
                 config,
                 batch: batch.max(1),

@@ -209,9 +209,20 @@ impl Expert {
             return Action::noop();
         };
         let family = task.family;
-        let Some((aim, cell)) = target_now(env) else {
+        let Some((mut aim, mut cell)) = target_now(env) else {
             return Action::noop(); // a mob target that died another way
         };
+        // With a bow, a hostile that closes in is shot first: wolves and rabbits cannot be
+        // hunted with a spider at one's heels.
+        let mut aim_vel = None;
+        if family == Family::Archery {
+            if let Some((p, v)) = threat(env, THREAT_RADIUS) {
+                if clear_shot(env, env.env().player.eye(), p) {
+                    (aim, cell, aim_vel) = (p, None, Some(v));
+                    self.seen = true;
+                }
+            }
+        }
         if !self.seen {
             if target_pixels(env) >= SEEN_PIXELS || self.searched >= 360.0 {
                 self.seen = true;
@@ -246,7 +257,11 @@ impl Expert {
         q.max_dy = 5.0;
         q.line_of_sight = family == Family::Archery;
         let mut arrived = q.is_goal(&mut env.env_mut().world, feet);
-        if family == Family::Archery && !arrived && dist <= 8.0 && clear_shot(env, eye, aim) {
+        if family == Family::Archery
+            && !arrived
+            && (dist <= 8.0 || aim_vel.is_some())
+            && clear_shot(env, eye, aim)
+        {
             // In range with a clear line: shoot from here (backing off a near mob) rather than
             // walk to the ring with a hostile chasing.
             arrived = true;
@@ -300,7 +315,7 @@ impl Expert {
             .is_none_or(|p| self.next >= p.cells.len());
         let engage = arrived || path_done;
         let mut a = Action::noop();
-        let look = turn_towards(&body, eye, self.aim_point(env, family, aim, eye));
+        let look = turn_towards(&body, eye, self.aim_point(env, family, aim, aim_vel, eye));
         if engage {
             // Look at the target (for a bow, where the arrow must go).
             a.camera = look;
@@ -389,15 +404,25 @@ impl Expert {
 
     /// Where to point the crosshair: the target, or for a bow the elevation that lands the
     /// arrow on the target's predicted position.
-    fn aim_point(&self, env: &TaskEnv, family: Family, aim: [f64; 3], eye: [f64; 3]) -> [f64; 3] {
+    /// Where to point: the target itself, or for a bow the launch direction that lands on
+    /// it, led by `vel` (default: the task target's velocity).
+    fn aim_point(
+        &self,
+        env: &TaskEnv,
+        family: Family,
+        aim: [f64; 3],
+        vel: Option<[f64; 3]>,
+        eye: [f64; 3],
+    ) -> [f64; 3] {
         if family != Family::Archery {
             return aim;
         }
-        let vel = match env.task().map(|t| t.target) {
-            Some(Target::Mob { uid, .. }) => env.env().mob(uid).map(|m| m.body.vel),
-            _ => None,
-        }
-        .unwrap_or([0.0; 3]);
+        let vel = vel
+            .or_else(|| match env.task().map(|t| t.target) {
+                Some(Target::Mob { uid, .. }) => env.env().mob(uid).map(|m| m.body.vel),
+                _ => None,
+            })
+            .unwrap_or([0.0; 3]);
         let d = horizontal(eye, aim);
         let ticks = (d / BOW_SPEED).ceil();
         let lead = [aim[0] + vel[0] * ticks, aim[1], aim[2] + vel[2] * ticks];
@@ -459,10 +484,10 @@ impl Expert {
                     a.forward = a.camera[1].abs() < 10.0;
                 }
                 let drawn = env.env().player.bow_draw;
-                // On target when the aim error is within a third of the mob's angular
-                // half-width: near mobs forgive more, so a close one that dodges about is
-                // still shot rather than tracked until it strikes.
-                let tol = (0.3 / dist.max(0.5)).atan().to_degrees().clamp(0.7, 6.0) as f32;
+                // On target when the aim error is within 0.12 blocks at the mob (well inside
+                // its 0.3-block half-width): near mobs forgive more, so a close one that dodges
+                // about is still shot rather than tracked until it strikes.
+                let tol = (0.12 / dist.max(0.5)).atan().to_degrees().clamp(0.7, 3.0) as f32;
                 let aimed = a.camera[0].abs() < tol && a.camera[1].abs() < tol;
                 // Hold use until fully drawn and aimed, then release for a tick.
                 a.use_ = !(drawn >= FULL_DRAW && aimed && clear);
@@ -472,6 +497,31 @@ impl Expert {
             }
         }
     }
+}
+
+/// How near (horizontal blocks) a hostile that is not the target must come before an archer
+/// shoots it first.
+pub const THREAT_RADIUS: f64 = 5.0;
+
+/// The nearest hostile mob other than the task's target within `r` blocks: its body at 60%
+/// of its height, and its velocity.
+fn threat(env: &TaskEnv, r: f64) -> Option<([f64; 3], [f64; 3])> {
+    let target = match env.task()?.target {
+        Target::Mob { uid, .. } => Some(uid),
+        Target::Block { .. } => None,
+    };
+    let e = env.env();
+    let me = e.player.body.pos;
+    e.mobs
+        .iter()
+        .filter(|m| m.kind.is_hostile() && Some(m.uid) != target && m.health > 0.0)
+        .map(|m| (horizontal(m.body.pos, me), m))
+        .filter(|(d, _)| *d <= r)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, m)| {
+            let p = m.body.pos;
+            ([p[0], p[1] + m.body.height * 0.6, p[2]], m.body.vel)
+        })
 }
 
 /// The target's pixels in the agent's current frame (0 without an id buffer).

@@ -15,8 +15,8 @@ use crate::graph::{Bias, Emitter, Precision, Prefix, Weights};
 use crate::model_config::{
     ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, REL_BIAS_BASIS,
 };
-use crate::vpt::BINARY_KEYS;
 use crate::onnx::{self, AttributeProto, DataType, GraphBuilder, ModelProto, OperatorSetIdProto};
+use crate::vpt::BINARY_KEYS;
 
 /// ImageNet mean/std of the view backbone's input (timm's data config of
 /// `vit_base_patch16_224.dino`); the one definition (the tch model and the manifest use it).
@@ -342,7 +342,11 @@ fn action_embedding(e: &mut Emitter, buttons: &str, camera: &str, module: &Prefi
     let binary = module.pp("binary_layers");
     for (k, button) in BINARY_KEYS.iter().enumerate() {
         let b = e.select(buttons, 1, k as i64); // (1,)
-        let t = e.weight(&binary.pp(format_args!("act_{}", button.module_suffix())).key("weight"));
+        let t = e.weight(
+            &binary
+                .pp(format_args!("act_{}", button.module_suffix()))
+                .key("weight"),
+        );
         let emb = e.op("Gather", &[&t, &b], vec![AttributeProto::int("axis", 0)]);
         act = e.op("Add", &[&act, &emb], vec![]);
     }

@@ -13,8 +13,8 @@
 //! [`EdgeModel`] with the unconditioned goal. Errors are [`EdgeError`]: one variant per stage,
 //! each naming the flag or file it came from.
 
-use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
 use crate::action_map::ActionMapError;
+use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
 use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, SourceOptions};
 use crate::clock::Clock;
 use crate::policy::{EdgeModel, EpisodeState, PolicyError};
@@ -523,7 +523,12 @@ impl EdgeRun {
         let (buttons_logp, camera_logp) = match self.guidance.as_mut() {
             Some(g) => {
                 let u = self.model.step(&mut g.uncond).map_err(EdgeError::Policy)?;
-                vpt::cfg_mix(out.buttons_logp, u.buttons_logp, g.scale, &mut g.buttons_logp);
+                vpt::cfg_mix(
+                    out.buttons_logp,
+                    u.buttons_logp,
+                    g.scale,
+                    &mut g.buttons_logp,
+                );
                 vpt::cfg_mix(out.camera_logp, u.camera_logp, g.scale, &mut g.camera_logp);
                 (&g.buttons_logp[..], &g.camera_logp[..])
             }
@@ -531,7 +536,10 @@ impl EdgeRun {
         };
         let t4 = clock.now();
         let (action, selection) = match self.sampler.as_mut() {
-            Some(s) => (s.sample(buttons_logp, camera_logp), ActionSelection::Sampled),
+            Some(s) => (
+                s.sample(buttons_logp, camera_logp),
+                ActionSelection::Sampled,
+            ),
             None => (
                 vpt::greedy(buttons_logp, camera_logp),
                 ActionSelection::Greedy,

@@ -417,7 +417,10 @@ impl EpisodeState {
     }
 
     fn goal_image_mut(&mut self) -> &mut [u8] {
-        self.goal_image.try_extract_tensor_mut::<u8>().expect("u8").1
+        self.goal_image
+            .try_extract_tensor_mut::<u8>()
+            .expect("u8")
+            .1
     }
 
     fn goal_mask_mut(&mut self) -> &mut [u8] {

@@ -86,13 +86,20 @@ fn a_tick_slower_than_its_period_drops_the_action_and_stops_the_car() {
         .run()
         .unwrap();
     assert_eq!(summary.end, EndReason::MaxSteps);
-    assert_eq!((summary.steps, summary.overruns, summary.stale_frames), (4, 4, 0));
+    assert_eq!(
+        (summary.steps, summary.overruns, summary.stale_frames),
+        (4, 4, 0)
+    );
     let executed = rig.executed();
     assert!(
         executed.iter().all(|m| *m == Msg::Stop),
         "only stops reach the car: {executed:?}"
     );
-    assert_eq!(executed.len(), 5, "one stop per late tick and one at the end");
+    assert_eq!(
+        executed.len(),
+        5,
+        "one stop per late tick and one at the end"
+    );
     // A late tick does not sleep.
     assert_eq!(clock.sleeps(), 0);
 }
@@ -101,7 +108,9 @@ fn a_tick_slower_than_its_period_drops_the_action_and_stops_the_car() {
 fn a_stale_frame_is_refused_and_the_car_stopped() {
     let rig = Rig::new(3);
     // 1.2 s pass between the camera stamping a frame and the tick checking it (1 s allowed).
-    let clock = Arc::new(MockClock::with_cost_per_reading(Duration::from_millis(1200)));
+    let clock = Arc::new(MockClock::with_cost_per_reading(Duration::from_millis(
+        1200,
+    )));
     let opts = options(rig.dir(), clock, &rig.tty);
     let summary = EdgeRun::start(opts, Arc::new(AtomicBool::new(false)))
         .unwrap()
@@ -111,7 +120,11 @@ fn a_stale_frame_is_refused_and_the_car_stopped() {
     assert_eq!((summary.steps, summary.stale_frames), (0, 3));
     assert!(summary.actions.is_empty(), "no action from a stale frame");
     let executed = rig.executed();
-    assert_eq!(executed, vec![Msg::Stop; 4], "a stop per stale frame, one at the end");
+    assert_eq!(
+        executed,
+        vec![Msg::Stop; 4],
+        "a stop per stale frame, one at the end"
+    );
 }
 
 #[test]
@@ -127,10 +140,17 @@ fn a_fast_tick_waits_out_its_period() {
         .run()
         .unwrap();
     assert_eq!(summary.end, EndReason::CameraEnded);
-    assert_eq!((summary.steps, summary.overruns, summary.stale_frames), (3, 0, 0));
+    assert_eq!(
+        (summary.steps, summary.overruns, summary.stale_frames),
+        (3, 0, 0)
+    );
     assert_eq!(clock.sleeps(), 3);
     assert_eq!(clock.elapsed(), Duration::from_millis(600));
-    assert_eq!(rig.executed().last(), Some(&Msg::Stop), "the run ends with a stop");
+    assert_eq!(
+        rig.executed().last(),
+        Some(&Msg::Stop),
+        "the run ends with a stop"
+    );
 }
 
 #[test]

@@ -268,15 +268,25 @@ fn cfg_scale_zero_equals_no_guidance_and_is_recorded() {
     assert_eq!(plain.steps.len(), 3);
     assert_eq!(acts(&plain), acts(&zero));
     assert_eq!(strong.steps.len(), 3);
-    let scale = |r: &runtime::record::Recording| r.meta.as_ref().unwrap().flags.get("cfg_scale").cloned();
+    let scale =
+        |r: &runtime::record::Recording| r.meta.as_ref().unwrap().flags.get("cfg_scale").cloned();
     assert_eq!(scale(&zero).as_deref(), Some("0"));
     assert_eq!(scale(&strong).as_deref(), Some("3"));
     assert_eq!(scale(&plain), None);
 
-    let out = edge_run(dir, &camera, "mock", &dir.join("nan.mcap"), &["--cfg-scale", "NaN"]);
+    let out = edge_run(
+        dir,
+        &camera,
+        "mock",
+        &dir.join("nan.mcap"),
+        &["--cfg-scale", "NaN"],
+    );
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--cfg-scale") && err.contains("finite"), "{err}");
+    assert!(
+        err.contains("--cfg-scale") && err.contains("finite"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -21,12 +21,16 @@ static GLOBAL: Counting = Counting;
 /// Small moves so 100 ticks of real mock-car motion stay short; every mapping kind is kept.
 fn quick_action_map(dir: &std::path::Path) -> std::path::PathBuf {
     let toml = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/action_maps/robot_car.toml"),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/action_maps/robot_car.toml"),
     )
     .unwrap()
     .replace("distance_m = 0.1", "distance_m = 0.002")
     .replace("duration_ms = 200", "duration_ms = 1")
-    .replace("yaw = { to = \"rotate\", scale = 1.0 }", "yaw = { to = \"rotate\", scale = 0.05 }");
+    .replace(
+        "yaw = { to = \"rotate\", scale = 1.0 }",
+        "yaw = { to = \"rotate\", scale = 0.05 }",
+    );
     let path = dir.join("quick.toml");
     std::fs::write(&path, toml).unwrap();
     path
@@ -40,10 +44,19 @@ fn quick_car_config(dir: &std::path::Path) -> std::path::PathBuf {
     )
     .unwrap()
     .replace("telemetry_period_ms = 50", "telemetry_period_ms = 10")
-    .replace("max_wheel_accel_rad_s2 = 60.0", "max_wheel_accel_rad_s2 = 5000.0")
-    .replace("camera_pitch_rate_deg_s = 90.0", "camera_pitch_rate_deg_s = 2000.0")
+    .replace(
+        "max_wheel_accel_rad_s2 = 60.0",
+        "max_wheel_accel_rad_s2 = 5000.0",
+    )
+    .replace(
+        "camera_pitch_rate_deg_s = 90.0",
+        "camera_pitch_rate_deg_s = 2000.0",
+    )
     .replace("translate_accel_m_s2 = 0.6", "translate_accel_m_s2 = 20.0")
-    .replace("rotate_accel_deg_s2 = 240.0", "rotate_accel_deg_s2 = 20000.0")
+    .replace(
+        "rotate_accel_deg_s2 = 240.0",
+        "rotate_accel_deg_s2 = 20000.0",
+    )
     .replace("time_constant_s = 0.04", "time_constant_s = 0.005");
     let path = dir.join("quick_car.toml");
     std::fs::write(&path, toml).unwrap();
@@ -93,8 +106,14 @@ fn ticks_allocate_nothing(cfg_scale: Option<f32>) {
     let summary = run.finish(runtime::edge::EndReason::MaxSteps).unwrap();
     assert_eq!(summary.steps, 105);
     eprintln!("cfg {cfg_scale:?}: {sent} car commands in 100 ticks, {n} allocations");
-    assert!(sent >= 50, "the bridge path ran: {sent} car commands in 100 ticks");
-    assert_eq!(n, 0, "{n} heap allocations in 100 warm ticks ({sent} car commands sent)");
+    assert!(
+        sent >= 50,
+        "the bridge path ran: {sent} car commands in 100 ticks"
+    );
+    assert_eq!(
+        n, 0,
+        "{n} heap allocations in 100 warm ticks ({sent} car commands sent)"
+    );
 }
 
 #[test]

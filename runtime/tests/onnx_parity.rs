@@ -75,13 +75,14 @@ fn run(fixture: &str, preset: &str) {
     .unwrap();
     let model = EdgeModel::load(dir.path(), 2).unwrap();
     let mut p = model.new_state().unwrap();
-    model.begin_episode(
-        &mut p,
-        f.u8s("input.goal_image"),
-        f.u8s("input.goal_mask"),
-        f.i64s("input.obj_id")[0],
-    )
-    .unwrap();
+    model
+        .begin_episode(
+            &mut p,
+            f.u8s("input.goal_image"),
+            f.u8s("input.goal_mask"),
+            f.i64s("input.obj_id")[0],
+        )
+        .unwrap();
     let frames = f.u8s("input.obs_image");
     let s = cfg.image_size();
     let t_len = frames.len() / (s * s * 3);

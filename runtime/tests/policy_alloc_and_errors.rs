@@ -145,7 +145,11 @@ fn episode_states_on_one_model_are_independent() {
     let model = EdgeModel::load(dir.path(), 1).unwrap();
     let s = cfg.image_size();
     let frames: Vec<Vec<u8>> = (0..4u8)
-        .map(|t| (0..s * s * 3).map(|i| (i as u8).wrapping_mul(t + 3)).collect())
+        .map(|t| {
+            (0..s * s * 3)
+                .map(|i| (i as u8).wrapping_mul(t + 3))
+                .collect()
+        })
         .collect();
     let goals = [vec![30u8; s * s * 3], vec![220u8; s * s * 3]];
     let mask: Vec<u8> = (0..s * s).map(|i| u8::from(i % 5 == 0)).collect();
@@ -163,8 +167,12 @@ fn episode_states_on_one_model_are_independent() {
     let want = [alone(&goals[0], 2), alone(&goals[1], 6)];
     assert_ne!(want[0], want[1], "different goals give different outputs");
     let mut sts = [model.new_state().unwrap(), model.new_state().unwrap()];
-    model.begin_episode(&mut sts[0], &goals[0], &mask, 2).unwrap();
-    model.begin_episode(&mut sts[1], &goals[1], &mask, 6).unwrap();
+    model
+        .begin_episode(&mut sts[0], &goals[0], &mask, 2)
+        .unwrap();
+    model
+        .begin_episode(&mut sts[1], &goals[1], &mask, 6)
+        .unwrap();
     for (t, f) in frames.iter().enumerate() {
         for (i, st) in sts.iter_mut().enumerate() {
             model.vision(st, f).unwrap();

@@ -53,7 +53,8 @@ fn greedy_tch_and_onnx_evaluation_agree_on_actions() {
     for task in &tasks {
         env.reset(task).unwrap();
         let g = goals.goal(task, 64, 64).unwrap();
-        onnx.begin_episode(&mut st, &g.rgb, &g.mask, task.obj_id).unwrap();
+        onnx.begin_episode(&mut st, &g.rgb, &g.mask, task.obj_id)
+            .unwrap();
         let gi = Tensor::from_slice(&g.rgb).view([1, 64, 64, 3]);
         let gm = Tensor::from_slice(&g.mask).view([1, 64, 64]);
         let cross = model.encode_goal(&gi, &gm);
@@ -72,8 +73,10 @@ fn greedy_tch_and_onnx_evaluation_agree_on_actions() {
                 &cross,
                 &mut state,
             );
-            let tb: Vec<f32> = Vec::try_from(out.buttons_logp.to_kind(Kind::Float).reshape([-1])).unwrap();
-            let tc: Vec<f32> = Vec::try_from(out.camera_logp.to_kind(Kind::Float).reshape([-1])).unwrap();
+            let tb: Vec<f32> =
+                Vec::try_from(out.buttons_logp.to_kind(Kind::Float).reshape([-1])).unwrap();
+            let tc: Vec<f32> =
+                Vec::try_from(out.camera_logp.to_kind(Kind::Float).reshape([-1])).unwrap();
             st.set_prev_action(&b, prev.camera);
             onnx.vision(&mut st, &frame).unwrap();
             let o = onnx.step(&mut st).unwrap();
@@ -86,6 +89,9 @@ fn greedy_tch_and_onnx_evaluation_agree_on_actions() {
             steps += 1;
         }
     }
-    eprintln!("{steps} steps in agreement, {} distinct actions", distinct.len());
+    eprintln!(
+        "{steps} steps in agreement, {} distinct actions",
+        distinct.len()
+    );
     assert!(steps >= 3 * 30);
 }

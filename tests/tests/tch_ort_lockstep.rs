@@ -15,7 +15,14 @@ use train::tch::{nn, Device, Kind, Tensor};
 /// The r2fix fixture weights twice: exported and loaded in ONNX Runtime, and in the tch model.
 fn both_models(cfg: &ModelConfig) -> (tempfile::TempDir, EdgeModel, nn::VarStore, Rocket2) {
     let dir = tempfile::tempdir().unwrap();
-    export_policy(cfg, &Weights::r2fix(cfg), Precision::F32, dir.path(), "r2fix").unwrap();
+    export_policy(
+        cfg,
+        &Weights::r2fix(cfg),
+        Precision::F32,
+        dir.path(),
+        "r2fix",
+    )
+    .unwrap();
     let onnx = EdgeModel::load(dir.path(), 2).unwrap();
     let vs = nn::VarStore::new(Device::Cpu);
     let model = Rocket2::new(&vs, cfg);
@@ -130,7 +137,10 @@ fn classifier_free_guidance_on_two_states_matches_the_tch_cfg() {
     // The unconditioned goal tokens agree before any step.
     let cu: Vec<f32> = Vec::try_from(cross_u.reshape([-1])).unwrap();
     for (x, y) in uncond.cross_tokens().iter().zip(&cu) {
-        assert!((x - y).abs() <= 1e-4 + 1e-3 * y.abs(), "uncond goal {x} vs {y}");
+        assert!(
+            (x - y).abs() <= 1e-4 + 1e-3 * y.abs(),
+            "uncond goal {x} vs {y}"
+        );
     }
     let (mut tc_state, mut tu_state) = (
         PolicyState::initial(&cfg, 1, Device::Cpu),
@@ -182,7 +192,11 @@ fn classifier_free_guidance_on_two_states_matches_the_tch_cfg() {
             }
         }
         let a_ort = vpt::greedy(&mixed_b, &mixed_c);
-        assert_eq!(a_ort, vpt::greedy(&tb, &tcam), "cfg step {t}: greedy actions differ");
+        assert_eq!(
+            a_ort,
+            vpt::greedy(&tb, &tcam),
+            "cfg step {t}: greedy actions differ"
+        );
         if a_ort != vpt::greedy(&cb, &cc) {
             differs_from_cond += 1;
         }

@@ -33,7 +33,10 @@ fn batch(cfg: &ModelConfig, b: i64, l: i64) -> Batch {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     let preset = args.first().map(String::as_str).unwrap_or("rocket2-tiny");
     let b: i64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(16);
     let l: i64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(32);

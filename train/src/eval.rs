@@ -206,7 +206,8 @@ fn run_stepwise(
         if i >= tasks.len() {
             return Ok(());
         }
-        env.reset(&tasks[i]).with_context(|| format!("task {}", tasks[i].id))?;
+        env.reset(&tasks[i])
+            .with_context(|| format!("task {}", tasks[i].id))?;
         policy.begin(&mut env, &tasks[i])?;
         let keep = keep_strip(i);
         let mut strip = Vec::new();
@@ -301,10 +302,16 @@ fn run_checkpoint(
         for k in 0..b {
             if slot_task[k].is_none() && next < tasks.len() {
                 let task = &tasks[next];
-                envs[k].reset(task).with_context(|| format!("task {}", task.id))?;
+                envs[k]
+                    .reset(task)
+                    .with_context(|| format!("task {}", task.id))?;
                 let g = goals.goal(task, s, s)?;
-                let gi = Tensor::from_slice(&g.rgb).view([1, s as i64, s as i64, 3]).to_device(device);
-                let gm = Tensor::from_slice(&g.mask).view([1, s as i64, s as i64]).to_device(device);
+                let gi = Tensor::from_slice(&g.rgb)
+                    .view([1, s as i64, s as i64, 3])
+                    .to_device(device);
+                let gm = Tensor::from_slice(&g.mask)
+                    .view([1, s as i64, s as i64])
+                    .to_device(device);
                 let c = model.encode_goal(&gi, &gm);
                 cross.narrow(0, k as i64, 1).copy_(&c);
                 slot_task[k] = Some(next);
@@ -332,7 +339,9 @@ fn run_checkpoint(
         }
         let bi = b as i64;
         let si = s as i64;
-        let image = Tensor::from_slice(&frames).view([bi, 1, si, si, 3]).to_device(device);
+        let image = Tensor::from_slice(&frames)
+            .view([bi, 1, si, si, 3])
+            .to_device(device);
         let obj_id = Tensor::from_slice(&obj).view([bi, 1]).to_device(device);
         let prev_buttons = Tensor::from_slice(&pb).view([bi, 1, 19]).to_device(device);
         let prev_camera = Tensor::from_slice(&pc).view([bi, 1, 2]).to_device(device);
@@ -346,8 +355,18 @@ fn run_checkpoint(
             &cross,
             &mut state,
         );
-        let bl: Vec<f32> = Vec::try_from(o.buttons_logp.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu))?;
-        let cl: Vec<f32> = Vec::try_from(o.camera_logp.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu))?;
+        let bl: Vec<f32> = Vec::try_from(
+            o.buttons_logp
+                .to_kind(Kind::Float)
+                .reshape([-1])
+                .to_device(Device::Cpu),
+        )?;
+        let cl: Vec<f32> = Vec::try_from(
+            o.camera_logp
+                .to_kind(Kind::Float)
+                .reshape([-1])
+                .to_device(Device::Cpu),
+        )?;
         for k in 0..b {
             let Some(i) = slot_task[k] else { continue };
             let a = vpt::greedy(
@@ -383,7 +402,9 @@ pub fn balanced(tasks: Vec<Task>, n: usize) -> Result<Vec<Task>> {
     let mut count = std::collections::BTreeMap::<(&str, &str), usize>::new();
     let mut keep = Vec::new();
     for t in tasks {
-        let c = count.entry((t.family.name(), t.difficulty.name())).or_default();
+        let c = count
+            .entry((t.family.name(), t.difficulty.name()))
+            .or_default();
         if *c < n {
             *c += 1;
             keep.push(t);
@@ -393,7 +414,11 @@ pub fn balanced(tasks: Vec<Task>, n: usize) -> Result<Vec<Task>> {
         for d in Difficulty::ALL {
             let have = count.get(&(f.name(), d.name())).copied().unwrap_or(0);
             if have < n {
-                bail!("the store has {have} {}/{} tasks, fewer than {n}", f.name(), d.name());
+                bail!(
+                    "the store has {have} {}/{} tasks, fewer than {n}",
+                    f.name(),
+                    d.name()
+                );
             }
         }
     }
@@ -411,7 +436,8 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
         tasks.truncate(n);
     }
     if let Some(n) = args.per_cell {
-        tasks = balanced(tasks, n).with_context(|| format!("{}: --per-cell {n}", args.tasks.display()))?;
+        tasks = balanced(tasks, n)
+            .with_context(|| format!("{}: --per-cell {n}", args.tasks.display()))?;
     }
     if tasks.is_empty() {
         bail!("{}: the store has no tasks", args.tasks.display());
@@ -426,22 +452,28 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
         ProgressBar::new(tasks.len() as u64)
     };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} eval [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} eval [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     // Strips for the first few of each family, success or not; chosen again below.
     let keep = |i: usize| i < 200;
     let results = Mutex::new(Vec::new());
     match &args.policy {
-        PolicySpec::Expert => run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-            Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default()))))
-        })?,
-        PolicySpec::Random => run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
-            Ok(Box::new(RandomPolicy(Xoshiro256StarStar::new(
-                args.seed ^ (w as u64 + 1),
-            ))))
-        })?,
+        PolicySpec::Expert => {
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
+                Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default()))))
+            })?
+        }
+        PolicySpec::Random => {
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
+                Ok(Box::new(RandomPolicy(Xoshiro256StarStar::new(
+                    args.seed ^ (w as u64 + 1),
+                ))))
+            })?
+        }
         PolicySpec::Onnx(dir) => {
             let model = runtime::policy::EdgeModel::load(dir, 1)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
@@ -477,7 +509,8 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     }
     let report = tally.report();
     if let Some(parent) = args.report.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
     }
     report
         .write(&args.report)
@@ -492,7 +525,13 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
 
 /// Contact sheets of a sample of successes and failures: the goal view with its mask, then
 /// every `STRIP_EVERY`-th frame, one row per episode.
-fn write_strips(dir: &Path, tasks: &[Task], results: &[Outcome], size: usize, per: usize) -> Result<()> {
+fn write_strips(
+    dir: &Path,
+    tasks: &[Task],
+    results: &[Outcome],
+    size: usize,
+    per: usize,
+) -> Result<()> {
     if per == 0 {
         return Ok(());
     }
@@ -509,7 +548,11 @@ fn write_strips(dir: &Path, tasks: &[Task], results: &[Outcome], size: usize, pe
         }
         let cols = rows.iter().map(|o| o.strip.len()).max().unwrap_or(1) + 1;
         let (cell, label) = (size as u32 + 4, 14u32);
-        let mut img = image::RgbImage::from_pixel(cols as u32 * cell, rows.len() as u32 * (cell + label), image::Rgb([30, 30, 30]));
+        let mut img = image::RgbImage::from_pixel(
+            cols as u32 * cell,
+            rows.len() as u32 * (cell + label),
+            image::Rgb([30, 30, 30]),
+        );
         for (r, o) in rows.iter().enumerate() {
             let task = &tasks[o.index];
             let y0 = r as u32 * (cell + label);
@@ -547,7 +590,60 @@ fn write_strips(dir: &Path, tasks: &[Task], results: &[Outcome], size: usize, pe
         let tmp = path.with_extension("png.tmp");
         img.save_with_format(&tmp, image::ImageFormat::Png)
             .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("renaming into {}", path.display()))?;
+        std::fs::rename(&tmp, &path)
+            .with_context(|| format!("renaming into {}", path.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balanced_keeps_the_first_n_of_every_cell_in_store_order() {
+        let cfg = rocket_tasks::SynthConfig {
+            seed: 3,
+            ..Default::default()
+        };
+        let (one, _) = rocket_tasks::synthesize(&cfg, 1, 1, &()).unwrap();
+        // Cell (f, d) gets f + d + 2 tasks, interleaved; ids record the store order.
+        let mut tasks = Vec::new();
+        for round in 0..8 {
+            for (fi, f) in Family::ALL.iter().enumerate() {
+                for (di, d) in Difficulty::ALL.iter().enumerate() {
+                    if round < fi + di + 2 {
+                        let mut t = one[0].clone();
+                        (t.family, t.difficulty, t.id) = (*f, *d, tasks.len() as u64);
+                        tasks.push(t);
+                    }
+                }
+            }
+        }
+        let kept = balanced(tasks.clone(), 2).unwrap();
+        assert_eq!(kept.len(), 2 * 15);
+        assert!(
+            kept.windows(2).all(|w| w[0].id < w[1].id),
+            "store order kept"
+        );
+        for f in Family::ALL {
+            for d in Difficulty::ALL {
+                let ids: Vec<u64> = kept
+                    .iter()
+                    .filter(|t| t.family == f && t.difficulty == d)
+                    .map(|t| t.id)
+                    .collect();
+                let first: Vec<u64> = tasks
+                    .iter()
+                    .filter(|t| t.family == f && t.difficulty == d)
+                    .take(2)
+                    .map(|t| t.id)
+                    .collect();
+                assert_eq!(ids, first, "{}/{}", f.name(), d.name());
+            }
+        }
+        // approach/easy has only 2: asking for 3 names that cell.
+        let e = balanced(tasks, 3).unwrap_err().to_string();
+        assert!(e.contains("2 approach/easy tasks, fewer than 3"), "{e}");
+    }
 }

@@ -55,7 +55,10 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     source.insert("burst".into(), a.burst.to_string());
     source.insert("search".into(), a.search.to_string());
     source.insert("seed".into(), a.seed.to_string());
-    source.insert("argv".into(), std::env::args().collect::<Vec<_>>().join(" "));
+    source.insert(
+        "argv".into(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
     let config = DemoConfig {
         image_size: a.size,
         shard_frames: a.shard_frames,
@@ -101,8 +104,9 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                         search: a.search,
                         seed: rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37)),
                     });
-                    let rec = record_episode(&mut env, task, &mut ex, &mut goals, config.min_relabel_len)
-                        .with_context(|| format!("task {}", task.id));
+                    let rec =
+                        record_episode(&mut env, task, &mut ex, &mut goals, config.min_relabel_len)
+                            .with_context(|| format!("task {}", task.id));
                     if tx.send((i, rec)).is_err() {
                         return;
                     }
@@ -118,7 +122,12 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
             pending.insert(i, rec?);
             while let Some(rec) = pending.remove(&want) {
                 let task = &store.tasks[want % store.tasks.len()];
-                tally.add(task.family, task.difficulty, rec.success, rec.steps.len() as u32);
+                tally.add(
+                    task.family,
+                    task.difficulty,
+                    rec.success,
+                    rec.steps.len() as u32,
+                );
                 frames += rec.steps.len();
                 writer.add(&rec)?;
                 want += 1;

@@ -12,14 +12,55 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
     let out = d.join("out");
     let o = out.to_str().unwrap();
     let cases: &[(&[&str], &[&str])] = &[
-        (&["expert", "--tasks", m, "--episodes", "1", "--out", o], &["nowhere"]),
-        (&["expert", "--tasks", m, "--episodes", "0", "--out", o], &["--episodes"]),
-        (&["expert", "--tasks", m, "--episodes", "1", "--out", o, "--size", "4"], &["--size"]),
-        (&["expert", "--tasks", m, "--episodes", "1", "--out", o, "--epsilon", "2"], &["--epsilon"]),
-        (&["il", "--data", m, "--out", o], &["--data", "demos.json", "rocket-train expert"]),
+        (
+            &["expert", "--tasks", m, "--episodes", "1", "--out", o],
+            &["nowhere"],
+        ),
+        (
+            &["expert", "--tasks", m, "--episodes", "0", "--out", o],
+            &["--episodes"],
+        ),
+        (
+            &[
+                "expert",
+                "--tasks",
+                m,
+                "--episodes",
+                "1",
+                "--out",
+                o,
+                "--size",
+                "4",
+            ],
+            &["--size"],
+        ),
+        (
+            &[
+                "expert",
+                "--tasks",
+                m,
+                "--episodes",
+                "1",
+                "--out",
+                o,
+                "--epsilon",
+                "2",
+            ],
+            &["--epsilon"],
+        ),
+        (
+            &["il", "--data", m, "--out", o],
+            &["--data", "demos.json", "rocket-train expert"],
+        ),
         (&["il", "--data", m, "--out", o, "--lr", "-1"], &["--data"]),
-        (&["eval", "--policy", m, "--tasks", m, "--report", o], &["--policy", "expected expert, random"]),
-        (&["eval", "--policy", "random", "--tasks", m, "--report", o], &["nowhere"]),
+        (
+            &["eval", "--policy", m, "--tasks", m, "--report", o],
+            &["--policy", "expected expert, random"],
+        ),
+        (
+            &["eval", "--policy", "random", "--tasks", m, "--report", o],
+            &["nowhere"],
+        ),
     ];
     for (args, needles) in cases {
         let r = Command::new(env!("CARGO_BIN_EXE_rocket-train"))
@@ -38,5 +79,8 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
     if !tch::Cuda::is_available() {
         assert!(e.unwrap_err().to_string().contains("no CUDA device"));
     }
-    assert!(train::il::parse_device("tpu").unwrap_err().to_string().contains("cpu, cuda"));
+    assert!(train::il::parse_device("tpu")
+        .unwrap_err()
+        .to_string()
+        .contains("cpu, cuda"));
 }

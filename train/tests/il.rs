@@ -58,11 +58,18 @@ fn demos(dir: &Path) {
     for i in 0..set.manifest.shards.len() {
         let s = set.shard(i).unwrap();
         frames += s.len();
-        assert!(s.segments.iter().all(|g| g[0] >= 0 && (g[0] + g[1]) as usize <= s.len()));
+        assert!(s
+            .segments
+            .iter()
+            .all(|g| g[0] >= 0 && (g[0] + g[1]) as usize <= s.len()));
         assert!(s.label_camera.iter().all(|&c| (c as usize) < 121));
     }
     assert_eq!(frames, m.frames);
-    assert!(m.segments > m.episodes, "relabelled segments were added: {}", m.segments);
+    assert!(
+        m.segments > m.episodes,
+        "relabelled segments were added: {}",
+        m.segments
+    );
 }
 
 fn options(data: &Path, out: &Path, steps: u64) -> IlOptions {
@@ -112,7 +119,9 @@ fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
         image::open(run.join("plots").join(f)).unwrap();
     }
     // A second run into the same directory without --resume is refused.
-    let e = il::train(&options(&data, &run, 150), false).unwrap_err().to_string();
+    let e = il::train(&options(&data, &run, 150), false)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--resume"), "{e}");
 
     // Save → load → identical logits.
@@ -142,10 +151,17 @@ fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
             prev_buttons: &pb,
             prev_camera: &pc,
         };
-        m.forward(&input, &cross, &mut PolicyState::initial(&cfg, 2, Device::Cpu))
-            .buttons_logp
+        m.forward(
+            &input,
+            &cross,
+            &mut PolicyState::initial(&cfg, 2, Device::Cpu),
+        )
+        .buttons_logp
     };
-    assert!(logits(&a).equal(&logits(&b)), "logits differ after a round trip");
+    assert!(
+        logits(&a).equal(&logits(&b)),
+        "logits differ after a round trip"
+    );
     drop(_g);
 
     // --resume: 30 steps, then resume to 50, equals 50 straight.
@@ -154,21 +170,33 @@ fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
     let resumed = tmp.path().join("resumed");
     il::train(&options(&data, &resumed, 30), false).unwrap();
     let st: il::TrainState =
-        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap())
+            .unwrap();
     assert_eq!(st.step, 30);
     il::train(&options(&data, &resumed, 50), true).unwrap();
     let st: il::TrainState =
-        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap())
+            .unwrap();
     assert_eq!(st.step, 50);
     let h = history(&resumed);
     let steps: Vec<u64> = h.iter().map(|m| m.step).collect();
-    assert_eq!(steps, (1..=5).map(|k| k * 10).collect::<Vec<_>>(), "the log continues from step 30");
-    let (ws, wr) = (weights(&straight.join("checkpoint.safetensors")), weights(&resumed.join("checkpoint.safetensors")));
+    assert_eq!(
+        steps,
+        (1..=5).map(|k| k * 10).collect::<Vec<_>>(),
+        "the log continues from step 30"
+    );
+    let (ws, wr) = (
+        weights(&straight.join("checkpoint.safetensors")),
+        weights(&resumed.join("checkpoint.safetensors")),
+    );
     assert_eq!(ws.len(), wr.len());
     let mut worst = 0f64;
     for ((n1, t1), (n2, t2)) in ws.iter().zip(&wr) {
         assert_eq!(n1, n2);
         worst = worst.max((t1 - t2).abs().max().double_value(&[]));
     }
-    assert!(worst < 1e-5, "resumed weights differ from the straight run by {worst}");
+    assert!(
+        worst < 1e-5,
+        "resumed weights differ from the straight run by {worst}"
+    );
 }

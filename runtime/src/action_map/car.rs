@@ -190,8 +190,8 @@ impl CarActionMap {
     /// The most commands one step can produce: forward/back and left/right pairs give at most
     /// one each (both pressed cancel), combined translations at most one in all.
     pub(super) fn max_commands(&self) -> usize {
-        use MinecraftAction::Button as B;
         use export::vpt::Button::{Back, Forward, Left, Right};
+        use MinecraftAction::Button as B;
         let (mut n, mut fore_back, mut left_right, mut translation) = (0, false, false, false);
         for step in &self.steps {
             let counts = match *step {

@@ -387,7 +387,9 @@ impl FrameSource for AnySource {
 /// Open the source a spec names.
 pub fn open_source(spec: &str, opts: &SourceOptions) -> Result<AnySource, CameraError> {
     Ok(match spec.parse::<SourceSpec>()? {
-        SourceSpec::Dir(dir) => AnySource::Dir(DirSource::open(&dir)?.with_clock(opts.clock.clone())),
+        SourceSpec::Dir(dir) => {
+            AnySource::Dir(DirSource::open(&dir)?.with_clock(opts.clock.clone()))
+        }
         SourceSpec::Mcap(file) => AnySource::Mcap(Box::new(
             McapSource::open(&file, opts.replay_realtime)?.with_clock(opts.clock.clone()),
         )),

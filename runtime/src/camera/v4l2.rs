@@ -14,8 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::{
-    decode_rgb_into, yuyv_to_rgb, CameraError, Frame, FrameSource, SourceOptions,
-    V4l2Format,
+    decode_rgb_into, yuyv_to_rgb, CameraError, Frame, FrameSource, SourceOptions, V4l2Format,
 };
 
 pub(super) const fn fourcc(s: &[u8; 4]) -> u32 {

@@ -100,4 +100,3 @@ pub(super) mod serde_field {
             .ok_or_else(|| serde::de::Error::custom("invalid base64 in image data"))
     }
 }
-

@@ -42,9 +42,9 @@ use crate::camera::Frame;
 
 mod base64;
 pub mod replay;
-pub mod writer;
 #[cfg(test)]
 mod tests;
+pub mod writer;
 
 pub use base64::{base64_decode, base64_encode_into};
 pub use replay::{read_recording, RecordedImage, Recording, Replay, ReplayEvent, ReplayFrame};
@@ -334,4 +334,3 @@ pub enum ReplayError {
         source: image::ImageError,
     },
 }
-

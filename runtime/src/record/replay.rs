@@ -230,4 +230,3 @@ pub fn read_recording(path: &Path) -> Result<Recording, ReplayError> {
     }
     Ok(rec)
 }
-

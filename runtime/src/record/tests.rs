@@ -2,7 +2,10 @@
 
 #[test]
 fn json_safe_refuses_what_would_need_escaping_in_every_build() {
-    assert_eq!(super::writer::json_safe("camera/rgb_0").unwrap(), "camera/rgb_0");
+    assert_eq!(
+        super::writer::json_safe("camera/rgb_0").unwrap(),
+        "camera/rgb_0"
+    );
     for bad in ["a\"b", "new\nline", "back\\slash", "é"] {
         let err = super::writer::json_safe(bad).unwrap_err().to_string();
         assert!(err.contains("JSON escaping"), "{bad:?}: {err}");

@@ -410,4 +410,3 @@ pub(super) fn json_safe(s: &str) -> Result<&str, RecordError> {
         Err(RecordError::NotJsonSafe { value: s.into() })
     }
 }
-

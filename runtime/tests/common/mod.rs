@@ -52,4 +52,3 @@ pub fn exported_small_model() -> tempfile::TempDir {
     .unwrap();
     tmp
 }
-

@@ -75,7 +75,10 @@ fn sim_gallery_bad_inputs_give_clear_errors() {
         (&["--size", "64x5000"], &["--size", "8 to 4096"]),
         (&["--size", "ax b"], &["--size", "WxH"]),
         (&["--size", "-64x36"], &["--size"]),
-        (&["--out", under_file, "--size", "16x16"], &["creating", "a-file"]),
+        (
+            &["--out", under_file, "--size", "16x16"],
+            &["creating", "a-file"],
+        ),
         (&["--frobnicate"], &["--frobnicate"]),
     ];
     for (args, needles) in cases {

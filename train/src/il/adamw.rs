@@ -56,7 +56,11 @@ impl AdamW {
         for (_, p) in &self.params {
             let g = p.grad();
             if g.defined() {
-                sq += g.to_kind(Kind::Float).square().sum(Kind::Float).double_value(&[]);
+                sq += g
+                    .to_kind(Kind::Float)
+                    .square()
+                    .sum(Kind::Float)
+                    .double_value(&[]);
             }
         }
         let norm = sq.sqrt();
@@ -90,7 +94,8 @@ impl AdamW {
             let _ = m.g_add_(&(&g * (1.0 - b1)));
             let _ = v.g_mul_scalar_(b2);
             let _ = v.g_add_(&(g.square() * (1.0 - b2)));
-            let update = (&*m / c1) / ((&*v / c2).sqrt() + self.eps) + p.to_kind(Kind::Float) * self.weight_decay;
+            let update = (&*m / c1) / ((&*v / c2).sqrt() + self.eps)
+                + p.to_kind(Kind::Float) * self.weight_decay;
             let _ = p.g_sub_(&(update * lr).to_kind(p.kind()));
         }
     }
@@ -109,22 +114,32 @@ impl AdamW {
         }
         ts.push(("t".into(), Tensor::from_slice(&[self.t])));
         let tmp = path.with_extension("tmp");
-        Tensor::write_safetensors(&ts, &tmp).with_context(|| format!("writing {}", tmp.display()))?;
+        Tensor::write_safetensors(&ts, &tmp)
+            .with_context(|| format!("writing {}", tmp.display()))?;
         std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
     }
 
     /// Restores what [`AdamW::save`] wrote; every moment must be there with its shape.
     pub fn load(&mut self, path: &Path, vs: &nn::VarStore) -> Result<()> {
         let device = vs.device();
-        let read = Tensor::read_safetensors(path).with_context(|| format!("reading {}", path.display()))?;
+        let read = Tensor::read_safetensors(path)
+            .with_context(|| format!("reading {}", path.display()))?;
         let map: std::collections::HashMap<String, Tensor> = read.into_iter().collect();
         for (i, (name, p)) in self.params.iter().enumerate() {
-            for (key, slot) in [(format!("m.{name}"), &mut self.m[i]), (format!("v.{name}"), &mut self.v[i])] {
+            for (key, slot) in [
+                (format!("m.{name}"), &mut self.m[i]),
+                (format!("v.{name}"), &mut self.v[i]),
+            ] {
                 let t = map
                     .get(&key)
                     .with_context(|| format!("{}: no `{key}`", path.display()))?;
                 if t.size() != p.size() {
-                    bail!("{}: `{key}` is {:?}, the model's is {:?}", path.display(), t.size(), p.size());
+                    bail!(
+                        "{}: `{key}` is {:?}, the model's is {:?}",
+                        path.display(),
+                        t.size(),
+                        p.size()
+                    );
                 }
                 *slot = t.to_device(device).to_kind(Kind::Float);
             }

@@ -157,7 +157,13 @@ impl Demos {
 
     /// The first `count` validation windows (fixed: the same every evaluation), from each
     /// segment's start.
-    pub fn val_batches(&self, count: usize, batch: usize, seq_len: usize, device: Device) -> Vec<Batch> {
+    pub fn val_batches(
+        &self,
+        count: usize,
+        batch: usize,
+        seq_len: usize,
+        device: Device,
+    ) -> Vec<Batch> {
         let picks: Vec<(Window, usize)> = self.val.iter().take(count).map(|&w| (w, 0)).collect();
         picks
             .chunks(batch)
@@ -184,8 +190,10 @@ impl Demos {
             let ld = &self.shards[w.shard];
             let sh = &ld.shard;
             let seg = sh.segments[w.segment];
-            let (start, len, goal, obj) = (seg[0] as usize, seg[1] as usize, seg[2] as usize, seg[3]);
-            goal_image[i * fr..(i + 1) * fr].copy_from_slice(&sh.goal_images[goal * fr..(goal + 1) * fr]);
+            let (start, len, goal, obj) =
+                (seg[0] as usize, seg[1] as usize, seg[2] as usize, seg[3]);
+            goal_image[i * fr..(i + 1) * fr]
+                .copy_from_slice(&sh.goal_images[goal * fr..(goal + 1) * fr]);
             goal_mask[i * s * s..(i + 1) * s * s]
                 .copy_from_slice(&sh.goal_masks[goal * s * s..(goal + 1) * s * s]);
             let n = l.min(len - off);
@@ -194,12 +202,14 @@ impl Demos {
                 let j = i * l + t;
                 image[j * fr..(j + 1) * fr].copy_from_slice(&sh.frames[f * fr..(f + 1) * fr]);
                 obj_id[j] = obj;
-                prev_buttons[j * NUM_BINARY_KEYS..(j + 1) * NUM_BINARY_KEYS]
-                    .copy_from_slice(&ld.prev_buttons[f * NUM_BINARY_KEYS..(f + 1) * NUM_BINARY_KEYS]);
+                prev_buttons[j * NUM_BINARY_KEYS..(j + 1) * NUM_BINARY_KEYS].copy_from_slice(
+                    &ld.prev_buttons[f * NUM_BINARY_KEYS..(f + 1) * NUM_BINARY_KEYS],
+                );
                 prev_camera[j * 2..j * 2 + 2].copy_from_slice(&ld.prev_camera[f * 2..f * 2 + 2]);
                 label_buttons[j] = i64::from(sh.label_buttons[f]);
                 label_camera[j] = i64::from(sh.label_camera[f]);
-                aux[j * AUX_DIM..(j + 1) * AUX_DIM].copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
+                aux[j * AUX_DIM..(j + 1) * AUX_DIM]
+                    .copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
                 valid[j] = 1.0;
             }
             steps += n;
@@ -211,7 +221,10 @@ impl Demos {
             goal_image: t(Tensor::from_slice(&goal_image), &[bi, si, si, 3]),
             goal_mask: t(Tensor::from_slice(&goal_mask), &[bi, si, si]),
             obj_id: t(Tensor::from_slice(&obj_id), &[bi, li]),
-            prev_buttons: t(Tensor::from_slice(&prev_buttons), &[bi, li, NUM_BINARY_KEYS as i64]),
+            prev_buttons: t(
+                Tensor::from_slice(&prev_buttons),
+                &[bi, li, NUM_BINARY_KEYS as i64],
+            ),
             prev_camera: t(Tensor::from_slice(&prev_camera), &[bi, li, 2]),
             label_buttons: t(Tensor::from_slice(&label_buttons), &[bi, li]),
             label_camera: t(Tensor::from_slice(&label_camera), &[bi, li]),
@@ -247,7 +260,11 @@ impl Batch {
 /// A readable error for a missing set.
 pub fn check_data_dir(dir: &std::path::Path) -> Result<()> {
     let m = dir.join(rocket_tasks::demo::MANIFEST_FILE);
-    std::fs::metadata(&m)
-        .map(|_| ())
-        .with_context(|| format!("--data {}: no {} (write one with `rocket-train expert`)", dir.display(), m.display()))
+    std::fs::metadata(&m).map(|_| ()).with_context(|| {
+        format!(
+            "--data {}: no {} (write one with `rocket-train expert`)",
+            dir.display(),
+            m.display()
+        )
+    })
 }

@@ -189,7 +189,8 @@ pub fn chunk_loss(out: &PolicyOutput, b: &Batch) -> ChunkLoss {
     };
     let point = sq(1, 2);
     let bbox = sq(3, 4);
-    let total = &bc * BC_WEIGHT + &exist * EXIST_WEIGHT + &point * POINT_WEIGHT + &bbox * BBOX_WEIGHT;
+    let total =
+        &bc * BC_WEIGHT + &exist * EXIST_WEIGHT + &point * POINT_WEIGHT + &bbox * BBOX_WEIGHT;
     let acc = |logp: &Tensor, label: &Tensor, mask: &Tensor| -> (f64, f64) {
         let hit = logp.argmax(-1, false).eq_tensor(label).to_kind(Kind::Float) * mask;
         (
@@ -250,10 +251,17 @@ pub struct Metrics {
 }
 
 /// Runs the batch through the model chunk by chunk; with `train`, accumulates gradients.
-pub fn run_batch(model: &Rocket2, cfg: &ModelConfig, b: &Batch, device: Device, train: bool) -> Metrics {
+pub fn run_batch(
+    model: &Rocket2,
+    cfg: &ModelConfig,
+    b: &Batch,
+    device: Device,
+    train: bool,
+) -> Metrics {
     let t_len = b.valid.size()[1];
     let chunk = (cfg.file.timesteps as i64).min(t_len);
-    let mut state = PolicyState::initial_kind(cfg, b.valid.size()[0] as usize, device, model.kind());
+    let mut state =
+        PolicyState::initial_kind(cfg, b.valid.size()[0] as usize, device, model.kind());
     let mut m = Metrics::default();
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
     let mut t0 = 0;
@@ -288,7 +296,8 @@ fn append_jsonl(path: &Path, value: &impl Serialize) -> Result<()> {
         .append(true)
         .open(path)
         .with_context(|| format!("opening {}", path.display()))?;
-    writeln!(f, "{}", serde_json::to_string(value)?).with_context(|| format!("writing {}", path.display()))
+    writeln!(f, "{}", serde_json::to_string(value)?)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -301,7 +310,10 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn save_run(out: &Path, vs: &nn::VarStore, opt: &AdamW, st: &TrainState) -> Result<()> {
     checkpoint::save(vs, out.join("checkpoint.safetensors"))?;
     opt.save(&out.join("optimizer.safetensors"))?;
-    write_atomic(&out.join("train_state.json"), (serde_json::to_string_pretty(st)? + "\n").as_bytes())
+    write_atomic(
+        &out.join("train_state.json"),
+        (serde_json::to_string_pretty(st)? + "\n").as_bytes(),
+    )
 }
 
 /// `rocket-train il`. Returns the last logged metrics.
@@ -340,8 +352,9 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     let (mut step, mut rng, mut frames_seen) = if resume {
         let text = std::fs::read_to_string(&state_path)
             .with_context(|| format!("--resume: reading {}", state_path.display()))?;
-        let st: TrainState = serde_json::from_str(&text)
-            .with_context(|| format!("--resume: {} is not a training state", state_path.display()))?;
+        let st: TrainState = serde_json::from_str(&text).with_context(|| {
+            format!("--resume: {} is not a training state", state_path.display())
+        })?;
         let sd = checkpoint::StateDict::read(opts.out.join("checkpoint.safetensors"))?;
         checkpoint::load_into(&mut vs, &sd)?;
         opt.load(&opts.out.join("optimizer.safetensors"), &vs)?;

@@ -46,7 +46,13 @@ fn line(img: &mut RgbImage, (x0, y0): (i64, i64), (x1, y1): (i64, i64), c: [u8; 
 
 /// Draws `series` on one chart (log-scale y when `log_y`) and writes it to `path` (temp file
 /// + rename).
-pub fn chart(path: &Path, title: &str, x_label: &str, series: &[Series], log_y: bool) -> Result<()> {
+pub fn chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    series: &[Series],
+    log_y: bool,
+) -> Result<()> {
     let mut img = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
     let f = |y: f64| if log_y { y.max(1e-12).log10() } else { y };
     let pts = series.iter().flat_map(|s| s.points.iter());
@@ -69,7 +75,10 @@ pub fn chart(path: &Path, title: &str, x_label: &str, series: &[Series], log_y: 
     if y1 - y0 < 1e-9 {
         y1 = y0 + 1.0;
     }
-    let (pw, ph) = ((W as i64 - LEFT - RIGHT) as f64, (H as i64 - TOP - BOTTOM) as f64);
+    let (pw, ph) = (
+        (W as i64 - LEFT - RIGHT) as f64,
+        (H as i64 - TOP - BOTTOM) as f64,
+    );
     let px = |x: f64| LEFT + ((x - x0) / (x1 - x0) * pw) as i64;
     let py = |y: f64| TOP + ((1.0 - (f(y) - y0) / (y1 - y0)) * ph) as i64;
     let grey = [200, 200, 200];
@@ -79,14 +88,30 @@ pub fn chart(path: &Path, title: &str, x_label: &str, series: &[Series], log_y: 
         line(&mut img, (LEFT, yy), (W as i64 - RIGHT, yy), grey);
         let v = y1 - (y1 - y0) * k as f64 / 4.0;
         let v = if log_y { 10f64.powf(v) } else { v };
-        let label = if v.abs() >= 100.0 { format!("{v:.0}") } else { format!("{v:.3}") };
+        let label = if v.abs() >= 100.0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.3}")
+        };
         draw_text(&mut img, 4, yy - 3, &label, 1, black);
         let xx = LEFT + (pw as i64) * k / 4;
         let xv = x0 + (x1 - x0) * k as f64 / 4.0;
-        draw_text(&mut img, xx - 10, H as i64 - BOTTOM + 8, &format!("{xv:.0}"), 1, black);
+        draw_text(
+            &mut img,
+            xx - 10,
+            H as i64 - BOTTOM + 8,
+            &format!("{xv:.0}"),
+            1,
+            black,
+        );
     }
     line(&mut img, (LEFT, TOP), (LEFT, H as i64 - BOTTOM), black);
-    line(&mut img, (LEFT, H as i64 - BOTTOM), (W as i64 - RIGHT, H as i64 - BOTTOM), black);
+    line(
+        &mut img,
+        (LEFT, H as i64 - BOTTOM),
+        (W as i64 - RIGHT, H as i64 - BOTTOM),
+        black,
+    );
     draw_text(&mut img, LEFT, 8, title, 2, black);
     draw_text(
         &mut img,
@@ -102,13 +127,23 @@ pub fn chart(path: &Path, title: &str, x_label: &str, series: &[Series], log_y: 
             let (a, b) = (w[0], w[1]);
             if a.1.is_finite() && b.1.is_finite() {
                 line(&mut img, (px(a.0), py(a.1)), (px(b.0), py(b.1)), s.colour);
-                line(&mut img, (px(a.0), py(a.1) + 1), (px(b.0), py(b.1) + 1), s.colour);
+                line(
+                    &mut img,
+                    (px(a.0), py(a.1) + 1),
+                    (px(b.0), py(b.1) + 1),
+                    s.colour,
+                );
             }
         }
         if s.points.len() == 1 {
             let (x, y) = s.points[0];
             for d in -2..=2 {
-                line(&mut img, (px(x) + d, py(y) - 2), (px(x) + d, py(y) + 2), s.colour);
+                line(
+                    &mut img,
+                    (px(x) + d, py(y) - 2),
+                    (px(x) + d, py(y) + 2),
+                    s.colour,
+                );
             }
         }
         line(&mut img, (lx, TOP + 8), (lx + 16, TOP + 8), s.colour);
@@ -131,10 +166,26 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
         "IL LOSS (WEIGHTED TOTAL, BC NLL, AUX)",
         "STEP",
         &[
-            Series { name: "TRAIN", colour: [31, 119, 180], points: pts(train, |m| m.loss) },
-            Series { name: "VAL", colour: [214, 39, 40], points: pts(val, |m| m.loss) },
-            Series { name: "BC/100", colour: [44, 160, 44], points: pts(train, |m| m.bc / 100.0) },
-            Series { name: "POINT+BOX", colour: [148, 103, 189], points: pts(train, |m| m.point + m.bbox) },
+            Series {
+                name: "TRAIN",
+                colour: [31, 119, 180],
+                points: pts(train, |m| m.loss),
+            },
+            Series {
+                name: "VAL",
+                colour: [214, 39, 40],
+                points: pts(val, |m| m.loss),
+            },
+            Series {
+                name: "BC/100",
+                colour: [44, 160, 44],
+                points: pts(train, |m| m.bc / 100.0),
+            },
+            Series {
+                name: "POINT+BOX",
+                colour: [148, 103, 189],
+                points: pts(train, |m| m.point + m.bbox),
+            },
         ],
         true,
     )?;
@@ -143,10 +194,26 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
         "HEAD ACCURACY",
         "STEP",
         &[
-            Series { name: "BUTTONS", colour: [31, 119, 180], points: pts(train, |m| m.button_acc) },
-            Series { name: "CAMERA", colour: [255, 127, 14], points: pts(train, |m| m.camera_acc) },
-            Series { name: "VAL BUTTONS", colour: [23, 190, 207], points: pts(val, |m| m.button_acc) },
-            Series { name: "VAL CAMERA", colour: [214, 39, 40], points: pts(val, |m| m.camera_acc) },
+            Series {
+                name: "BUTTONS",
+                colour: [31, 119, 180],
+                points: pts(train, |m| m.button_acc),
+            },
+            Series {
+                name: "CAMERA",
+                colour: [255, 127, 14],
+                points: pts(train, |m| m.camera_acc),
+            },
+            Series {
+                name: "VAL BUTTONS",
+                colour: [23, 190, 207],
+                points: pts(val, |m| m.button_acc),
+            },
+            Series {
+                name: "VAL CAMERA",
+                colour: [214, 39, 40],
+                points: pts(val, |m| m.camera_acc),
+            },
         ],
         false,
     )

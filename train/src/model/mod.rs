@@ -185,7 +185,12 @@ impl Rocket2 {
                 Some(nn::linear(&a / "camera_layer", 2, h, Default::default())),
                 export::vpt::BINARY_KEYS
                     .iter()
-                    .map(|k| emb(&a / "binary_layers" / format!("act_{}", k.module_suffix()), 2))
+                    .map(|k| {
+                        emb(
+                            &a / "binary_layers" / format!("act_{}", k.module_suffix()),
+                            2,
+                        )
+                    })
                     .collect(),
             )
         } else {

@@ -29,16 +29,28 @@ fn main() {
             .chunks(jobs.len().div_ceil(2))
             .map(|chunk| {
                 s.spawn(move || {
-                    let mut env = TaskEnv::new(ObsConfig { width: size, height: size, ids: true });
+                    let mut env = TaskEnv::new(ObsConfig {
+                        width: size,
+                        height: size,
+                        ids: true,
+                    });
                     let mut out = Vec::new();
                     for (k, tasks) in chunk {
                         let mut ok = 0;
                         let mut steps = 0;
                         let mut fails = Vec::new();
                         for t in tasks {
-                            let mut ex = Expert::new(ExpertConfig { epsilon, seed: t.id, search, ..Default::default() });
+                            let mut ex = Expert::new(ExpertConfig {
+                                epsilon,
+                                seed: t.id,
+                                search,
+                                ..Default::default()
+                            });
                             let mut died = false;
-                            let ep = run_episode(&mut env, t, &mut ex, |_, _, s| died |= s.terminated && !s.success).unwrap();
+                            let ep = run_episode(&mut env, t, &mut ex, |_, _, s| {
+                                died |= s.terminated && !s.success
+                            })
+                            .unwrap();
                             if ep.success {
                                 ok += 1;
                                 steps += ep.steps;

@@ -9,10 +9,20 @@ fn main() {
     let id: u64 = a[2].parse().unwrap();
     let k: u32 = a.get(3).map_or(10, |s| s.parse().unwrap());
     let t = store.tasks.iter().find(|t| t.id == id).unwrap().clone();
-    println!("task {} {:?} {:?} dist {:.1} target {:?}", t.id, t.family, t.difficulty, t.distance, t.target);
-    let mut env = TaskEnv::new(ObsConfig { width: 64, height: 64, ids: true });
+    println!(
+        "task {} {:?} {:?} dist {:.1} target {:?}",
+        t.id, t.family, t.difficulty, t.distance, t.target
+    );
+    let mut env = TaskEnv::new(ObsConfig {
+        width: 64,
+        height: 64,
+        ids: true,
+    });
     let search = a.get(4).is_some_and(|s| s == "search");
-    let mut ex = Expert::new(ExpertConfig { search, ..Default::default() });
+    let mut ex = Expert::new(ExpertConfig {
+        search,
+        ..Default::default()
+    });
     let mut n = 0;
     let ep = run_episode(&mut env, &t, &mut ex, |env, act, step| {
         n += 1;
@@ -38,7 +48,9 @@ fn ex_path(env: &TaskEnv) -> String {
     let mut out = format!("hp {:.0}", e.player.health);
     if let Some(rocket_tasks::Target::Mob { uid, .. }) = env.task().map(|t| t.target) {
         if let Some(m) = e.mob(uid) {
-            let d = ((m.body.pos[0] - e.player.body.pos[0]).powi(2) + (m.body.pos[2] - e.player.body.pos[2]).powi(2)).sqrt();
+            let d = ((m.body.pos[0] - e.player.body.pos[0]).powi(2)
+                + (m.body.pos[2] - e.player.body.pos[2]).powi(2))
+            .sqrt();
             out += &format!(" mob hp {:.0} d {:.1}", m.health, d);
         }
     }
@@ -46,7 +58,14 @@ fn ex_path(env: &TaskEnv) -> String {
         .mobs
         .iter()
         .filter(|m| m.kind.is_hostile())
-        .map(|m| (((m.body.pos[0] - e.player.body.pos[0]).powi(2) + (m.body.pos[2] - e.player.body.pos[2]).powi(2)).sqrt(), m.kind))
+        .map(|m| {
+            (
+                ((m.body.pos[0] - e.player.body.pos[0]).powi(2)
+                    + (m.body.pos[2] - e.player.body.pos[2]).powi(2))
+                .sqrt(),
+                m.kind,
+            )
+        })
         .min_by(|a, b| a.0.total_cmp(&b.0));
     if let Some((d, k)) = near {
         out += &format!(" hostile {k:?} {d:.1}");

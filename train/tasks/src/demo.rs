@@ -136,7 +136,12 @@ pub struct EpisodeRecord {
 }
 
 /// The aux target of one frame: the target's pixels in the agent's own id buffer.
-pub fn aux_target(task: &Task, mobs: &[voxel_sim::mob::Mob], ids: &[u32], size: usize) -> [f32; AUX_DIM] {
+pub fn aux_target(
+    task: &Task,
+    mobs: &[voxel_sim::mob::Mob],
+    ids: &[u32],
+    size: usize,
+) -> [f32; AUX_DIM] {
     let Some(id) = target_pixel_id(&task.target, mobs) else {
         return [0.0; AUX_DIM];
     };
@@ -243,7 +248,10 @@ impl DemoWriter {
     pub fn add(&mut self, ep: &EpisodeRecord) -> Result<(), DemoError> {
         let s = self.manifest.config.image_size;
         let n = ep.steps.len();
-        if n == 0 || ep.frames.len() != n * s * s * 3 || ep.goal.0.len() != s * s * 3 || ep.goal.1.len() != s * s
+        if n == 0
+            || ep.frames.len() != n * s * s * 3
+            || ep.goal.0.len() != s * s * 3
+            || ep.goal.1.len() != s * s
         {
             return Err(DemoError::Format {
                 path: self.dir.clone(),
@@ -321,9 +329,19 @@ impl DemoWriter {
         };
         let tensors: Vec<(&str, Dtype, Vec<usize>, &[u8])> = vec![
             ("frames", Dtype::U8, vec![n, s, s, 3], &b.frames),
-            ("label_buttons", Dtype::I32, vec![n], bytes_of(&b.label_buttons)),
+            (
+                "label_buttons",
+                Dtype::I32,
+                vec![n],
+                bytes_of(&b.label_buttons),
+            ),
             ("label_camera", Dtype::U8, vec![n], &b.label_camera),
-            ("exec_buttons", Dtype::I32, vec![n], bytes_of(&b.exec_buttons)),
+            (
+                "exec_buttons",
+                Dtype::I32,
+                vec![n],
+                bytes_of(&b.exec_buttons),
+            ),
             ("exec_camera", Dtype::U8, vec![n], &b.exec_camera),
             ("perturbed", Dtype::U8, vec![n], &b.perturbed),
             ("reward", Dtype::F32, vec![n], bytes_of(&b.reward)),
@@ -425,7 +443,11 @@ fn pod<T: Copy + Default>(bytes: &[u8]) -> Vec<T> {
     let mut v = vec![T::default(); n];
     // SAFETY: `v` has room for exactly `bytes.len()` bytes of plain old data.
     unsafe {
-        std::ptr::copy_nonoverlapping(bytes.as_ptr(), v.as_mut_ptr().cast::<u8>(), n * std::mem::size_of::<T>());
+        std::ptr::copy_nonoverlapping(
+            bytes.as_ptr(),
+            v.as_mut_ptr().cast::<u8>(),
+            n * std::mem::size_of::<T>(),
+        );
     }
     v
 }
@@ -441,10 +463,11 @@ impl DemoSet {
     pub fn open(dir: &Path) -> Result<Self, DemoError> {
         let path = dir.join(MANIFEST_FILE);
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-        let manifest: DemoManifest = serde_json::from_str(&text).map_err(|e| DemoError::Format {
-            path: path.clone(),
-            message: format!("not a demonstration manifest: {e}"),
-        })?;
+        let manifest: DemoManifest =
+            serde_json::from_str(&text).map_err(|e| DemoError::Format {
+                path: path.clone(),
+                message: format!("not a demonstration manifest: {e}"),
+            })?;
         if manifest.format != DEMO_FORMAT {
             return Err(DemoError::Format {
                 path,
@@ -459,10 +482,14 @@ impl DemoSet {
 
     /// Reads shard `i` and checks every tensor's dtype and shape against the manifest.
     pub fn shard(&self, i: usize) -> Result<Shard, DemoError> {
-        let entry = self.manifest.shards.get(i).ok_or_else(|| DemoError::Format {
-            path: self.dir.join(MANIFEST_FILE),
-            message: format!("no shard {i} (the set has {})", self.manifest.shards.len()),
-        })?;
+        let entry = self
+            .manifest
+            .shards
+            .get(i)
+            .ok_or_else(|| DemoError::Format {
+                path: self.dir.join(MANIFEST_FILE),
+                message: format!("no shard {i} (the set has {})", self.manifest.shards.len()),
+            })?;
         let path = self.dir.join(&entry.file);
         let bytes = std::fs::read(&path).map_err(io(&path))?;
         let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| DemoError::Format {
@@ -501,10 +528,17 @@ impl DemoSet {
         };
         for seg in &shard.segments {
             let (start, len, goal) = (seg[0], seg[1], seg[2]);
-            if start < 0 || len < 1 || (start + len) as usize > n || goal < 0 || goal as usize >= g_len {
+            if start < 0
+                || len < 1
+                || (start + len) as usize > n
+                || goal < 0
+                || goal as usize >= g_len
+            {
                 return Err(DemoError::Format {
                     path,
-                    message: format!("segment {seg:?} outside the shard's {n} frames / {g_len} goals"),
+                    message: format!(
+                        "segment {seg:?} outside the shard's {n} frames / {g_len} goals"
+                    ),
                 });
             }
         }

@@ -159,7 +159,10 @@ mod tests {
     fn wilson_matches_known_values() {
         // Reference values (statsmodels proportion_confint(method="wilson")).
         let (lo, hi) = wilson(8, 10);
-        assert!((lo - 0.4901625).abs() < 1e-6 && (hi - 0.9433178).abs() < 1e-6, "{lo} {hi}");
+        assert!(
+            (lo - 0.4901625).abs() < 1e-6 && (hi - 0.9433178).abs() < 1e-6,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson(0, 20);
         assert!(lo == 0.0 && (hi - 0.1611252).abs() < 1e-6, "{hi}");
         let (lo, hi) = wilson(200, 200);
@@ -178,7 +181,10 @@ mod tests {
         assert_eq!(r.overall.episodes, 20);
         assert!((r.overall.success - 0.85).abs() < 1e-12);
         assert_eq!(r.cells.len(), 2);
-        assert_eq!((r.cells[0].family.as_str(), r.cells[0].difficulty.as_str()), ("approach", "easy"));
+        assert_eq!(
+            (r.cells[0].family.as_str(), r.cells[0].difficulty.as_str()),
+            ("approach", "easy")
+        );
         let b = &r.cells[1];
         assert_eq!((b.episodes, b.success), (10, 0.7));
         assert_eq!(b.mean_steps_to_success, Some(103.0));
@@ -186,7 +192,14 @@ mod tests {
         let md = r.to_markdown();
         assert!(md.contains("| break | hard | 10 | 70.0% |"), "{md}");
         let json: serde_json::Value = serde_json::to_value(&r).unwrap();
-        for key in ["family", "difficulty", "episodes", "success", "ci_low", "ci_high"] {
+        for key in [
+            "family",
+            "difficulty",
+            "episodes",
+            "success",
+            "ci_low",
+            "ci_high",
+        ] {
             assert!(json["cells"][0].get(key).is_some(), "{key}");
         }
         assert!(json["overall"]["success"].is_number());

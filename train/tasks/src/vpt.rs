@@ -78,9 +78,15 @@ mod tests {
         let keys = env_keys();
         assert_eq!(keys.len(), 20, "{keys:?}");
         for k in BINARY_KEYS {
-            assert!(keys.iter().any(|e| e == k.key()), "model key {k} is an env key");
+            assert!(
+                keys.iter().any(|e| e == k.key()),
+                "model key {k} is an env key"
+            );
         }
-        assert!(keys.iter().all(|k| Button::from_key(k).is_some()), "{keys:?}");
+        assert!(
+            keys.iter().all(|k| Button::from_key(k).is_some()),
+            "{keys:?}"
+        );
         // Each key maps to its own simulator input, and back: a bijection of the key sets.
         let mut seen: Vec<Action> = Vec::new();
         for k in &keys {

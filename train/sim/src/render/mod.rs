@@ -865,7 +865,6 @@ impl Renderer {
         }
         hit.then_some([u[0], v[0]])
     }
-
 }
 
 /// `ceil(x)` clamped to `[0, hi]` (no libm call: `f32::ceil` is not inlined without SSE4.1).

@@ -108,7 +108,14 @@ pub(super) fn shade_of(n: [f32; 3]) -> f32 {
 /// The colour of oriented face `q` at ray parameter `t` along `d` (out of line: mobs cover
 /// few pixels, and the block loop stays small).
 #[inline(never)]
-pub(super) fn shade_quad(q: &QuadFace, d: [f32; 3], t: f32, fog: f32, sky: &[f32; 3], out: &mut [u8]) {
+pub(super) fn shade_quad(
+    q: &QuadFace,
+    d: [f32; 3],
+    t: f32,
+    fog: f32,
+    sky: &[f32; 3],
+    out: &mut [u8],
+) {
     let h = d.map(|x| x * t);
     let uv = [0, 1].map(|e| {
         let x = h[0] * q.a[e][0] + h[1] * q.a[e][1] + h[2] * q.a[e][2] - q.c[e];

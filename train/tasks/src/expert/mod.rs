@@ -277,9 +277,9 @@ impl Expert {
         let off_path = self.path.as_ref().is_some_and(|p| {
             let lo = self.next.saturating_sub(2);
             let hi = (self.next + 2).min(p.cells.len());
-            !p.cells[lo..hi].iter().any(|c| {
-                (c[0] - feet[0]).abs() <= 1 && (c[2] - feet[2]).abs() <= 1
-            })
+            !p.cells[lo..hi]
+                .iter()
+                .any(|c| (c[0] - feet[0]).abs() <= 1 && (c[2] - feet[2]).abs() <= 1)
         });
         let target_moved = moving_target
             && self.path.as_ref().is_some_and(|p| {
@@ -375,7 +375,8 @@ impl Expert {
         while self.next + 1 < p.cells.len() {
             let (c, n) = (centre(p.cells[self.next]), centre(p.cells[self.next + 1]));
             let level = p.cells[self.next][1] == feet[1];
-            if level && (horizontal(body.pos, c) < 0.45 || horizontal(body.pos, n) < horizontal(c, n))
+            if level
+                && (horizontal(body.pos, c) < 0.45 || horizontal(body.pos, n) < horizontal(c, n))
             {
                 self.next += 1;
             } else {
@@ -391,10 +392,7 @@ impl Expert {
         let err = wrap180(yaw - body.yaw);
         a.camera[1] = err.clamp(-10.0, 10.0) as f32;
         a.forward = err.abs() < 35.0;
-        let straight_ahead = p.cells[self.next..]
-            .iter()
-            .take(6)
-            .all(|c| c[1] == feet[1])
+        let straight_ahead = p.cells[self.next..].iter().take(6).all(|c| c[1] == feet[1])
             && p.cells.len() - self.next > 5;
         a.sprint = a.forward && err.abs() < 8.0 && straight_ahead;
         let up = wp[1] > feet[1];
@@ -540,7 +538,11 @@ fn target_pixels(env: &TaskEnv) -> usize {
 fn engage_path_safe(env: &mut TaskEnv) -> bool {
     let b = env.env().player.body;
     let yaw = b.yaw.to_radians();
-    let ahead = [b.pos[0] - yaw.sin() * 0.9, b.pos[1], b.pos[2] + yaw.cos() * 0.9];
+    let ahead = [
+        b.pos[0] - yaw.sin() * 0.9,
+        b.pos[1],
+        b.pos[2] + yaw.cos() * 0.9,
+    ];
     let (x, z) = (ahead[0].floor() as i32, ahead[2].floor() as i32);
     let y = (b.pos[1] + 1e-3).floor() as i32;
     let w = &mut env.env_mut().world;
@@ -702,7 +704,10 @@ mod tests {
                 sprint: rng.below(2) == 1,
                 attack: rng.below(2) == 1,
                 use_: rng.below(4) == 1,
-                camera: [rng.range_f64(-12.0, 12.0) as f32, rng.range_f64(-12.0, 12.0) as f32],
+                camera: [
+                    rng.range_f64(-12.0, 12.0) as f32,
+                    rng.range_f64(-12.0, 12.0) as f32,
+                ],
                 ..Action::noop()
             };
             let c = canonical(&a);

@@ -97,7 +97,13 @@ impl PathQuery {
         } else {
             d <= self.radius && (c[1] as f64 - self.target[1]).abs() <= self.max_dy
         };
-        near && d >= self.min_radius && (!self.line_of_sight || sees(w, [c[0] as f64 + 0.5, eye_y, c[2] as f64 + 0.5], self.target))
+        near && d >= self.min_radius
+            && (!self.line_of_sight
+                || sees(
+                    w,
+                    [c[0] as f64 + 0.5, eye_y, c[2] as f64 + 0.5],
+                    self.target,
+                ))
     }
 
     /// Lower bound on the remaining cost: the horizontal distance to the goal ring.
@@ -318,8 +324,15 @@ mod tests {
         let q = PathQuery::new([8.5, 11.0, 0.5], 0.1);
         let p = find_path(&mut w, [2, 11, 0], &q);
         assert!(p.reaches_goal);
-        assert!(p.cells.iter().all(|c| c[1] == 11), "no climbing a 2-high wall");
-        assert!(p.cells.iter().any(|c| c[2].abs() >= 6), "goes round: {:?}", p.cells);
+        assert!(
+            p.cells.iter().all(|c| c[1] == 11),
+            "no climbing a 2-high wall"
+        );
+        assert!(
+            p.cells.iter().any(|c| c[2].abs() >= 6),
+            "goes round: {:?}",
+            p.cells
+        );
         // A single block step up is climbed (jump), not walked around.
         let mut w = flat();
         for z in -20..=20 {
@@ -331,7 +344,11 @@ mod tests {
         let p = find_path(&mut w, [2, 11, 0], &q);
         assert!(p.reaches_goal);
         assert!(p.cells.iter().any(|c| c[1] == 12));
-        assert!(p.cells.iter().all(|c| c[2] == 0), "straight over the step: {:?}", p.cells);
+        assert!(
+            p.cells.iter().all(|c| c[2] == 0),
+            "straight over the step: {:?}",
+            p.cells
+        );
     }
 
     #[test]
@@ -349,7 +366,10 @@ mod tests {
             assert!(p.reaches_goal, "{hazard:?}");
             for c in &p.cells {
                 assert!(floor_ok(w.get(c[0], c[1] - 1, c[2])), "{hazard:?}: {c:?}");
-                assert!(!(4..=6).contains(&c[0]) || c[2].abs() > 4, "{hazard:?}: {c:?}");
+                assert!(
+                    !(4..=6).contains(&c[0]) || c[2].abs() > 4,
+                    "{hazard:?}: {c:?}"
+                );
             }
         }
         // A 5-deep trench across the way: its floor is not walked into; a 3-deep one is.

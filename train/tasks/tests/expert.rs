@@ -1,0 +1,67 @@
+//! The scripted expert's observable search (`ExpertConfig::search`): until the target shows
+//! in the agent's own frame it only turns in place, and the search costs at most one turn.
+mod common;
+use rocket_tasks::demo::target_mask;
+use rocket_tasks::expert::{Expert, ExpertConfig, SEARCH_YAW, SEEN_PIXELS};
+use rocket_tasks::{Difficulty, Family, TaskEnv};
+use voxel_sim::pixel_env::ObsConfig;
+
+#[test]
+fn search_turns_in_place_until_the_target_shows() {
+    let tasks = common::tasks(&[(Family::Approach, 1.0)], &[Difficulty::Easy], 16, 77);
+    let mut env = TaskEnv::new(ObsConfig {
+        width: 64,
+        height: 64,
+        ids: true,
+    });
+    let (mut searched, mut wins) = (0, 0);
+    for t in &tasks {
+        let mut ex = Expert::new(ExpertConfig {
+            search: true,
+            seed: t.id,
+            ..Default::default()
+        });
+        env.reset(t).unwrap();
+        ex.reset();
+        let mut turning = true;
+        let mut turns = 0;
+        while !env.done() {
+            let seen = {
+                let ids = env.obs().ids.expect("ids drawn");
+                let px: usize = target_mask(t, &env.env().mobs, ids)
+                    .iter()
+                    .map(|&m| m as usize)
+                    .sum();
+                px >= SEEN_PIXELS
+            };
+            turning &= !seen && turns < 36;
+            let a = ex.act(&mut env).executed;
+            if turning {
+                // Before the sighting: a pure yaw turn of the largest bin, nothing else.
+                assert!(
+                    !(a.forward || a.back || a.left || a.right || a.jump || a.attack || a.use_),
+                    "task {}: moved while searching",
+                    t.id
+                );
+                assert_eq!(a.camera[1], SEARCH_YAW, "task {}: search turn", t.id);
+                turns += 1;
+            }
+            let (_, step) = env.step(&a);
+            wins += usize::from(step.success);
+        }
+        assert!(turns <= 36, "task {}: searched {turns} steps", t.id);
+        searched += usize::from(turns > 0);
+    }
+    // Most easy starts do not face the target (the synthesizer draws the start yaw freely),
+    // and the search must not cost the expert its success.
+    assert!(
+        searched >= 4,
+        "only {searched} of {} tasks needed a search",
+        tasks.len()
+    );
+    assert!(
+        wins * 100 >= 85 * tasks.len(),
+        "search expert solved {wins}/{}",
+        tasks.len()
+    );
+}

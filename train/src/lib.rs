@@ -11,6 +11,7 @@
 //! * [`expert_cmd`]: `rocket-train expert`, the scripted expert's demonstrations.
 //! * [`eval`]: `rocket-train eval`, success per family × difficulty for any policy.
 //! * [`il`]: `rocket-train il`, imitation pre-training (BC + aux heads, tBPTT, AdamW).
+//! * [`rl`]: RL post-training building blocks (GAE, PPO terms, fragments, replay).
 
 pub mod checkpoint;
 pub mod cli;
@@ -18,6 +19,7 @@ pub mod eval;
 pub mod expert_cmd;
 pub mod il;
 pub mod model;
+pub mod rl;
 
 pub use tch;
 

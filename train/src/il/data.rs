@@ -17,6 +17,9 @@ use tch::{Device, Kind, Tensor};
 /// Every `VAL_EVERY`-th task (by id) is held out for validation.
 pub const VAL_EVERY: i64 = 20;
 
+/// Seeds the choice of validation windows (fixed, so every evaluation sees the same ones).
+const VAL_SEED: u64 = 0x5EED_0F_5A1;
+
 /// One shard in memory with the previous executed action of every frame precomputed.
 struct Loaded {
     shard: Shard,
@@ -155,8 +158,10 @@ impl Demos {
         self.build(&picks, seq_len, device)
     }
 
-    /// The first `count` validation windows (fixed: the same every evaluation), from each
-    /// segment's start.
+    /// `count` validation windows, the same every evaluation: every validation segment is
+    /// tiled into consecutive `seq_len` windows, and a fixed-seed shuffle picks `count` of
+    /// them. Windows from anywhere in an episode, not only its start (where the expert is
+    /// still turning to look for the target).
     pub fn val_batches(
         &self,
         count: usize,
@@ -164,7 +169,17 @@ impl Demos {
         seq_len: usize,
         device: Device,
     ) -> Vec<Batch> {
-        let picks: Vec<(Window, usize)> = self.val.iter().take(count).map(|&w| (w, 0)).collect();
+        let mut all: Vec<(Window, usize)> = Vec::new();
+        for &w in &self.val {
+            let len = self.shards[w.shard].shard.segments[w.segment][1] as usize;
+            all.extend((0..len.div_ceil(seq_len).max(1)).map(|k| (w, k * seq_len)));
+        }
+        let mut rng = Xoshiro256StarStar::new(VAL_SEED);
+        for i in (1..all.len()).rev() {
+            all.swap(i, rng.below(i as u64 + 1) as usize);
+        }
+        all.truncate(count);
+        let picks = all;
         picks
             .chunks(batch)
             .map(|c| self.build(c, seq_len, device))

@@ -196,7 +196,8 @@ impl ShardBuf {
     }
 }
 
-fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
+/// Plain old data as little-endian bytes (a safetensors tensor's payload).
+pub fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
     // SAFETY: plain old data (integers and floats) viewed as bytes, little-endian on every
     // platform this builds for (safetensors is little-endian).
     unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v)) }
@@ -438,7 +439,8 @@ fn tensor<'a>(
     Ok(t.data())
 }
 
-fn pod<T: Copy + Default>(bytes: &[u8]) -> Vec<T> {
+/// A safetensors payload back into plain old data (the inverse of [`bytes_of`]).
+pub fn pod<T: Copy + Default>(bytes: &[u8]) -> Vec<T> {
     let n = bytes.len() / std::mem::size_of::<T>();
     let mut v = vec![T::default(); n];
     // SAFETY: `v` has room for exactly `bytes.len()` bytes of plain old data.

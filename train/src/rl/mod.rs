@@ -1,0 +1,13 @@
+//! RL post-training (ROCKET-3, issue 12): the pieces built so far.
+//!
+//! * [`gae`]: GAE over chains of consecutive fragments of one env.
+//! * [`loss`]: the PPO clipped surrogate, value, KL-to-reference and entropy terms.
+//! * [`normalize`]: the value head's EWMA normaliser.
+//! * [`fragment`]: fragments (memory stored once per fragment) and the directory store.
+//! * [`replay`]: the bounded replay with staleness and reuse limits.
+
+pub mod fragment;
+pub mod gae;
+pub mod loss;
+pub mod normalize;
+pub mod replay;

@@ -318,17 +318,22 @@ impl Rocket2 {
         self.view_backbone.forward(&self.preprocess_rgb(image))
     }
 
-    /// Frames (B, T, S, S, 3) and cross tokens (B, N, H) → view tokens (B, T, nv, H).
+    /// Frames (B, T, S, S, 3) and cross tokens (B, N, H), or per step (B, T, N, H) when the
+    /// chunk spans episodes with different goals → view tokens (B, T, nv, H).
     pub fn view_tokens(&self, image: &Tensor, cross: &Tensor) -> Tensor {
         let (b, t) = (image.size()[0], image.size()[1]);
         let nv = self.cfg.num_view_tokens() as i64;
         let h = self.cfg.hiddim() as i64;
         let obs = Self::updim(&self.updim_obs, &self.view_features(image)); // (B·T, N, H)
         let n = obs.size()[1];
-        let cross = cross
-            .unsqueeze(1)
-            .expand([b, t, n, h], false)
-            .reshape([b * t, n, h]);
+        let cross = if cross.dim() == 4 {
+            cross.reshape([b * t, n, h])
+        } else {
+            cross
+                .unsqueeze(1)
+                .expand([b, t, n, h], false)
+                .reshape([b * t, n, h])
+        };
         let cls = self.view_cls_tokens.expand([b * t, nv, h], false);
         let seq = Tensor::cat(&[cls, obs, cross], 1);
         self.view_resampler
@@ -363,10 +368,29 @@ impl Rocket2 {
 
     /// The recurrent stack and the heads on step tokens (B, T, n, H).
     pub fn forward_tokens(&self, tokens: &Tensor, state: &mut PolicyState) -> PolicyOutput {
+        self.forward_tokens_seg(tokens, state, None)
+    }
+
+    /// As [`Rocket2::forward_tokens`], with `first` (B, T) bool marking the steps that start
+    /// an episode inside the chunk (see [`RecurrentBlock::forward_seg`]).
+    pub fn forward_tokens_seg(
+        &self,
+        tokens: &Tensor,
+        state: &mut PolicyState,
+        first: Option<&Tensor>,
+    ) -> PolicyOutput {
         let (b, t, n, h) = tokens.size4().unwrap();
         let mut x = tokens.reshape([b, t * n, h]); // time-major token order
+        let seg = first.map(|f| {
+            f.to_device(self.device)
+                .to_kind(Kind::Int64)
+                .cumsum(1, Kind::Int64)
+                .unsqueeze(2)
+                .expand([b, t, n], false)
+                .reshape([b, t * n])
+        });
         for (blk, s) in self.blocks.iter().zip(state.blocks.iter_mut()) {
-            x = blk.forward(&x, s);
+            x = blk.forward_seg(&x, s, seg.as_ref());
         }
         let z = self
             .lastlayer
@@ -393,6 +417,20 @@ impl Rocket2 {
     ) -> PolicyOutput {
         let view = self.view_tokens(input.image, cross);
         self.forward_tokens(&self.step_tokens(&view, input), state)
+    }
+
+    /// A chunk that may span episodes: per-step cross tokens (B, T, N, H) and `first`
+    /// (B, T) bool. Equal to stepping through it one step at a time with the memory reset
+    /// at every `first` step (tested in `tests/rl.rs`).
+    pub fn forward_episodes(
+        &self,
+        input: &PolicyInput,
+        cross_steps: &Tensor,
+        first: &Tensor,
+        state: &mut PolicyState,
+    ) -> PolicyOutput {
+        let view = self.view_tokens(input.image, cross_steps);
+        self.forward_tokens_seg(&self.step_tokens(&view, input), state, Some(first))
     }
 
     /// The goal of the unconditioned pass of classifier-free guidance (the reference's

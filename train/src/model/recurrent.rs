@@ -89,6 +89,15 @@ impl RecurrentBlock {
 
     /// X (B, L, H) with the block's memory → X' (B, L, H); the memory is advanced in place.
     pub fn forward(&self, x: &Tensor, state: &mut BlockState) -> Tensor {
+        self.forward_seg(x, state, None)
+    }
+
+    /// As [`RecurrentBlock::forward`], with episode boundaries inside the chunk: `seg`
+    /// (B, L) i64 numbers each token's episode, 0 for the episode the memory belongs to and
+    /// counting up at every episode start. A token attends only to columns of its own
+    /// episode, and the memory left behind keeps only the chunk's last episode. Exactly a
+    /// step-by-step run that resets the memory at each episode start.
+    pub fn forward_seg(&self, x: &Tensor, state: &mut BlockState, seg: Option<&Tensor>) -> Tensor {
         let (b, l, h) = x.size3().unwrap();
         let (heads, maxlen) = (self.heads, self.maxlen);
         let d = h / heads;
@@ -126,10 +135,20 @@ impl RecurrentBlock {
         let band = dist.ge(0).logical_and(&dist.lt(maxlen));
         let index = dist.clamp(0, maxlen - 1).expand([b, heads, l, cols], false);
         let bias = rb.gather(3, &index, false);
-        let allowed = band
-            .unsqueeze(0)
-            .logical_and(&valid.unsqueeze(1))
-            .unsqueeze(1); // (B, 1, L, cols)
+        let mut allowed = band.unsqueeze(0).logical_and(&valid.unsqueeze(1)); // (B, L, cols)
+        let seg_cols = seg.map(|sg| {
+            let sg = sg.to_device(device);
+            let cols = Tensor::cat(
+                &[
+                    Tensor::zeros([b, maxlen], (Kind::Int64, device)),
+                    sg.shallow_clone(),
+                ],
+                1,
+            );
+            allowed = allowed.logical_and(&sg.unsqueeze(2).eq_tensor(&cols.unsqueeze(1)));
+            (cols, sg.select(1, l - 1))
+        });
+        let allowed = allowed.unsqueeze(1); // (B, 1, L, cols)
         let penalty = allowed.logical_not().to_kind(x.kind()) * -1e9;
         let attn = (logits + bias + penalty).softmax(-1, x.kind());
         let a = attn.matmul(&vh).transpose(1, 2).reshape([b, l, h]);
@@ -143,6 +162,11 @@ impl RecurrentBlock {
         state.k = kc.narrow(1, l, maxlen);
         state.v = vc.narrow(1, l, maxlen);
         state.valid = valid.narrow(1, l, maxlen);
+        if let Some((cols, last)) = seg_cols {
+            // Columns of earlier episodes are no memory of the last one.
+            let same = cols.narrow(1, l, maxlen).eq_tensor(&last.unsqueeze(1));
+            state.valid = state.valid.logical_and(&same);
+        }
         out
     }
 }

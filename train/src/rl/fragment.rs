@@ -81,6 +81,9 @@ pub struct Fragment {
     pub trunc_value: Vec<f32>,
     /// The value of the observation after the last step (the chain's bootstrap).
     pub next_value: f32,
+    /// The action classes (buttons, camera) taken just before the first step, when that
+    /// step continues an episode (the previous-action input of the first step).
+    pub prev_action: Option<[i64; 2]>,
     /// The memory at the first step, one entry per block, and its (M, H).
     pub memory: Vec<BlockMemory>,
     pub mem_shape: (usize, usize),
@@ -119,6 +122,7 @@ struct Header {
     key: FragmentKey,
     version: u64,
     next_value: f32,
+    prev_action: Option<[i64; 2]>,
     blocks: usize,
 }
 
@@ -222,6 +226,7 @@ impl Fragment {
             key: self.key,
             version: self.version,
             next_value: self.next_value,
+            prev_action: self.prev_action,
             blocks: self.memory.len(),
         };
         let mut meta = std::collections::HashMap::new();
@@ -267,6 +272,7 @@ impl Fragment {
             key,
             version,
             next_value,
+            prev_action,
             blocks,
         } = serde_json::from_str(text).map_err(|e| fmt(format!("`{FORMAT}` header: {e}")))?;
         let tensor = |name: &str, dtype: Dtype| -> Result<(Vec<usize>, &[u8]), FragmentError> {
@@ -320,6 +326,7 @@ impl Fragment {
             value: pod(tensor("value", Dtype::F32)?.1),
             trunc_value: pod(tensor("trunc_value", Dtype::F32)?.1),
             next_value,
+            prev_action,
             memory,
             mem_shape,
         };
@@ -554,6 +561,7 @@ pub(crate) mod tests {
             value,
             trunc_value,
             next_value: 0.25,
+            prev_action: Some([5, 60]),
             memory,
             mem_shape: (m, h),
         }

@@ -5,9 +5,15 @@
 //! * [`normalize`]: the value head's EWMA normaliser.
 //! * [`fragment`]: fragments (memory stored once per fragment) and the directory store.
 //! * [`replay`]: the bounded replay with staleness and reuse limits.
+//! * [`memory`]: policy memory between batched states and fragments.
+//! * [`rollout`]: a worker's envs, batched inference, fragments.
+//! * [`replay_forward`]: a fragment's steps as model inputs, run in chunks from its memory.
 
 pub mod fragment;
 pub mod gae;
 pub mod loss;
+pub mod memory;
 pub mod normalize;
 pub mod replay;
+pub mod replay_forward;
+pub mod rollout;

@@ -1,0 +1,377 @@
+//! A rollout worker's envs: N [`TaskEnv`]s stepped in lockstep, one batched forward pass of
+//! the current policy per tick (no grad), actions sampled from both heads, and fragments of
+//! `fragment_len` steps per env cut as they fill.
+//!
+//! * Each env's memory is carried across ticks and reset when its episode starts; the goal
+//!   is encoded once per episode.
+//! * A fragment stores the memory at its first step ([`memory::capture`]) and, when the tick
+//!   after its last step has run, the value of that next observation (`next_value`).
+//! * A truncated episode (time limit) spends one more tick on its final observation: that
+//!   forward pass gives `trunc_value`, the bootstrap GAE needs; its action is not taken.
+//! * Values are stored denormalised (the value head predicts normalised returns).
+
+use super::fragment::{Fragment, FragmentKey, DONE, FIRST, TRUNCATED};
+use super::memory;
+use super::normalize::EwmaNormalizer;
+use crate::model::{PolicyInput, PolicyState, Rocket2};
+use anyhow::{bail, Context, Result};
+use export::model_config::ModelConfig;
+use export::vpt::{self, agent_to_env, BUTTON_CLASSES, CAMERA_CLASSES};
+use rocket_rng::Xoshiro256StarStar;
+use rocket_tasks::vpt::from_env;
+use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv};
+use tch::{Device, Kind, Tensor};
+use voxel_sim::pixel_env::ObsConfig;
+
+/// Draws tasks with a family mix and a difficulty mix (weights; a cell without tasks is
+/// never drawn).
+#[derive(Clone, Debug)]
+pub struct TaskSampler {
+    cells: Vec<((Family, Difficulty), Vec<Task>)>,
+    weights: Vec<f64>,
+    rng: Xoshiro256StarStar,
+}
+
+impl TaskSampler {
+    pub fn new(
+        tasks: &[Task],
+        families: &[(Family, f64)],
+        difficulties: &[(Difficulty, f64)],
+        seed: u64,
+    ) -> Result<Self> {
+        let mut cells = Vec::new();
+        let mut weights = Vec::new();
+        for &(f, wf) in families {
+            for &(d, wd) in difficulties {
+                if wf < 0.0 || wd < 0.0 || !wf.is_finite() || !wd.is_finite() {
+                    bail!(
+                        "{}/{}: weights must be finite and non-negative",
+                        f.name(),
+                        d.name()
+                    );
+                }
+                let ts: Vec<Task> = tasks
+                    .iter()
+                    .filter(|t| t.family == f && t.difficulty == d)
+                    .cloned()
+                    .collect();
+                if !ts.is_empty() && wf * wd > 0.0 {
+                    cells.push(((f, d), ts));
+                    weights.push(wf * wd);
+                }
+            }
+        }
+        if cells.is_empty() {
+            bail!("no task of the store matches the family and difficulty mix");
+        }
+        Ok(TaskSampler {
+            cells,
+            weights,
+            rng: Xoshiro256StarStar::new(seed),
+        })
+    }
+
+    pub fn draw(&mut self) -> Task {
+        let total: f64 = self.weights.iter().sum();
+        let mut u = self.rng.next_f64() * total;
+        let mut c = self.cells.len() - 1;
+        for (i, w) in self.weights.iter().enumerate() {
+            if u < *w {
+                c = i;
+                break;
+            }
+            u -= w;
+        }
+        let ts = &self.cells[c].1;
+        ts[self.rng.below(ts.len() as u64) as usize].clone()
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct RolloutConfig {
+    pub worker: u32,
+    pub envs: usize,
+    pub fragment_len: usize,
+    pub seed: u64,
+}
+
+/// A finished episode, for the metrics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeEnd {
+    pub family: Family,
+    pub difficulty: Difficulty,
+    pub success: bool,
+    pub steps: u32,
+    pub ret: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// Needs a new episode before the next forward pass.
+    Reset,
+    Running,
+    /// Truncated: the next forward pass values the final observation.
+    Final,
+}
+
+struct Slot {
+    env: TaskEnv,
+    task: Option<Task>,
+    phase: Phase,
+    frag: Option<Fragment>,
+    seq: u64,
+    t: u32,
+    ret: f32,
+    success: bool,
+    prev: vpt::EnvAction,
+    /// The classes of `prev` (none at an episode's start).
+    prev_classes: Option<[i64; 2]>,
+}
+
+/// What one tick produced.
+#[derive(Default)]
+pub struct TickOut {
+    pub fragments: Vec<Fragment>,
+    pub episodes: Vec<EpisodeEnd>,
+    /// Env steps taken (actions executed).
+    pub steps: usize,
+}
+
+pub struct Rollout {
+    cfg: RolloutConfig,
+    model_cfg: ModelConfig,
+    slots: Vec<Slot>,
+    state: PolicyState,
+    cross: Tensor,
+    sampler: vpt::Sampler,
+    goals: GoalRenderer,
+    device: Device,
+}
+
+impl Rollout {
+    pub fn new(cfg: RolloutConfig, model_cfg: &ModelConfig, device: Device) -> Result<Self> {
+        if cfg.envs == 0 || cfg.fragment_len == 0 {
+            bail!("a rollout needs at least one env and a fragment length of at least 1");
+        }
+        let s = model_cfg.image_size();
+        let slots = (0..cfg.envs)
+            .map(|_| Slot {
+                env: TaskEnv::new(ObsConfig {
+                    width: s,
+                    height: s,
+                    ids: false,
+                }),
+                task: None,
+                phase: Phase::Reset,
+                frag: None,
+                seq: 0,
+                t: 0,
+                ret: 0.0,
+                success: false,
+                prev: vpt::EnvAction::noop(),
+                prev_classes: None,
+            })
+            .collect();
+        let (b, n, h) = (
+            cfg.envs as i64,
+            model_cfg.num_patches() as i64,
+            model_cfg.hiddim() as i64,
+        );
+        Ok(Rollout {
+            cfg,
+            model_cfg: model_cfg.clone(),
+            slots,
+            state: PolicyState::initial(model_cfg, cfg.envs, device),
+            cross: Tensor::zeros([b, n, h], (Kind::Float, device)),
+            sampler: vpt::Sampler::new(cfg.seed),
+            goals: GoalRenderer::new(),
+            device,
+        })
+    }
+
+    /// The memory every env carries now (tests compare it with a replay).
+    pub fn state(&self) -> &PolicyState {
+        &self.state
+    }
+
+    /// One batched forward pass and one step of every env. `version` is the policy version
+    /// recorded in the fragments started now.
+    pub fn tick(
+        &mut self,
+        model: &Rocket2,
+        version: u64,
+        tasks: &mut TaskSampler,
+        norm: &EwmaNormalizer,
+    ) -> Result<TickOut> {
+        let _g = tch::no_grad_guard();
+        let s = self.model_cfg.image_size();
+        let (si, l) = (s as i64, self.cfg.fragment_len);
+        let b = self.slots.len();
+        // Episode starts: new task, goal tokens, memory reset.
+        let mut reset = vec![false; b];
+        for (k, slot) in self.slots.iter_mut().enumerate() {
+            if slot.phase != Phase::Reset {
+                continue;
+            }
+            let task = tasks.draw();
+            slot.env
+                .reset(&task)
+                .with_context(|| format!("task {}", task.id))?;
+            let g = self.goals.goal(&task, s, s)?;
+            let gi = Tensor::from_slice(&g.rgb)
+                .view([1, si, si, 3])
+                .to_device(self.device);
+            let gm = Tensor::from_slice(&g.mask)
+                .view([1, si, si])
+                .to_device(self.device);
+            self.cross
+                .narrow(0, k as i64, 1)
+                .copy_(&model.encode_goal(&gi, &gm));
+            (slot.t, slot.ret, slot.success, slot.prev) = (0, 0.0, false, vpt::EnvAction::noop());
+            slot.prev_classes = None;
+            slot.task = Some(task);
+            slot.phase = Phase::Running;
+            reset[k] = true;
+        }
+        self.state.reset_where(&reset);
+        // Fragments that start at this step take the memory now.
+        let mut start_mem = vec![None; b];
+        for (k, slot) in self.slots.iter().enumerate() {
+            let full = slot.frag.as_ref().is_none_or(|f| f.len() >= l);
+            if slot.phase == Phase::Running && full {
+                start_mem[k] = Some(memory::capture(&self.state, k)?);
+            }
+        }
+        // The forward pass.
+        let mut frames = Vec::with_capacity(b * s * s * 3);
+        let (mut obj, mut pb, mut pc) = (
+            Vec::with_capacity(b),
+            Vec::with_capacity(b * 19),
+            Vec::with_capacity(b * 2),
+        );
+        for slot in &self.slots {
+            frames.extend_from_slice(slot.env.obs().rgb);
+            obj.push(slot.task.as_ref().map_or(-1, |t| t.obj_id));
+            pb.extend_from_slice(&slot.prev.binary_values());
+            pc.extend_from_slice(&slot.prev.camera);
+        }
+        let bi = b as i64;
+        let image = Tensor::from_slice(&frames)
+            .view([bi, 1, si, si, 3])
+            .to_device(self.device);
+        let obj_id = Tensor::from_slice(&obj)
+            .view([bi, 1])
+            .to_device(self.device);
+        let prev_buttons = Tensor::from_slice(&pb)
+            .view([bi, 1, 19])
+            .to_device(self.device);
+        let prev_camera = Tensor::from_slice(&pc)
+            .view([bi, 1, 2])
+            .to_device(self.device);
+        let input = PolicyInput {
+            image: &image,
+            obj_id: &obj_id,
+            prev_buttons: &prev_buttons,
+            prev_camera: &prev_camera,
+        };
+        let o = model.forward(&input, &self.cross, &mut self.state);
+        let cpu = |t: &Tensor| -> Result<Vec<f32>> {
+            Ok(Vec::try_from(
+                t.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu),
+            )?)
+        };
+        let (bl, cl, vp) = (cpu(&o.buttons_logp)?, cpu(&o.camera_logp)?, cpu(&o.vpred)?);
+        let mut out = TickOut::default();
+        for (k, slot) in self.slots.iter_mut().enumerate() {
+            let value = norm.denormalize(vp[k]);
+            let full = slot.frag.as_ref().is_some_and(|f| f.len() >= l);
+            if full || slot.phase == Phase::Final {
+                if let Some(f) = slot.frag.as_mut() {
+                    if slot.phase == Phase::Final {
+                        *f.trunc_value.last_mut().expect("a truncated step") = value;
+                    }
+                    if f.len() >= l {
+                        f.next_value = value;
+                        out.fragments.push(slot.frag.take().expect("checked"));
+                    }
+                }
+            }
+            if slot.phase == Phase::Final {
+                slot.phase = Phase::Reset;
+                continue;
+            }
+            if let Some(mem) = start_mem[k].take() {
+                let (m, h) = memory::shape(&self.state);
+                slot.frag = Some(Fragment {
+                    key: FragmentKey {
+                        worker: self.cfg.worker,
+                        env: k as u32,
+                        seq: slot.seq,
+                    },
+                    version,
+                    size: s,
+                    frames: Vec::with_capacity(l * s * s * 3),
+                    buttons: Vec::with_capacity(l),
+                    camera: Vec::with_capacity(l),
+                    reward: Vec::with_capacity(l),
+                    flags: Vec::with_capacity(l),
+                    task_id: Vec::with_capacity(l),
+                    obj_id: Vec::with_capacity(l),
+                    logp: Vec::with_capacity(2 * l),
+                    value: Vec::with_capacity(l),
+                    trunc_value: Vec::with_capacity(l),
+                    next_value: 0.0,
+                    prev_action: slot.prev_classes,
+                    memory: mem,
+                    mem_shape: (m, h),
+                });
+                slot.seq += 1;
+            }
+            let brow = &bl[k * BUTTON_CLASSES..(k + 1) * BUTTON_CLASSES];
+            let crow = &cl[k * CAMERA_CLASSES..(k + 1) * CAMERA_CLASSES];
+            let a = self.sampler.sample(brow, crow);
+            let task = slot.task.as_ref().expect("a running slot has a task");
+            let f = slot.frag.as_mut().expect("a running slot has a fragment");
+            f.frames.extend_from_slice(slot.env.obs().rgb);
+            f.buttons.push(i64::from(a.buttons));
+            f.camera.push(i64::from(a.camera));
+            f.task_id.push(task.id as i64);
+            f.obj_id.push(task.obj_id);
+            f.logp.push(brow[a.buttons as usize]);
+            f.logp.push(crow[a.camera as usize]);
+            f.value.push(value);
+            f.trunc_value.push(0.0);
+            let env_a = agent_to_env(&a);
+            let step = slot.env.step(&from_env(&env_a)).1;
+            let mut flags = if slot.t == 0 { FIRST } else { 0 };
+            if step.terminated {
+                flags |= DONE;
+            } else if step.truncated {
+                flags |= TRUNCATED;
+            }
+            f.reward.push(step.reward);
+            f.flags.push(flags);
+            slot.prev = env_a;
+            slot.prev_classes = Some([i64::from(a.buttons), i64::from(a.camera)]);
+            slot.t += 1;
+            slot.ret += step.reward;
+            slot.success |= step.success;
+            out.steps += 1;
+            if slot.env.done() {
+                out.episodes.push(EpisodeEnd {
+                    family: task.family,
+                    difficulty: task.difficulty,
+                    success: slot.success,
+                    steps: slot.t,
+                    ret: slot.ret,
+                });
+                slot.phase = if step.terminated {
+                    Phase::Reset
+                } else {
+                    Phase::Final
+                };
+            }
+        }
+        Ok(out)
+    }
+}

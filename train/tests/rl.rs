@@ -1,0 +1,191 @@
+//! RL post-training at test size: the memory stored once per fragment is exact. A rollout
+//! worker acts with the policy step by step; the trainer rebuilds every fragment's inputs
+//! and replays it in context chunks from its stored first-step memory, and gets the same
+//! log-probabilities and values the worker acted with, across episode starts inside
+//! fragments, truncations and chunk boundaries, with and without the previous-action input.
+
+use export::model_config::ModelConfig;
+use rocket_tasks::{synthesize, Difficulty, Family, SynthConfig};
+use tch::{nn, Device, Kind, Tensor};
+use train::model::Rocket2;
+use train::rl::fragment::{Fragment, DONE, FIRST, TRUNCATED};
+use train::rl::normalize::EwmaNormalizer;
+use train::rl::replay_forward::{chunk, chunk_cross, forward_chunk, initial_state, GoalBank};
+use train::rl::rollout::{Rollout, RolloutConfig, TaskSampler};
+
+fn config(prev_action: bool) -> ModelConfig {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/models/rocket2-tiny.toml"
+    ))
+    .unwrap();
+    let text = text.replace(
+        "use_prev_action = false",
+        &format!("use_prev_action = {prev_action}"),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, text).unwrap();
+    let c = ModelConfig::preset_or_file(p.to_str().unwrap()).unwrap();
+    assert_eq!(c.use_prev_action(), prev_action);
+    c
+}
+
+#[test]
+fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
+    let config_s = SynthConfig {
+        seed: 21,
+        mix: vec![(Family::Approach, 1.0), (Family::Break, 1.0)],
+        ..SynthConfig::default()
+    };
+    let (mut tasks, _) = synthesize(&config_s, 6, 2, &()).unwrap();
+    // Short episodes: truncations and episode starts fall inside fragments.
+    for (i, t) in tasks.iter_mut().enumerate() {
+        t.time_limit = 5 + 3 * i as u32;
+    }
+    for prev in [false, true] {
+        let cfg = config(prev);
+        tch::manual_seed(3);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let model = Rocket2::new(&vs, &cfg);
+        // A value head that says something, so the stored values are not all one number.
+        tch::no_grad(|| {
+            for (name, mut t) in vs.variables() {
+                if name.starts_with("value") {
+                    t.copy_(&(Tensor::randn(t.size(), (Kind::Float, Device::Cpu)) * 0.3));
+                }
+            }
+        });
+        let mut norm = EwmaNormalizer::new(0.99);
+        norm.update(&[0.5, 2.0, -1.0]);
+        let diffs: Vec<(Difficulty, f64)> = Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect();
+        let mut sampler = TaskSampler::new(
+            &tasks,
+            &[(Family::Approach, 1.0), (Family::Break, 1.0)],
+            &diffs,
+            9,
+        )
+        .unwrap();
+        let len = 10;
+        let mut roll = Rollout::new(
+            RolloutConfig {
+                worker: 2,
+                envs: 3,
+                fragment_len: len,
+                seed: 4,
+            },
+            &cfg,
+            Device::Cpu,
+        )
+        .unwrap();
+        let mut frags: Vec<Fragment> = Vec::new();
+        let mut episodes = 0;
+        for _ in 0..48 {
+            let out = roll.tick(&model, 7, &mut sampler, &norm).unwrap();
+            episodes += out.episodes.len();
+            frags.extend(out.fragments);
+        }
+        assert!(frags.len() >= 9, "{} fragments", frags.len());
+        assert!(episodes >= 6, "{episodes} episodes");
+        let flags: Vec<u8> = frags.iter().flat_map(|f| f.flags.iter().copied()).collect();
+        assert!(
+            frags
+                .iter()
+                .any(|f| f.flags[1..].iter().any(|&x| x & FIRST != 0)),
+            "an episode starts inside a fragment"
+        );
+        assert!(flags.iter().any(|&x| x & TRUNCATED != 0), "a truncation");
+        // Every truncated step has its final observation's value; others none.
+        for f in &frags {
+            assert_eq!(f.len(), len);
+            assert_eq!(f.version, 7);
+            for t in 0..len {
+                assert_eq!(
+                    f.flags[t] & TRUNCATED != 0,
+                    f.trunc_value[t] != 0.0,
+                    "{} step {t}",
+                    f.key.id()
+                );
+                assert!(f.flags[t] & DONE == 0 || f.flags[t] & TRUNCATED == 0);
+            }
+        }
+        // Consecutive fragments of one env have consecutive sequence numbers.
+        for e in 0..3u32 {
+            let seqs: Vec<u64> = frags
+                .iter()
+                .filter(|f| f.key.env == e)
+                .map(|f| f.key.seq)
+                .collect();
+            assert_eq!(seqs, (0..seqs.len() as u64).collect::<Vec<_>>());
+        }
+        // The trainer's replay: all fragments as one batch, chunks of 4, 4, 2 steps.
+        let mut bank = GoalBank::new(&tasks, cfg.image_size());
+        let refs: Vec<&Fragment> = frags.iter().collect();
+        let _g = tch::no_grad_guard();
+        let mut state = initial_state(&refs, Device::Cpu, Kind::Float).unwrap();
+        let mut worst = 0f32;
+        let mut t0 = 0;
+        while t0 < len {
+            let c = 4.min(len - t0);
+            let ch = chunk(&refs, t0, c, Device::Cpu).unwrap();
+            let cross = chunk_cross(&model, &ch, &mut bank).unwrap();
+            let o = forward_chunk(&model, &ch, &cross, &mut state);
+            let lb = o
+                .buttons_logp
+                .gather(-1, &ch.buttons.unsqueeze(-1), false)
+                .squeeze_dim(-1);
+            let lc = o
+                .camera_logp
+                .gather(-1, &ch.camera.unsqueeze(-1), false)
+                .squeeze_dim(-1);
+            let lb: Vec<f32> = Vec::try_from(lb.reshape([-1])).unwrap();
+            let lc: Vec<f32> = Vec::try_from(lc.reshape([-1])).unwrap();
+            let vp: Vec<f32> = Vec::try_from(o.vpred.reshape([-1])).unwrap();
+            for (i, f) in refs.iter().enumerate() {
+                for j in 0..c {
+                    let t = t0 + j;
+                    let k = i * c + j;
+                    let d = [
+                        (lb[k] - f.logp[2 * t]).abs(),
+                        (lc[k] - f.logp[2 * t + 1]).abs(),
+                        (norm.denormalize(vp[k]) - f.value[t]).abs(),
+                    ];
+                    for x in d {
+                        worst = worst.max(x);
+                    }
+                    assert!(
+                        d.iter().all(|&x| x < 1e-4),
+                        "prev {prev} {} step {t}: {d:?}",
+                        f.key.id()
+                    );
+                }
+            }
+            t0 += c;
+        }
+        println!(
+            "prev-action {prev}: {} fragments replayed, worst |Δ| {worst:.2e}",
+            refs.len()
+        );
+        // The replay is not trivially equal: dropping the stored memory changes the result.
+        let mut blank = train::model::PolicyState::initial(&cfg, refs.len(), Device::Cpu);
+        let ch = chunk(&refs, 0, 4, Device::Cpu).unwrap();
+        let cross = chunk_cross(&model, &ch, &mut bank).unwrap();
+        let o = forward_chunk(&model, &ch, &cross, &mut blank);
+        let lb: Vec<f32> = Vec::try_from(
+            o.buttons_logp
+                .gather(-1, &ch.buttons.unsqueeze(-1), false)
+                .reshape([-1]),
+        )
+        .unwrap();
+        let off = refs
+            .iter()
+            .enumerate()
+            .flat_map(|(i, f)| (0..4).map(move |j| (i, j, f)))
+            .map(|(i, j, f)| (lb[i * 4 + j] - f.logp[2 * j]).abs())
+            .fold(0f32, f32::max);
+        assert!(
+            off > 1e-3,
+            "without the stored memory the logits should differ (max |Δ| {off})"
+        );
+    }
+}

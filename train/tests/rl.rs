@@ -81,7 +81,7 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
         let mut frags: Vec<Fragment> = Vec::new();
         let mut episodes = 0;
         for _ in 0..48 {
-            let out = roll.tick(&model, 7, &mut sampler, &norm).unwrap();
+            let out = roll.tick(&model, None, 7, &mut sampler, &norm).unwrap();
             episodes += out.episodes.len();
             frags.extend(out.fragments);
         }
@@ -188,4 +188,122 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
             "without the stored memory the logits should differ (max |Δ| {off})"
         );
     }
+}
+
+/// One PPO update moves probability towards the actions with positive advantage and away
+/// from the others, keeps the frozen parts frozen, and the KL to the reference becomes
+/// positive once the policy has moved.
+#[test]
+fn a_ppo_update_follows_the_advantages() {
+    use train::rl::ppo::{advantages, Learner, PpoConfig};
+    let config_s = SynthConfig {
+        seed: 8,
+        mix: vec![(Family::Approach, 1.0)],
+        ..SynthConfig::default()
+    };
+    let (mut tasks, _) = synthesize(&config_s, 4, 2, &()).unwrap();
+    for t in tasks.iter_mut() {
+        t.time_limit = 12;
+    }
+    let cfg = config(false);
+    tch::manual_seed(5);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let model = Rocket2::new(&vs, &cfg);
+    let mut ref_vs = nn::VarStore::new(Device::Cpu);
+    let reference = Rocket2::new(&ref_vs, &cfg);
+    ref_vs.copy(&vs).unwrap();
+    let view_before = vs.variables()["view_backbone.model.patch_embed.proj.weight"].copy();
+    let aux_before = vs
+        .variables()
+        .iter()
+        .find(|(n, _)| n.starts_with("aux_vis_head"))
+        .map(|(_, t)| t.copy())
+        .unwrap();
+    let norm = EwmaNormalizer::new(0.99);
+    let diffs: Vec<(Difficulty, f64)> = Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect();
+    let mut sampler = TaskSampler::new(&tasks, &[(Family::Approach, 1.0)], &diffs, 2).unwrap();
+    let mut roll = Rollout::new(
+        RolloutConfig {
+            worker: 0,
+            envs: 4,
+            fragment_len: 16,
+            seed: 6,
+        },
+        &cfg,
+        Device::Cpu,
+    )
+    .unwrap();
+    let mut frags = Vec::new();
+    while frags.len() < 8 {
+        frags.extend(
+            roll.tick(&model, Some(&reference), 0, &mut sampler, &norm)
+                .unwrap()
+                .fragments,
+        );
+    }
+    // A synthetic reward: +1 for every step whose camera class is below the middle, −1 else.
+    for f in &mut frags {
+        for t in 0..f.len() {
+            f.reward[t] = if f.camera[t] < 60 { 1.0 } else { -1.0 };
+        }
+        assert!(!f.ref_memory.is_empty());
+    }
+    let refs: Vec<&Fragment> = frags.iter().collect();
+    let adv = advantages(&refs, 0.9, 0.9);
+    let mut bank = GoalBank::new(&tasks, cfg.image_size());
+    let score = |model: &Rocket2, bank: &mut GoalBank| -> f64 {
+        // Σ advantage · log π(a) over every step (from stored memory).
+        let _g = tch::no_grad_guard();
+        let mut state = initial_state(&refs, Device::Cpu, Kind::Float).unwrap();
+        let ch = chunk(&refs, 0, 16, Device::Cpu).unwrap();
+        let cross = chunk_cross(model, &ch, bank).unwrap();
+        let o = forward_chunk(model, &ch, &cross, &mut state);
+        let lp =
+            train::rl::loss::action_logp(&o.buttons_logp, &o.camera_logp, &ch.buttons, &ch.camera);
+        let a: Vec<f32> = adv.iter().flat_map(|(a, _)| a.iter().copied()).collect();
+        (lp.reshape([-1]) * Tensor::from_slice(&a))
+            .sum(Kind::Float)
+            .double_value(&[])
+    };
+    let before = score(&model, &mut bank);
+    let cfgp = PpoConfig {
+        gamma: 0.9,
+        lambda: 0.9,
+        lr: 3e-4,
+        context: 8,
+        minibatch: 8,
+        ..PpoConfig::default()
+    };
+    let mut learner = Learner::new(cfgp, vs, model, ref_vs, reference).unwrap();
+    let s1 = learner.update(&refs, &mut bank).unwrap();
+    assert_eq!(s1.skipped, 0);
+    assert!(
+        s1.kl.abs() < 1e-6,
+        "the first minibatch starts at the reference: KL {}",
+        s1.kl
+    );
+    let s2 = learner.update(&refs, &mut bank).unwrap();
+    let after = score(&learner.model, &mut bank);
+    println!(
+        "Σ A·logπ {before:.3} → {after:.3}; KL {:.2e} → {:.2e}; clip {:.3}",
+        s1.kl, s2.kl, s2.clip_frac
+    );
+    assert!(after > before + 1.0, "Σ A·logπ {before} → {after}");
+    assert!(
+        s2.kl > 1e-5,
+        "the policy moved from the reference: KL {}",
+        s2.kl
+    );
+    assert!((s2.kl_coef - 0.2 * 0.9995).abs() < 1e-12 && learner.iteration == 2);
+    let vars = learner.vs.variables();
+    assert!(
+        vars["view_backbone.model.patch_embed.proj.weight"].equal(&view_before),
+        "the view backbone is frozen"
+    );
+    let aux_after = vars
+        .iter()
+        .find(|(n, _)| n.starts_with("aux_vis_head"))
+        .map(|(_, t)| t.copy())
+        .unwrap();
+    assert!(aux_after.equal(&aux_before), "the aux head is frozen");
 }

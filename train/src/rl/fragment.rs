@@ -86,6 +86,9 @@ pub struct Fragment {
     pub prev_action: Option<[i64; 2]>,
     /// The memory at the first step, one entry per block, and its (M, H).
     pub memory: Vec<BlockMemory>,
+    /// The frozen reference policy's memory at the first step (the worker runs it alongside,
+    /// so the KL term sees π_ref with its true memory); empty without a reference.
+    pub ref_memory: Vec<BlockMemory>,
     pub mem_shape: (usize, usize),
 }
 
@@ -124,6 +127,7 @@ struct Header {
     next_value: f32,
     prev_action: Option<[i64; 2]>,
     blocks: usize,
+    ref_blocks: usize,
 }
 
 const CASTAGNOLI: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISCSI);
@@ -164,12 +168,21 @@ impl Fragment {
             }
         }
         let (m, h) = self.mem_shape;
-        for (i, b) in self.memory.iter().enumerate() {
-            if b.k.len() != m * h || b.v.len() != m * h || b.valid.len() != m {
-                return Err(bad(format!(
-                    "memory block {i}: expected K, V of {m}×{h} and {m} valid flags"
-                )));
+        for (what, mem) in [("memory", &self.memory), ("ref_memory", &self.ref_memory)] {
+            for (i, b) in mem.iter().enumerate() {
+                if b.k.len() != m * h || b.v.len() != m * h || b.valid.len() != m {
+                    return Err(bad(format!(
+                        "{what} block {i}: expected K, V of {m}×{h} and {m} valid flags"
+                    )));
+                }
             }
+        }
+        if !self.ref_memory.is_empty() && self.ref_memory.len() != self.memory.len() {
+            return Err(bad(format!(
+                "{} reference memory blocks for {} policy blocks",
+                self.ref_memory.len(),
+                self.memory.len()
+            )));
         }
         Ok(())
     }
@@ -206,20 +219,22 @@ impl Fragment {
                 bytes_of(&self.trunc_value),
             ),
         ];
-        for (i, b) in self.memory.iter().enumerate() {
-            tensors.push((
-                format!("memory.{i}.k"),
-                Dtype::F32,
-                vec![m, h],
-                bytes_of(&b.k),
-            ));
-            tensors.push((
-                format!("memory.{i}.v"),
-                Dtype::F32,
-                vec![m, h],
-                bytes_of(&b.v),
-            ));
-            tensors.push((format!("memory.{i}.valid"), Dtype::U8, vec![m], &b.valid));
+        for (what, mem) in [("memory", &self.memory), ("ref_memory", &self.ref_memory)] {
+            for (i, b) in mem.iter().enumerate() {
+                tensors.push((
+                    format!("{what}.{i}.k"),
+                    Dtype::F32,
+                    vec![m, h],
+                    bytes_of(&b.k),
+                ));
+                tensors.push((
+                    format!("{what}.{i}.v"),
+                    Dtype::F32,
+                    vec![m, h],
+                    bytes_of(&b.v),
+                ));
+                tensors.push((format!("{what}.{i}.valid"), Dtype::U8, vec![m], &b.valid));
+            }
         }
         // One metadata entry (a JSON header), so the file's bytes do not depend on hash order.
         let header = Header {
@@ -228,6 +243,7 @@ impl Fragment {
             next_value: self.next_value,
             prev_action: self.prev_action,
             blocks: self.memory.len(),
+            ref_blocks: self.ref_memory.len(),
         };
         let mut meta = std::collections::HashMap::new();
         meta.insert(
@@ -274,6 +290,7 @@ impl Fragment {
             next_value,
             prev_action,
             blocks,
+            ref_blocks,
         } = serde_json::from_str(text).map_err(|e| fmt(format!("`{FORMAT}` header: {e}")))?;
         let tensor = |name: &str, dtype: Dtype| -> Result<(Vec<usize>, &[u8]), FragmentError> {
             let t = st
@@ -293,24 +310,30 @@ impl Fragment {
                 "tensor `frames`: shape {fshape:?}, expected [T, S, S, 3]"
             )));
         }
-        let mut memory = Vec::with_capacity(blocks);
         let mut mem_shape = (0, 0);
-        for i in 0..blocks {
-            let (ks, k) = tensor(&format!("memory.{i}.k"), Dtype::F32)?;
-            let (_, v) = tensor(&format!("memory.{i}.v"), Dtype::F32)?;
-            let (_, valid) = tensor(&format!("memory.{i}.valid"), Dtype::U8)?;
-            if ks.len() != 2 {
-                return Err(fmt(format!(
-                    "tensor `memory.{i}.k`: shape {ks:?}, expected [M, H]"
-                )));
-            }
-            mem_shape = (ks[0], ks[1]);
-            memory.push(BlockMemory {
-                k: pod(k),
-                v: pod(v),
-                valid: valid.to_vec(),
-            });
-        }
+        let mut read_memory =
+            |what: &str, blocks: usize| -> Result<Vec<BlockMemory>, FragmentError> {
+                let mut out = Vec::with_capacity(blocks);
+                for i in 0..blocks {
+                    let (ks, k) = tensor(&format!("{what}.{i}.k"), Dtype::F32)?;
+                    let (_, v) = tensor(&format!("{what}.{i}.v"), Dtype::F32)?;
+                    let (_, valid) = tensor(&format!("{what}.{i}.valid"), Dtype::U8)?;
+                    if ks.len() != 2 {
+                        return Err(fmt(format!(
+                            "tensor `{what}.{i}.k`: shape {ks:?}, expected [M, H]"
+                        )));
+                    }
+                    mem_shape = (ks[0], ks[1]);
+                    out.push(BlockMemory {
+                        k: pod(k),
+                        v: pod(v),
+                        valid: valid.to_vec(),
+                    });
+                }
+                Ok(out)
+            };
+        let memory = read_memory("memory", blocks)?;
+        let ref_memory = read_memory("ref_memory", ref_blocks)?;
         let f = Fragment {
             key,
             version,
@@ -328,6 +351,7 @@ impl Fragment {
             next_value,
             prev_action,
             memory,
+            ref_memory,
             mem_shape,
         };
         f.validate().map_err(|e| fmt(e.to_string()))?;
@@ -529,6 +553,13 @@ pub(crate) mod tests {
         let value = f32s(t);
         let reward = f32s(t);
         let trunc_value = f32s(t);
+        let ref_memory: Vec<BlockMemory> = (0..2)
+            .map(|_| BlockMemory {
+                k: f32s(m * h),
+                v: f32s(m * h),
+                valid: vec![1, 0, 0, 1, 0, 0],
+            })
+            .collect();
         let memory = (0..2)
             .map(|_| BlockMemory {
                 k: f32s(m * h),
@@ -563,6 +594,7 @@ pub(crate) mod tests {
             next_value: 0.25,
             prev_action: Some([5, 60]),
             memory,
+            ref_memory,
             mem_shape: (m, h),
         }
     }

@@ -7,6 +7,7 @@
 //! * [`replay`]: the bounded replay with staleness and reuse limits.
 //! * [`memory`]: policy memory between batched states and fragments.
 //! * [`rollout`]: a worker's envs, batched inference, fragments.
+//! * [`ppo`]: the learner: GAE, normalisers, tBPTT PPO with the KL anchor, guards.
 //! * [`replay_forward`]: a fragment's steps as model inputs, run in chunks from its memory.
 
 pub mod fragment;
@@ -14,6 +15,7 @@ pub mod gae;
 pub mod loss;
 pub mod memory;
 pub mod normalize;
+pub mod ppo;
 pub mod replay;
 pub mod replay_forward;
 pub mod rollout;

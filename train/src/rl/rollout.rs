@@ -143,6 +143,9 @@ pub struct Rollout {
     slots: Vec<Slot>,
     state: PolicyState,
     cross: Tensor,
+    /// The frozen reference's memory and goal tokens, run alongside when one is given.
+    ref_state: PolicyState,
+    ref_cross: Tensor,
     sampler: vpt::Sampler,
     goals: GoalRenderer,
     device: Device,
@@ -183,6 +186,8 @@ impl Rollout {
             slots,
             state: PolicyState::initial(model_cfg, cfg.envs, device),
             cross: Tensor::zeros([b, n, h], (Kind::Float, device)),
+            ref_state: PolicyState::initial(model_cfg, cfg.envs, device),
+            ref_cross: Tensor::zeros([b, n, h], (Kind::Float, device)),
             sampler: vpt::Sampler::new(cfg.seed),
             goals: GoalRenderer::new(),
             device,
@@ -195,10 +200,12 @@ impl Rollout {
     }
 
     /// One batched forward pass and one step of every env. `version` is the policy version
-    /// recorded in the fragments started now.
+    /// recorded in the fragments started now. With a `reference` (the frozen imitation
+    /// policy) its memory is carried too and stored in the fragments.
     pub fn tick(
         &mut self,
         model: &Rocket2,
+        reference: Option<&Rocket2>,
         version: u64,
         tasks: &mut TaskSampler,
         norm: &EwmaNormalizer,
@@ -227,6 +234,11 @@ impl Rollout {
             self.cross
                 .narrow(0, k as i64, 1)
                 .copy_(&model.encode_goal(&gi, &gm));
+            if let Some(r) = reference {
+                self.ref_cross
+                    .narrow(0, k as i64, 1)
+                    .copy_(&r.encode_goal(&gi, &gm));
+            }
             (slot.t, slot.ret, slot.success, slot.prev) = (0, 0.0, false, vpt::EnvAction::noop());
             slot.prev_classes = None;
             slot.task = Some(task);
@@ -234,12 +246,17 @@ impl Rollout {
             reset[k] = true;
         }
         self.state.reset_where(&reset);
+        self.ref_state.reset_where(&reset);
         // Fragments that start at this step take the memory now.
         let mut start_mem = vec![None; b];
         for (k, slot) in self.slots.iter().enumerate() {
             let full = slot.frag.as_ref().is_none_or(|f| f.len() >= l);
             if slot.phase == Phase::Running && full {
-                start_mem[k] = Some(memory::capture(&self.state, k)?);
+                let ref_mem = match reference {
+                    Some(_) => memory::capture(&self.ref_state, k)?,
+                    None => Vec::new(),
+                };
+                start_mem[k] = Some((memory::capture(&self.state, k)?, ref_mem));
             }
         }
         // The forward pass.
@@ -275,6 +292,9 @@ impl Rollout {
             prev_camera: &prev_camera,
         };
         let o = model.forward(&input, &self.cross, &mut self.state);
+        if let Some(r) = reference {
+            r.forward(&input, &self.ref_cross, &mut self.ref_state);
+        }
         let cpu = |t: &Tensor| -> Result<Vec<f32>> {
             Ok(Vec::try_from(
                 t.to_kind(Kind::Float).reshape([-1]).to_device(Device::Cpu),
@@ -300,7 +320,7 @@ impl Rollout {
                 slot.phase = Phase::Reset;
                 continue;
             }
-            if let Some(mem) = start_mem[k].take() {
+            if let Some((mem, ref_mem)) = start_mem[k].take() {
                 let (m, h) = memory::shape(&self.state);
                 slot.frag = Some(Fragment {
                     key: FragmentKey {
@@ -323,6 +343,7 @@ impl Rollout {
                     next_value: 0.0,
                     prev_action: slot.prev_classes,
                     memory: mem,
+                    ref_memory: ref_mem,
                     mem_shape: (m, h),
                 });
                 slot.seq += 1;

@@ -91,6 +91,35 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// PPO post-training from an imitation checkpoint, KL-anchored to it (one machine).
+    Rl {
+        /// The run's TOML config (configs/train/).
+        #[arg(long)]
+        config: PathBuf,
+        /// The imitation checkpoint: the initial policy and the frozen KL reference.
+        #[arg(long)]
+        init: PathBuf,
+        /// The task store to train on.
+        #[arg(long)]
+        tasks: PathBuf,
+        /// The run directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override the config's iteration count.
+        #[arg(long)]
+        iterations: Option<u64>,
+        /// Continue the run in --out from its last checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// cpu, cuda or cuda:N.
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        /// libtorch intra-op threads (default: libtorch's choice).
+        #[arg(long)]
+        threads: Option<i32>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Imitation pre-training on a demonstration set: BC + ROCKET-2's aux heads, tBPTT, AdamW.
     Il {
         #[command(flatten)]
@@ -210,6 +239,41 @@ fn run(cli: Cli) -> Result<()> {
             out,
             per_sheet,
         } => train::cli::tasks_gallery(&dir, &out, per_sheet),
+        Command::Rl {
+            config,
+            init,
+            tasks,
+            out,
+            iterations,
+            resume,
+            device,
+            threads,
+            quiet,
+        } => {
+            if let Some(n) = threads {
+                train::tch::set_num_threads(n);
+            }
+            let mut config = train::rl::run::RlConfig::load(&config)?;
+            if let Some(n) = iterations {
+                config.iterations = n;
+            }
+            let h = train::rl::run::run(&train::rl::run::RlArgs {
+                config,
+                init,
+                tasks,
+                out: out.clone(),
+                resume,
+                device: train::il::parse_device(&device)?,
+                quiet,
+            })?;
+            if let Some(m) = h.last() {
+                println!(
+                    "iteration {}: {} env steps, success {:.1}% (last 100 episodes), KL {:.4}, explained variance {:.3} -> {}",
+                    m.iteration, m.env_steps, 100.0 * m.success, m.update.kl, m.update.explained_variance, out.display()
+                );
+            }
+            Ok(())
+        }
         Command::Il {
             opts,
             threads,

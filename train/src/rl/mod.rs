@@ -8,6 +8,7 @@
 //! * [`memory`]: policy memory between batched states and fragments.
 //! * [`rollout`]: a worker's envs, batched inference, fragments.
 //! * [`ppo`]: the learner: GAE, normalisers, tBPTT PPO with the KL anchor, guards.
+//! * [`run`]: `rocket-train rl`, the one-machine loop with checkpoints and resume.
 //! * [`replay_forward`]: a fragment's steps as model inputs, run in chunks from its memory.
 
 pub mod fragment;
@@ -19,3 +20,4 @@ pub mod ppo;
 pub mod replay;
 pub mod replay_forward;
 pub mod rollout;
+pub mod run;

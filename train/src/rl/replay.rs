@@ -72,6 +72,11 @@ impl Replay {
         self.entries.is_empty()
     }
 
+    /// The keys held, oldest first.
+    pub fn keys(&self) -> Vec<FragmentKey> {
+        self.entries.iter().map(|e| e.meta.key).collect()
+    }
+
     fn stale(&self, m: &FragmentMeta) -> bool {
         self.version.saturating_sub(m.version) > self.cfg.max_staleness
     }

@@ -1,0 +1,431 @@
+//! `rocket-train rl`: PPO post-training on one machine, synchronous for now. Each iteration
+//! the rollout collects fragments with the current policy (and the frozen reference run
+//! alongside), writes them to the run's fragment store and replay, samples a batch under the
+//! staleness and reuse limits, and makes one PPO update. The store sits behind
+//! [`FragmentStore`], the boundary the multi-process and networked versions plug into.
+//!
+//! `RUN/` holds `checkpoint.safetensors` (reference key names: `export` reads it),
+//! `optimizer.safetensors`, `rl_state.json` (iteration, KL coefficient, value normaliser,
+//! replay, RNG, env steps), `fragments/`, `metrics.jsonl` and `plots/*.png`. `--resume`
+//! continues from the last checkpoint (episodes in flight restart).
+
+use super::fragment::{DirStore, Fragment, FragmentStore};
+use super::normalize::EwmaNormalizer;
+use super::ppo::{Learner, PpoConfig, UpdateStats};
+use super::replay::{Replay, ReplayConfig};
+use super::replay_forward::GoalBank;
+use super::rollout::{EpisodeEnd, Rollout, RolloutConfig, TaskSampler};
+use crate::checkpoint;
+use crate::il::plot::{chart, Series};
+use crate::model::Rocket2;
+use anyhow::{bail, Context, Result};
+use export::model_config::ModelConfig;
+use indicatif::{ProgressBar, ProgressStyle};
+use rocket_rng::Xoshiro256StarStar;
+use rocket_tasks::{Difficulty, Family, TaskStore};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tch::{nn, Device};
+
+/// A run's configuration (`configs/train/*.toml`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlConfig {
+    /// Model preset or TOML path.
+    pub model: String,
+    pub iterations: u64,
+    pub envs: usize,
+    pub fragment_len: usize,
+    /// Fragments per update (collected fresh each iteration, sampled from the replay).
+    pub fragments_per_update: usize,
+    pub checkpoint_every: u64,
+    pub seed: u64,
+    /// Family weights; default uniform.
+    #[serde(default)]
+    pub families: BTreeMap<String, f64>,
+    /// Difficulty weights; default uniform (the paper's mixed curriculum).
+    #[serde(default)]
+    pub difficulties: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub ppo: PpoConfig,
+    #[serde(default)]
+    pub replay: ReplayConfig,
+}
+
+impl RlConfig {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let c: RlConfig = toml::from_str(&text)
+            .with_context(|| format!("{}: not an RL config", path.display()))?;
+        c.validate().with_context(|| path.display().to_string())?;
+        Ok(c)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        for (k, v) in [
+            ("envs", self.envs),
+            ("fragment_len", self.fragment_len),
+            ("fragments_per_update", self.fragments_per_update),
+        ] {
+            if v == 0 {
+                bail!("`{k}` must be at least 1");
+            }
+        }
+        if self.checkpoint_every == 0 {
+            bail!("`checkpoint_every` must be at least 1");
+        }
+        self.family_mix()?;
+        self.difficulty_mix()?;
+        Ok(())
+    }
+
+    pub fn family_mix(&self) -> Result<Vec<(Family, f64)>> {
+        if self.families.is_empty() {
+            return Ok(Family::ALL.iter().map(|&f| (f, 1.0)).collect());
+        }
+        self.families
+            .iter()
+            .map(|(k, &w)| {
+                let f = Family::ALL
+                    .into_iter()
+                    .find(|f| f.name() == k)
+                    .with_context(|| {
+                        format!(
+                            "`families.{k}`: expected one of {}",
+                            Family::ALL.map(|f| f.name()).join(", ")
+                        )
+                    })?;
+                Ok((f, w))
+            })
+            .collect()
+    }
+
+    pub fn difficulty_mix(&self) -> Result<Vec<(Difficulty, f64)>> {
+        if self.difficulties.is_empty() {
+            return Ok(Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect());
+        }
+        self.difficulties
+            .iter()
+            .map(|(k, &w)| {
+                let d = Difficulty::from_name(k).with_context(|| {
+                    format!("`difficulties.{k}`: expected easy, medium or hard")
+                })?;
+                Ok((d, w))
+            })
+            .collect()
+    }
+}
+
+/// What `rl_state.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RlState {
+    pub iteration: u64,
+    pub kl_coef: f64,
+    pub norm: EwmaNormalizer,
+    pub replay: Replay,
+    pub rng: [u64; 4],
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub config: RlConfig,
+}
+
+/// One line of `metrics.jsonl`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct IterationMetrics {
+    pub iteration: u64,
+    pub env_steps: u64,
+    pub env_steps_per_s: f64,
+    pub episodes: u64,
+    /// Rolling success (last 100 episodes) over all cells, and per `family/difficulty`.
+    pub success: f64,
+    pub success_cells: BTreeMap<String, f64>,
+    pub mean_return: f64,
+    /// Mean versions the sampled fragments lag the learner by.
+    pub policy_lag: f64,
+    pub dropped_stale: u64,
+    pub dropped_evicted: u64,
+    pub update: UpdateStats,
+}
+
+pub struct RlArgs {
+    pub config: RlConfig,
+    pub init: PathBuf,
+    pub tasks: PathBuf,
+    pub out: PathBuf,
+    pub resume: bool,
+    pub device: Device,
+    pub quiet: bool,
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
+}
+
+/// Runs (or resumes) an RL run; returns the last iteration's metrics.
+pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
+    let c = &a.config;
+    let mcfg = ModelConfig::preset_or_file(&c.model)?;
+    let store = TaskStore::open(&a.tasks)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let state_path = a.out.join("rl_state.json");
+    if state_path.exists() && !a.resume {
+        bail!(
+            "{}: a run is already there (pass --resume to continue it)",
+            a.out.display()
+        );
+    }
+    let load = |weights: &Path| -> Result<(nn::VarStore, Rocket2)> {
+        let mut vs = nn::VarStore::new(a.device);
+        let model = Rocket2::new(&vs, &mcfg);
+        let sd = checkpoint::StateDict::read(weights)?;
+        checkpoint::load_into(&mut vs, &sd)?;
+        Ok((vs, model))
+    };
+    let resumed = a.resume && state_path.exists();
+    let start = if resumed {
+        a.out.join("checkpoint.safetensors")
+    } else {
+        a.init.clone()
+    };
+    let (vs, model) = load(&start)?;
+    let (ref_vs, reference) = load(&a.init)?;
+    let mut learner = Learner::new(c.ppo.clone(), vs, model, ref_vs, reference)?;
+    let mut replay = Replay::new(c.replay);
+    let mut rng = Xoshiro256StarStar::new(c.seed);
+    let (mut env_steps, mut episodes) = (0u64, 0u64);
+    if resumed {
+        let text = std::fs::read_to_string(&state_path)
+            .with_context(|| format!("reading {}", state_path.display()))?;
+        let st: RlState = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an RL state", state_path.display()))?;
+        learner
+            .opt
+            .load(&a.out.join("optimizer.safetensors"), &learner.vs)?;
+        learner.iteration = st.iteration;
+        learner.kl_coef = st.kl_coef;
+        learner.norm = st.norm;
+        replay = st.replay;
+        rng = Xoshiro256StarStar::from_state(st.rng)
+            .context("rl_state.json: `rng` is not a valid generator state")?;
+        (env_steps, episodes) = (st.env_steps, st.episodes);
+        // Iterations logged after the checkpoint are redone: drop their lines.
+        let mpath = a.out.join("metrics.jsonl");
+        if let Ok(text) = std::fs::read_to_string(&mpath) {
+            let keep: String = text
+                .lines()
+                .filter(|l| {
+                    serde_json::from_str::<IterationMetrics>(l)
+                        .is_ok_and(|m| m.iteration <= st.iteration)
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            write_atomic(&mpath, keep.as_bytes())?;
+        }
+    } else {
+        // MineStudio zero-initialises the value head for RL: the imitation run never trained it.
+        tch::no_grad(|| {
+            for (name, mut t) in learner.vs.variables() {
+                if name.starts_with("value") {
+                    let _ = t.zero_();
+                }
+            }
+        });
+    }
+    let frag_store = DirStore::open(&a.out.join("fragments"))?;
+    // Fragments on disk the replay does not hold (written after the last checkpoint) go.
+    let held: std::collections::HashSet<_> = replay.keys().into_iter().collect();
+    for m in frag_store.list() {
+        if !held.contains(&m.key) {
+            frag_store.remove(&m.key)?;
+        }
+    }
+    let tasks = store.tasks.clone();
+    let mut sampler = TaskSampler::new(
+        &tasks,
+        &c.family_mix()?,
+        &c.difficulty_mix()?,
+        rng.next_u64(),
+    )?;
+    let mut bank = GoalBank::new(&tasks, mcfg.image_size());
+    let worker = learner.iteration as u32; // a fresh worker id per (re)start keeps keys unique
+    let mut roll = Rollout::new(
+        RolloutConfig {
+            worker,
+            envs: c.envs,
+            fragment_len: c.fragment_len,
+            seed: rng.next_u64(),
+        },
+        &mcfg,
+        a.device,
+    )?;
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(c.iterations)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} rl [{bar:30}] {pos}/{len} it  {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_position(learner.iteration);
+    let mut recent: VecDeque<EpisodeEnd> = VecDeque::new();
+    let mut history = Vec::new();
+    while learner.iteration < c.iterations {
+        let t0 = Instant::now();
+        let version = learner.iteration;
+        let mut fresh = 0;
+        let mut steps = 0u64;
+        while fresh < c.fragments_per_update {
+            let out = roll.tick(
+                &learner.model,
+                Some(&learner.reference),
+                version,
+                &mut sampler,
+                &learner.norm,
+            )?;
+            steps += out.steps as u64;
+            for e in out.episodes {
+                recent.push_back(e);
+                if recent.len() > 100 {
+                    recent.pop_front();
+                }
+                episodes += 1;
+            }
+            for f in out.fragments {
+                let meta = frag_store.put(&f)?;
+                for k in replay.add(meta) {
+                    frag_store.remove(&k)?;
+                }
+                fresh += 1;
+            }
+        }
+        env_steps += steps;
+        let (metas, retired) = replay.sample(c.fragments_per_update, &mut rng);
+        let frags: Vec<Fragment> = metas
+            .iter()
+            .map(|m| frag_store.get(&m.key))
+            .collect::<Result<_, _>>()?;
+        for k in retired {
+            frag_store.remove(&k)?;
+        }
+        let lag = metas
+            .iter()
+            .map(|m| (version - m.version.min(version)) as f64)
+            .sum::<f64>()
+            / metas.len().max(1) as f64;
+        let refs: Vec<&Fragment> = frags.iter().collect();
+        let update = learner.update(&refs, &mut bank)?;
+        for k in replay.set_version(learner.iteration) {
+            frag_store.remove(&k)?;
+        }
+        let dt = t0.elapsed().as_secs_f64();
+        let mut cells: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+        for e in &recent {
+            let c = cells
+                .entry(format!("{}/{}", e.family.name(), e.difficulty.name()))
+                .or_default();
+            c.0 += f64::from(u8::from(e.success));
+            c.1 += 1.0;
+        }
+        let n = recent.len().max(1) as f64;
+        let m = IterationMetrics {
+            iteration: learner.iteration,
+            env_steps,
+            env_steps_per_s: steps as f64 / dt,
+            episodes,
+            success: recent.iter().filter(|e| e.success).count() as f64 / n,
+            success_cells: cells.into_iter().map(|(k, (s, n))| (k, s / n)).collect(),
+            mean_return: recent.iter().map(|e| f64::from(e.ret)).sum::<f64>() / n,
+            policy_lag: lag,
+            dropped_stale: replay.counts.stale,
+            dropped_evicted: replay.counts.evicted,
+            update,
+        };
+        let mut line = serde_json::to_string(&m)?;
+        line.push('\n');
+        use std::io::Write;
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(a.out.join("metrics.jsonl"))
+            .and_then(|mut f| f.write_all(line.as_bytes()))
+            .with_context(|| format!("appending to {}", a.out.join("metrics.jsonl").display()))?;
+        bar.set_message(format!(
+            "{:.0} env-steps/s  success {:.0}%  KL {:.3}  EV {:.2}",
+            m.env_steps_per_s,
+            100.0 * m.success,
+            m.update.kl,
+            m.update.explained_variance
+        ));
+        bar.inc(1);
+        history.push(m);
+        if learner.iteration % c.checkpoint_every == 0 || learner.iteration == c.iterations {
+            checkpoint::save(&learner.vs, a.out.join("checkpoint.safetensors"))?;
+            learner.opt.save(&a.out.join("optimizer.safetensors"))?;
+            let st = RlState {
+                iteration: learner.iteration,
+                kl_coef: learner.kl_coef,
+                norm: learner.norm.clone(),
+                replay: replay.clone(),
+                rng: rng.state(),
+                env_steps,
+                episodes,
+                config: c.clone(),
+            };
+            write_atomic(
+                &state_path,
+                (serde_json::to_string_pretty(&st)? + "\n").as_bytes(),
+            )?;
+            plots(&a.out)?;
+        }
+    }
+    bar.finish_and_clear();
+    Ok(history)
+}
+
+/// `plots/rl.png` (success, explained variance, KL) from `metrics.jsonl`.
+pub fn plots(out: &Path) -> Result<()> {
+    let hist: Vec<IterationMetrics> = std::fs::read_to_string(out.join("metrics.jsonl"))
+        .map(|t| {
+            t.lines()
+                .filter_map(|l| serde_json::from_str(l).ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let pts = |f: &dyn Fn(&IterationMetrics) -> f64| {
+        hist.iter()
+            .map(|m| (m.iteration as f64, f(m)))
+            .collect::<Vec<_>>()
+    };
+    chart(
+        &dir.join("rl.png"),
+        "RL: rolling success, explained variance, KL to the reference",
+        "iteration",
+        &[
+            Series {
+                name: "success (last 100 episodes)",
+                colour: [20, 120, 40],
+                points: pts(&|m| m.success),
+            },
+            Series {
+                name: "explained variance",
+                colour: [30, 60, 200],
+                points: pts(&|m| m.update.explained_variance),
+            },
+            Series {
+                name: "KL(pi || pi_ref)",
+                colour: [200, 40, 40],
+                points: pts(&|m| m.update.kl),
+            },
+        ],
+        false,
+    )
+}

@@ -1,0 +1,179 @@
+//! `rocket-train rl` end to end at test size: a run killed with SIGKILL mid-way and started
+//! again with `--resume` continues from its last checkpoint, logs every iteration once, and
+//! leaves a checkpoint `export` can read. Bad configs are refused with the key named.
+
+use export::model_config::ModelConfig;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use tch::{nn, Device};
+use train::model::Rocket2;
+
+fn rt() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rocket-train"))
+}
+
+fn iteration(state: &Path) -> u64 {
+    std::fs::read_to_string(state)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["iteration"].as_u64())
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_killed_run_resumes_from_its_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let tasks = d.join("tasks");
+    let ok = rt()
+        .args([
+            "synth",
+            "--count",
+            "12",
+            "--seed",
+            "4",
+            "--out",
+            tasks.to_str().unwrap(),
+            "--quiet",
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    // A random-init rocket2-tiny stands in for the imitation checkpoint.
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _model = Rocket2::new(&vs, &cfg);
+    let init = d.join("init.safetensors");
+    train::checkpoint::save(&vs, &init).unwrap();
+    let config = d.join("rl.toml");
+    std::fs::write(
+        &config,
+        "model = \"rocket2-tiny\"\niterations = 1000\nenvs = 2\nfragment_len = 16\nfragments_per_update = 2\ncheckpoint_every = 2\nseed = 3\n[ppo]\nminibatch = 2\nlr = 1e-4\n",
+    )
+    .unwrap();
+    let run = d.join("run");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "rl",
+            "--config",
+            config.to_str().unwrap(),
+            "--init",
+            init.to_str().unwrap(),
+            "--tasks",
+            tasks.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let mut child = rt()
+        .args(args(&[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let state = run.join("rl_state.json");
+    let t0 = Instant::now();
+    while iteration(&state) < 4 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(240),
+            "no checkpoint at iteration 4 in time"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let at_kill = iteration(&state);
+    assert!(at_kill >= 4 && at_kill % 2 == 0, "checkpoint at {at_kill}");
+    // Without --resume the directory is refused.
+    let r = rt().args(args(&[])).output().unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--resume"));
+    // Resume to two checkpoints later.
+    let target = (at_kill + 4).to_string();
+    let r = rt()
+        .args(args(&["--resume", "--iterations", &target]))
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(iteration(&state), at_kill + 4);
+    let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let its: Vec<u64> = text
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["iteration"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(
+        its,
+        (1..=at_kill + 4).collect::<Vec<_>>(),
+        "every iteration logged once"
+    );
+    // The optimizer continued: its step count is one per update (one minibatch each).
+    let opt = tch::Tensor::read_safetensors(run.join("optimizer.safetensors")).unwrap();
+    let t = opt
+        .iter()
+        .find(|(n, _)| n == "t")
+        .map(|(_, t)| t.int64_value(&[0]))
+        .unwrap();
+    assert_eq!(t as u64, at_kill + 4);
+    // The replay's fragments are on disk, checksummed; nothing else is.
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    let held = st["replay"]["entries"].as_array().unwrap().len();
+    let files = std::fs::read_dir(run.join("fragments").join("frags"))
+        .unwrap()
+        .count();
+    assert_eq!(held, files);
+    assert!(run.join("plots").join("rl.png").exists());
+    // The checkpoint has the reference key names: it loads into a fresh model.
+    let sd = train::checkpoint::StateDict::read(run.join("checkpoint.safetensors")).unwrap();
+    let mut vs2 = nn::VarStore::new(Device::Cpu);
+    let _m2 = Rocket2::new(&vs2, &cfg);
+    train::checkpoint::load_into(&mut vs2, &sd).unwrap();
+}
+
+#[test]
+fn bad_rl_configs_name_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 0\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n", "`envs`"),
+        ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[families]\nfishing = 1.0\n", "families.fishing"),
+        ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[ppo]\nclipp = 0.1\n", "clipp"),
+    ];
+    for (text, needle) in cases {
+        let p = tmp.path().join("c.toml");
+        std::fs::write(&p, text).unwrap();
+        let r = rt()
+            .args([
+                "rl",
+                "--config",
+                p.to_str().unwrap(),
+                "--init",
+                "x",
+                "--tasks",
+                "y",
+                "--out",
+                "z",
+            ])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success() && !err.contains("panicked"), "{err}");
+        assert!(
+            err.contains(needle) && err.contains("c.toml"),
+            "{needle:?} missing from {err}"
+        );
+    }
+}

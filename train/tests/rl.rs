@@ -31,6 +31,61 @@ fn config(prev_action: bool) -> ModelConfig {
     c
 }
 
+/// Replays `refs` as one batch in chunks of `ctx` steps from their stored memories and
+/// returns the largest difference to what the worker stored (log-probs of both heads and the
+/// value); panics past 1e-4.
+fn replay_worst(
+    model: &Rocket2,
+    refs: &[&Fragment],
+    bank: &mut GoalBank,
+    norm: &EwmaNormalizer,
+    len: usize,
+    ctx: usize,
+) -> f32 {
+    let _g = tch::no_grad_guard();
+    let mut state = initial_state(refs, Device::Cpu, Kind::Float).unwrap();
+    let mut worst = 0f32;
+    let mut t0 = 0;
+    while t0 < len {
+        let c = ctx.min(len - t0);
+        let ch = chunk(refs, t0, c, Device::Cpu).unwrap();
+        let cross = chunk_cross(model, &ch, bank).unwrap();
+        let o = forward_chunk(model, &ch, &cross, &mut state);
+        let lb = o
+            .buttons_logp
+            .gather(-1, &ch.buttons.unsqueeze(-1), false)
+            .squeeze_dim(-1);
+        let lc = o
+            .camera_logp
+            .gather(-1, &ch.camera.unsqueeze(-1), false)
+            .squeeze_dim(-1);
+        let lb: Vec<f32> = Vec::try_from(lb.reshape([-1])).unwrap();
+        let lc: Vec<f32> = Vec::try_from(lc.reshape([-1])).unwrap();
+        let vp: Vec<f32> = Vec::try_from(o.vpred.reshape([-1])).unwrap();
+        for (i, f) in refs.iter().enumerate() {
+            for j in 0..c {
+                let t = t0 + j;
+                let k = i * c + j;
+                let d = [
+                    (lb[k] - f.logp[2 * t]).abs(),
+                    (lc[k] - f.logp[2 * t + 1]).abs(),
+                    (norm.denormalize(vp[k]) - f.value[t]).abs(),
+                ];
+                for x in d {
+                    worst = worst.max(x);
+                }
+                assert!(
+                    d.iter().all(|&x| x < 1e-4),
+                    "{} step {t}: {d:?}",
+                    f.key.id()
+                );
+            }
+        }
+        t0 += c;
+    }
+    worst
+}
+
 #[test]
 fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
     let config_s = SynthConfig {
@@ -122,46 +177,7 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
         let mut bank = GoalBank::new(&tasks, cfg.image_size());
         let refs: Vec<&Fragment> = frags.iter().collect();
         let _g = tch::no_grad_guard();
-        let mut state = initial_state(&refs, Device::Cpu, Kind::Float).unwrap();
-        let mut worst = 0f32;
-        let mut t0 = 0;
-        while t0 < len {
-            let c = 4.min(len - t0);
-            let ch = chunk(&refs, t0, c, Device::Cpu).unwrap();
-            let cross = chunk_cross(&model, &ch, &mut bank).unwrap();
-            let o = forward_chunk(&model, &ch, &cross, &mut state);
-            let lb = o
-                .buttons_logp
-                .gather(-1, &ch.buttons.unsqueeze(-1), false)
-                .squeeze_dim(-1);
-            let lc = o
-                .camera_logp
-                .gather(-1, &ch.camera.unsqueeze(-1), false)
-                .squeeze_dim(-1);
-            let lb: Vec<f32> = Vec::try_from(lb.reshape([-1])).unwrap();
-            let lc: Vec<f32> = Vec::try_from(lc.reshape([-1])).unwrap();
-            let vp: Vec<f32> = Vec::try_from(o.vpred.reshape([-1])).unwrap();
-            for (i, f) in refs.iter().enumerate() {
-                for j in 0..c {
-                    let t = t0 + j;
-                    let k = i * c + j;
-                    let d = [
-                        (lb[k] - f.logp[2 * t]).abs(),
-                        (lc[k] - f.logp[2 * t + 1]).abs(),
-                        (norm.denormalize(vp[k]) - f.value[t]).abs(),
-                    ];
-                    for x in d {
-                        worst = worst.max(x);
-                    }
-                    assert!(
-                        d.iter().all(|&x| x < 1e-4),
-                        "prev {prev} {} step {t}: {d:?}",
-                        f.key.id()
-                    );
-                }
-            }
-            t0 += c;
-        }
+        let worst = replay_worst(&model, &refs, &mut bank, &norm, len, 4);
         println!(
             "prev-action {prev}: {} fragments replayed, worst |Δ| {worst:.2e}",
             refs.len()
@@ -213,12 +229,19 @@ fn a_ppo_update_follows_the_advantages() {
     let reference = Rocket2::new(&ref_vs, &cfg);
     ref_vs.copy(&vs).unwrap();
     let view_before = vs.variables()["view_backbone.model.patch_embed.proj.weight"].copy();
-    let aux_before = vs
-        .variables()
-        .iter()
-        .find(|(n, _)| n.starts_with("aux_vis_head"))
-        .map(|(_, t)| t.copy())
-        .unwrap();
+    // Every aux head tensor, by name (the variables map has no order).
+    let aux = |vs: &nn::VarStore| -> Vec<(String, Tensor)> {
+        let mut v: Vec<(String, Tensor)> = vs
+            .variables()
+            .into_iter()
+            .filter(|(n, _)| n.starts_with("aux_vis_head"))
+            .map(|(n, t)| (n, t.copy()))
+            .collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v
+    };
+    let aux_before = aux(&vs);
+    assert!(!aux_before.is_empty());
     let norm = EwmaNormalizer::new(0.99);
     let diffs: Vec<(Difficulty, f64)> = Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect();
     let mut sampler = TaskSampler::new(&tasks, &[(Family::Approach, 1.0)], &diffs, 2).unwrap();
@@ -300,10 +323,79 @@ fn a_ppo_update_follows_the_advantages() {
         vars["view_backbone.model.patch_embed.proj.weight"].equal(&view_before),
         "the view backbone is frozen"
     );
-    let aux_after = vars
+    for ((n, a), (_, b)) in aux(&learner.vs).iter().zip(&aux_before) {
+        assert!(a.equal(b), "the aux head is frozen: {n} changed");
+    }
+}
+
+/// An env that panics mid-fragment is rebuilt; its partial fragment is dropped (and its
+/// sequence number skipped), and every other env's fragments are whole and still replay
+/// exactly.
+#[test]
+fn an_env_panic_loses_no_other_envs_data() {
+    let config_s = SynthConfig {
+        seed: 13,
+        mix: vec![(Family::Approach, 1.0)],
+        ..SynthConfig::default()
+    };
+    let (tasks, _) = synthesize(&config_s, 4, 2, &()).unwrap();
+    let cfg = config(false);
+    tch::manual_seed(7);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let model = Rocket2::new(&vs, &cfg);
+    let norm = EwmaNormalizer::new(0.99);
+    let diffs: Vec<(Difficulty, f64)> = Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect();
+    let mut sampler = TaskSampler::new(&tasks, &[(Family::Approach, 1.0)], &diffs, 1).unwrap();
+    let len = 8;
+    let mut roll = Rollout::new(
+        RolloutConfig {
+            worker: 0,
+            envs: 3,
+            fragment_len: len,
+            seed: 2,
+        },
+        &cfg,
+        Device::Cpu,
+    )
+    .unwrap();
+    let mut frags: Vec<Fragment> = Vec::new();
+    let (mut failures, mut dropped) = (0, 0);
+    for tick in 0..41 {
+        if tick == 13 {
+            roll.inject_fault(1); // 5 steps into env 1's second fragment
+        }
+        let out = roll.tick(&model, None, 0, &mut sampler, &norm).unwrap();
+        failures += out.failures;
+        dropped += out.dropped_steps;
+        frags.extend(out.fragments);
+    }
+    assert_eq!(failures, 1);
+    assert_eq!(dropped, 5, "the partial fragment's steps");
+    let seqs = |e: u32| -> Vec<u64> {
+        frags
+            .iter()
+            .filter(|f| f.key.env == e)
+            .map(|f| f.key.seq)
+            .collect()
+    };
+    // Envs 0 and 2: a fragment every 8 ticks (emitted the tick after), none lost.
+    assert_eq!(seqs(0), vec![0, 1, 2, 3, 4]);
+    assert_eq!(seqs(2), vec![0, 1, 2, 3, 4]);
+    // Env 1: fragment 1 dropped at the fault; it restarts with a new episode at once.
+    assert_eq!(seqs(1), vec![0, 2, 3, 4]);
+    let restart = frags
         .iter()
-        .find(|(n, _)| n.starts_with("aux_vis_head"))
-        .map(|(_, t)| t.copy())
+        .find(|f| f.key.env == 1 && f.key.seq == 2)
         .unwrap();
-    assert!(aux_after.equal(&aux_before), "the aux head is frozen");
+    assert!(
+        restart.flags[0] & FIRST != 0,
+        "the rebuilt env starts a new episode"
+    );
+    let refs: Vec<&Fragment> = frags.iter().collect();
+    let mut bank = GoalBank::new(&tasks, cfg.image_size());
+    let worst = replay_worst(&model, &refs, &mut bank, &norm, len, 8);
+    println!(
+        "{} fragments after the fault replay within {worst:.1e}",
+        refs.len()
+    );
 }

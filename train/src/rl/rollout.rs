@@ -9,12 +9,17 @@
 //! * A truncated episode (time limit) spends one more tick on its final observation: that
 //!   forward pass gives `trunc_value`, the bootstrap GAE needs; its action is not taken.
 //! * Values are stored denormalised (the value head predicts normalised returns).
+//! * **Faults**: an env whose reset or step panics, errs or yields a non-finite reward is
+//!   rebuilt and starts a new episode; its partial fragment is *dropped* (not closed as
+//!   truncated: its last steps would have no bootstrap), its steps counted in
+//!   [`TickOut::dropped_steps`]. The dropped fragment's sequence number is skipped, so GAE
+//!   never chains across the gap. Every other env carries on untouched.
 
 use super::fragment::{Fragment, FragmentKey, DONE, FIRST, TRUNCATED};
 use super::memory;
 use super::normalize::EwmaNormalizer;
 use crate::model::{PolicyInput, PolicyState, Rocket2};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use export::model_config::ModelConfig;
 use export::vpt::{self, agent_to_env, BUTTON_CLASSES, CAMERA_CLASSES};
 use rocket_rng::Xoshiro256StarStar;
@@ -126,6 +131,8 @@ struct Slot {
     prev: vpt::EnvAction,
     /// The classes of `prev` (none at an episode's start).
     prev_classes: Option<[i64; 2]>,
+    /// Test hook: the next step panics.
+    fault: bool,
 }
 
 /// What one tick produced.
@@ -135,6 +142,10 @@ pub struct TickOut {
     pub episodes: Vec<EpisodeEnd>,
     /// Env steps taken (actions executed).
     pub steps: usize,
+    /// Envs rebuilt after a panic, an error or a non-finite reward.
+    pub failures: usize,
+    /// Steps of the partial fragments those envs dropped.
+    pub dropped_steps: usize,
 }
 
 pub struct Rollout {
@@ -173,6 +184,7 @@ impl Rollout {
                 success: false,
                 prev: vpt::EnvAction::noop(),
                 prev_classes: None,
+                fault: false,
             })
             .collect();
         let (b, n, h) = (
@@ -214,6 +226,7 @@ impl Rollout {
         let s = self.model_cfg.image_size();
         let (si, l) = (s as i64, self.cfg.fragment_len);
         let b = self.slots.len();
+        let mut out = TickOut::default();
         // Episode starts: new task, goal tokens, memory reset.
         let mut reset = vec![false; b];
         for (k, slot) in self.slots.iter_mut().enumerate() {
@@ -221,9 +234,20 @@ impl Rollout {
                 continue;
             }
             let task = tasks.draw();
-            slot.env
-                .reset(&task)
-                .with_context(|| format!("task {}", task.id))?;
+            let env = &mut slot.env;
+            let ok =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| env.reset(&task).is_ok()))
+                    .unwrap_or(false);
+            if !ok {
+                // Rebuilt; it tries another task next tick.
+                slot.env = TaskEnv::new(ObsConfig {
+                    width: s,
+                    height: s,
+                    ids: false,
+                });
+                fault_steps(slot, &mut out);
+                continue;
+            }
             let g = self.goals.goal(&task, s, s)?;
             let gi = Tensor::from_slice(&g.rgb)
                 .view([1, si, si, 3])
@@ -301,7 +325,6 @@ impl Rollout {
             )?)
         };
         let (bl, cl, vp) = (cpu(&o.buttons_logp)?, cpu(&o.camera_logp)?, cpu(&o.vpred)?);
-        let mut out = TickOut::default();
         for (k, slot) in self.slots.iter_mut().enumerate() {
             let value = norm.denormalize(vp[k]);
             let full = slot.frag.as_ref().is_some_and(|f| f.len() >= l);
@@ -319,6 +342,9 @@ impl Rollout {
             if slot.phase == Phase::Final {
                 slot.phase = Phase::Reset;
                 continue;
+            }
+            if slot.phase != Phase::Running {
+                continue; // its reset failed this tick
             }
             if let Some((mem, ref_mem)) = start_mem[k].take() {
                 let (m, h) = memory::shape(&self.state);
@@ -363,7 +389,24 @@ impl Rollout {
             f.value.push(value);
             f.trunc_value.push(0.0);
             let env_a = agent_to_env(&a);
-            let step = slot.env.step(&from_env(&env_a)).1;
+            let env = &mut slot.env;
+            let fault = std::mem::take(&mut slot.fault);
+            let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                assert!(!fault, "injected env fault");
+                env.step(&from_env(&env_a)).1
+            }));
+            let step = match stepped {
+                Ok(st) if st.reward.is_finite() => st,
+                _ => {
+                    slot.env = TaskEnv::new(ObsConfig {
+                        width: s,
+                        height: s,
+                        ids: false,
+                    });
+                    fault_steps(slot, &mut out);
+                    continue;
+                }
+            };
             let mut flags = if slot.t == 0 { FIRST } else { 0 };
             if step.terminated {
                 flags |= DONE;
@@ -395,4 +438,18 @@ impl Rollout {
         }
         Ok(out)
     }
+
+    /// Test hook: env `k`'s next step panics (as a simulator bug would).
+    #[doc(hidden)]
+    pub fn inject_fault(&mut self, k: usize) {
+        self.slots[k].fault = true;
+    }
+}
+
+/// A faulted slot: its partial fragment is dropped and it starts over.
+fn fault_steps(slot: &mut Slot, out: &mut TickOut) {
+    out.failures += 1;
+    out.dropped_steps += slot.frag.take().map_or(0, |f| f.reward.len()); // executed steps
+    slot.phase = Phase::Reset;
+    slot.task = None;
 }

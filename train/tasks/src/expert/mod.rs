@@ -216,10 +216,21 @@ impl Expert {
         // hunted with a spider at one's heels.
         let mut aim_vel = None;
         if family == Family::Archery {
-            if let Some((p, v)) = threat(env, THREAT_RADIUS) {
-                if clear_shot(env, env.env().player.eye(), p) {
+            let eye = env.env().player.eye();
+            if let Some((feet, height, v)) = threat(env, THREAT_RADIUS) {
+                if let Some(p) = clear_point(env, eye, feet, height) {
                     (aim, cell, aim_vel) = (p, None, Some(v));
                     self.seen = true;
+                }
+            }
+            if aim_vel.is_none() {
+                // The body's centre hidden by a bump or a fence: its top or bottom may show.
+                if let Some(Target::Mob { uid, .. }) = env.task().map(|t| t.target) {
+                    if let Some((feet, height)) = env.env().mob(uid).map(|m| (m.body.pos, m.body.height)) {
+                        if let Some(p) = clear_point(env, eye, feet, height) {
+                            aim = p;
+                        }
+                    }
                 }
             }
         }
@@ -259,7 +270,7 @@ impl Expert {
         let mut arrived = q.is_goal(&mut env.env_mut().world, feet);
         if family == Family::Archery
             && !arrived
-            && (dist <= 8.0 || aim_vel.is_some())
+            && (dist <= SHOOT_RANGE || aim_vel.is_some())
             && clear_shot(env, eye, aim)
         {
             // In range with a clear line: shoot from here (backing off a near mob) rather than
@@ -497,13 +508,26 @@ impl Expert {
     }
 }
 
+/// The farthest (horizontal blocks) the archer shoots from when it has a clear line; beyond,
+/// it walks to the 4–8-block ring.
+pub const SHOOT_RANGE: f64 = 20.0;
+
 /// How near (horizontal blocks) a hostile that is not the target must come before an archer
 /// shoots it first.
 pub const THREAT_RADIUS: f64 = 5.0;
 
-/// The nearest hostile mob other than the task's target within `r` blocks: its body at 60%
-/// of its height, and its velocity.
-fn threat(env: &TaskEnv, r: f64) -> Option<([f64; 3], [f64; 3])> {
+/// The first point of a mob's body (60%, 85%, 35% of its height above `feet`) the eye has
+/// a clear line to.
+fn clear_point(env: &mut TaskEnv, eye: [f64; 3], feet: [f64; 3], height: f64) -> Option<[f64; 3]> {
+    [0.6, 0.85, 0.35]
+        .into_iter()
+        .map(|f| [feet[0], feet[1] + height * f, feet[2]])
+        .find(|&p| clear_shot(env, eye, p))
+}
+
+/// The nearest hostile mob other than the task's target within `r` blocks: its feet, height
+/// and velocity.
+fn threat(env: &TaskEnv, r: f64) -> Option<([f64; 3], f64, [f64; 3])> {
     let target = match env.task()?.target {
         Target::Mob { uid, .. } => Some(uid),
         Target::Block { .. } => None,
@@ -516,10 +540,7 @@ fn threat(env: &TaskEnv, r: f64) -> Option<([f64; 3], [f64; 3])> {
         .map(|m| (horizontal(m.body.pos, me), m))
         .filter(|(d, _)| *d <= r)
         .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, m)| {
-            let p = m.body.pos;
-            ([p[0], p[1] + m.body.height * 0.6, p[2]], m.body.vel)
-        })
+        .map(|(_, m)| (m.body.pos, m.body.height, m.body.vel))
 }
 
 /// The target's pixels in the agent's current frame (0 without an id buffer).

@@ -170,11 +170,7 @@ impl Rollout {
         let s = model_cfg.image_size();
         let slots = (0..cfg.envs)
             .map(|_| Slot {
-                env: TaskEnv::new(ObsConfig {
-                    width: s,
-                    height: s,
-                    ids: false,
-                }),
+                env: new_env(s),
                 task: None,
                 phase: Phase::Reset,
                 frag: None,
@@ -240,12 +236,7 @@ impl Rollout {
                     .unwrap_or(false);
             if !ok {
                 // Rebuilt; it tries another task next tick.
-                slot.env = TaskEnv::new(ObsConfig {
-                    width: s,
-                    height: s,
-                    ids: false,
-                });
-                fault_steps(slot, &mut out);
+                fault_steps(slot, s, &mut out);
                 continue;
             }
             let g = self.goals.goal(&task, s, s)?;
@@ -398,12 +389,7 @@ impl Rollout {
             let step = match stepped {
                 Ok(st) if st.reward.is_finite() => st,
                 _ => {
-                    slot.env = TaskEnv::new(ObsConfig {
-                        width: s,
-                        height: s,
-                        ids: false,
-                    });
-                    fault_steps(slot, &mut out);
+                    fault_steps(slot, s, &mut out);
                     continue;
                 }
             };
@@ -446,8 +432,18 @@ impl Rollout {
     }
 }
 
-/// A faulted slot: its partial fragment is dropped and it starts over.
-fn fault_steps(slot: &mut Slot, out: &mut TickOut) {
+/// An env for frames of `s`×`s`.
+fn new_env(s: usize) -> TaskEnv {
+    TaskEnv::new(ObsConfig {
+        width: s,
+        height: s,
+        ids: false,
+    })
+}
+
+/// A faulted slot: the env is rebuilt, its partial fragment dropped, and it starts over.
+fn fault_steps(slot: &mut Slot, s: usize, out: &mut TickOut) {
+    slot.env = new_env(s);
     out.failures += 1;
     out.dropped_steps += slot.frag.take().map_or(0, |f| f.reward.len()); // executed steps
     slot.phase = Phase::Reset;

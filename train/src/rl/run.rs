@@ -407,21 +407,21 @@ pub fn plots(out: &Path) -> Result<()> {
     };
     chart(
         &dir.join("rl.png"),
-        "RL: rolling success, explained variance, KL to the reference",
-        "iteration",
+        "RL: SUCCESS, EXPLAINED VARIANCE, KL TO REFERENCE",
+        "ITERATION",
         &[
             Series {
-                name: "success (last 100 episodes)",
+                name: "SUCCESS (LAST 100 EPISODES)",
                 colour: [20, 120, 40],
                 points: pts(&|m| m.success),
             },
             Series {
-                name: "explained variance",
+                name: "EXPLAINED VARIANCE",
                 colour: [30, 60, 200],
                 points: pts(&|m| m.update.explained_variance),
             },
             Series {
-                name: "KL(pi || pi_ref)",
+                name: "KL TO REFERENCE",
                 colour: [200, 40, 40],
                 points: pts(&|m| m.update.kl),
             },

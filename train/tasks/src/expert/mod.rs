@@ -226,7 +226,9 @@ impl Expert {
             if aim_vel.is_none() {
                 // The body's centre hidden by a bump or a fence: its top or bottom may show.
                 if let Some(Target::Mob { uid, .. }) = env.task().map(|t| t.target) {
-                    if let Some((feet, height)) = env.env().mob(uid).map(|m| (m.body.pos, m.body.height)) {
+                    if let Some((feet, height)) =
+                        env.env().mob(uid).map(|m| (m.body.pos, m.body.height))
+                    {
                         if let Some(p) = clear_point(env, eye, feet, height) {
                             aim = p;
                         }

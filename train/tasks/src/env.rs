@@ -79,6 +79,7 @@ impl TaskEnv {
                 expected,
             })?;
         self.pe.env.config.max_steps = task.time_limit;
+        self.pe.env.config.gen = task.world.gen(task.seed).kind;
         self.pe.reset_with(task.seed, |env| setup(env, task))?;
         self.task = Some(task.clone());
         self.done = false;

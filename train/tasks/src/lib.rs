@@ -26,13 +26,14 @@ pub mod scene;
 pub mod store;
 pub mod synth;
 pub mod task;
+pub mod toy;
 pub mod vpt;
 
 pub use env::{TaskEnv, TaskStep, APPROACH_DISTANCE};
 pub use scene::{GoalRenderer, GoalView, MaskStats, GOAL_REF_SIZE};
 pub use store::{StoreError, TaskStore};
 pub use synth::{synthesize, Rejections, SynthConfig, SynthError, Synthesizer};
-pub use task::{Difficulty, Entity, Family, Target, Task};
+pub use task::{Difficulty, Entity, Family, Target, Task, WorldKind};
 
 /// A task record that cannot be rebuilt, or a bad request.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -6,7 +6,7 @@ use crate::task::{Entity, Target, Task};
 use crate::TaskError;
 use voxel_sim::mob::Mob;
 use voxel_sim::render::{block_id, entity_id, Camera, Renderer};
-use voxel_sim::{Block, World, WorldGen};
+use voxel_sim::{Block, World};
 
 /// The goal view's reference size (the MineRL frame, for people and for the pixel floor).
 pub const GOAL_REF_SIZE: (usize, usize) = (640, 360);
@@ -238,7 +238,7 @@ impl GoalRenderer {
         if width == 0 || height == 0 {
             return Err(TaskError::Size { width, height });
         }
-        let mut world = World::new(WorldGen::new(task.seed));
+        let mut world = World::new(task.world.gen(task.seed));
         place_blocks(&mut world, &task.entities).map_err(|pos| block_outside_world(task, pos))?;
         let mobs = spawn_mobs(&task.entities);
         let n = width * height;

@@ -133,6 +133,30 @@ pub enum SpawnAt {
     Goal,
 }
 
+/// The world a task is set in: generated from its seed (every synthesized task), or the
+/// superflat world (grass at y = 3, stand at y = 4) of the toy tasks ([`crate::toy`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorldKind {
+    #[default]
+    Generated,
+    Flat,
+}
+
+impl WorldKind {
+    pub fn is_generated(&self) -> bool {
+        *self == WorldKind::Generated
+    }
+
+    /// The generator of a task's world.
+    pub fn gen(self, seed: u64) -> voxel_sim::WorldGen {
+        match self {
+            WorldKind::Generated => voxel_sim::WorldGen::new(seed),
+            WorldKind::Flat => voxel_sim::WorldGen::flat(),
+        }
+    }
+}
+
 /// The goal camera: at a standing eye height on the ground, or high above looking down.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -281,6 +305,9 @@ pub struct Task {
     pub id: u64,
     /// World seed.
     pub seed: u64,
+    /// Generated from the seed (the default, left out of the record) or flat.
+    #[serde(default, skip_serializing_if = "WorldKind::is_generated")]
+    pub world: WorldKind,
     #[serde(with = "names::biome")]
     pub biome: Biome,
     pub family: Family,

@@ -323,6 +323,7 @@ impl Synthesizer {
         let task = Task {
             id,
             seed: site.seed,
+            world: crate::task::WorldKind::Generated,
             biome: site.biome,
             family,
             difficulty,

@@ -63,6 +63,32 @@ impl Progress for Bar {
 
 /// `rocket-train synth`: synthesizes `count` tasks into `out` and reports rates and
 /// rejections.
+/// `rocket-train synth --toy`: [`rocket_tasks::toy::toy_approach`] tasks as a store.
+pub fn toy_tasks(count: u64, seed: u64, time_limit: u32, out: &Path) -> Result<()> {
+    if count == 0 {
+        bail!("--count must be at least 1");
+    }
+    let cfg = rocket_tasks::toy::ToyConfig {
+        count: count as usize,
+        seed,
+        time_limit,
+        ..Default::default()
+    };
+    let tasks = rocket_tasks::toy::toy_approach(&cfg)?;
+    let config = SynthConfig {
+        seed,
+        mix: vec![(rocket_tasks::Family::Approach, 1.0)],
+        difficulties: vec![rocket_tasks::Difficulty::Easy],
+        time_limit,
+        ..SynthConfig::default()
+    };
+    let mut manifest = Manifest::new(&config, &tasks, Default::default());
+    manifest.generator = Some("toy_approach".into());
+    TaskStore::write(out, &tasks, &manifest)?;
+    println!("{} toy approach tasks -> {}", tasks.len(), out.display());
+    Ok(())
+}
+
 pub fn synth(
     config: SynthConfig,
     count: u64,

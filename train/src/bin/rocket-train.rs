@@ -49,6 +49,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Toy approach tasks instead (flat world, the block a few blocks ahead and in view):
+        /// for tests and smoke runs of the learners.
+        #[arg(long)]
+        toy: bool,
         #[arg(long)]
         out: PathBuf,
     },
@@ -214,8 +218,12 @@ fn run(cli: Cli) -> Result<()> {
             tasks_per_site,
             threads,
             quiet,
+            toy,
             out,
         } => {
+            if toy {
+                return train::cli::toy_tasks(count, seed, time_limit, &out);
+            }
             let d = SynthConfig::default();
             let config = SynthConfig {
                 seed,

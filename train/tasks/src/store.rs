@@ -24,6 +24,9 @@ pub struct Manifest {
     pub families: BTreeMap<String, u64>,
     pub difficulties: BTreeMap<String, u64>,
     pub rejections: Rejections,
+    /// What made the tasks when it was not the synthesizer (`toy_approach`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<String>,
 }
 
 impl Manifest {
@@ -43,6 +46,7 @@ impl Manifest {
             families,
             difficulties,
             rejections,
+            generator: None,
         }
     }
 }

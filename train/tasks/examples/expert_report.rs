@@ -1,6 +1,6 @@
 //! Development aid: the expert's success on the first N tasks of each family × difficulty
 //! cell of a store. `cargo run -p rocket-tasks --release --example expert_report -- STORE N
-//! [SIZE] [EPSILON] [search]`.
+//! [SIZE] [EPSILON] [search|-] [FAMILY]`.
 
 use rocket_tasks::expert::{run_episode, Expert, ExpertConfig};
 use rocket_tasks::{TaskEnv, TaskStore};
@@ -13,9 +13,10 @@ fn main() {
     let size: usize = args.get(3).map_or(64, |s| s.parse().unwrap());
     let epsilon: f64 = args.get(4).map_or(0.0, |s| s.parse().unwrap());
     let search = args.get(5).is_some_and(|s| s == "search");
+    let only = args.get(6).cloned();
     let mut cells: std::collections::BTreeMap<(String, String), Vec<rocket_tasks::Task>> =
         Default::default();
-    for t in &store.tasks {
+    for t in store.tasks.iter().filter(|t| only.as_deref().is_none_or(|f| t.family.name() == f)) {
         let k = (format!("{:?}", t.family), format!("{:?}", t.difficulty));
         let v = cells.entry(k).or_default();
         if v.len() < n {

@@ -516,7 +516,7 @@ pub const SHOOT_RANGE: f64 = 20.0;
 
 /// How near (horizontal blocks) a hostile that is not the target must come before an archer
 /// shoots it first.
-pub const THREAT_RADIUS: f64 = 5.0;
+pub const THREAT_RADIUS: f64 = 7.0;
 
 /// The first point of a mob's body (60%, 85%, 35% of its height above `feet`) the eye has
 /// a clear line to.

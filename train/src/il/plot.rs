@@ -9,7 +9,7 @@ use rocket_tasks::font::{draw_text, text_width};
 use std::path::Path;
 
 /// Reads a metrics JSONL file; missing or unreadable lines are skipped (a run being written).
-pub fn read_history(path: &Path) -> Vec<Metrics> {
+pub fn read_history<T: serde::de::DeserializeOwned>(path: &Path) -> Vec<T> {
     std::fs::read_to_string(path)
         .map(|t| {
             t.lines()

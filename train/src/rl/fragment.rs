@@ -420,8 +420,19 @@ impl DirStore {
         };
         let frags = dir.join("frags");
         let mut dirty = false;
+        // Only files the index does not list are read (and checksummed) here.
+        let listed: std::collections::HashSet<PathBuf> = store
+            .index
+            .lock()
+            .expect("index lock")
+            .keys()
+            .map(|k| store.path(k))
+            .collect();
         for e in std::fs::read_dir(&frags).map_err(io(&frags))? {
             let p = e.map_err(io(&frags))?.path();
+            if listed.contains(&p) {
+                continue;
+            }
             let bytes = std::fs::read(&p).map_err(io(&p))?;
             let f = Fragment::from_bytes(&bytes, &p)?;
             let mut ix = store.index.lock().expect("index lock");

@@ -21,7 +21,9 @@ use super::fragment::{Fragment, DONE, TRUNCATED};
 use super::gae::{gae_fragments, GaeStep};
 use super::loss::{action_logp, entropy, kl_categorical, masked_mean, policy_loss, value_loss};
 use super::normalize::EwmaNormalizer;
-use super::replay_forward::{chunk, chunk_cross, forward_chunk, initial_state, GoalBank};
+use super::replay_forward::{
+    chunk, chunk_cross, forward_chunk, initial_ref_state, initial_state, GoalBank,
+};
 use crate::il::adamw::AdamW;
 use crate::il::detach;
 use crate::model::Rocket2;
@@ -282,19 +284,7 @@ impl Learner {
         let b = mf.len();
         let kind = Kind::Float;
         let mut state = initial_state(mf, self.device, kind)?;
-        let use_ref = mf.iter().all(|f| !f.ref_memory.is_empty());
-        let mut ref_state = if use_ref {
-            let mems: Vec<&[super::fragment::BlockMemory]> =
-                mf.iter().map(|f| f.ref_memory.as_slice()).collect();
-            Some(super::memory::stack(
-                &mems,
-                mf[0].mem_shape,
-                self.device,
-                kind,
-            )?)
-        } else {
-            None
-        };
+        let mut ref_state = initial_ref_state(mf, self.device, kind)?;
         self.opt.zero_grad();
         let mut m = UpdateStats::default();
         let mut t0 = 0;

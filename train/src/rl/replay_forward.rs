@@ -165,11 +165,36 @@ pub fn chunk_cross(model: &Rocket2, ch: &Chunk, bank: &mut GoalBank) -> Result<T
         .view([b, c, n, h]))
 }
 
-/// The stored first-step memories of `frags`, batched.
+/// The stored first-step policy memories of `frags`, batched.
 pub fn initial_state(frags: &[&Fragment], device: Device, kind: Kind) -> Result<PolicyState> {
+    stack_first(frags, |f| &f.memory, device, kind)
+}
+
+/// The stored first-step reference memories of `frags`, batched; `None` unless every
+/// fragment holds one.
+pub fn initial_ref_state(
+    frags: &[&Fragment],
+    device: Device,
+    kind: Kind,
+) -> Result<Option<PolicyState>> {
+    if frags.iter().any(|f| f.ref_memory.is_empty()) {
+        return Ok(None);
+    }
+    stack_first(frags, |f| &f.ref_memory, device, kind).map(Some)
+}
+
+fn stack_first(
+    frags: &[&Fragment],
+    which: fn(&Fragment) -> &Vec<super::fragment::BlockMemory>,
+    device: Device,
+    kind: Kind,
+) -> Result<PolicyState> {
+    let Some(f0) = frags.first() else {
+        bail!("no fragments")
+    };
     let mems: Vec<&[super::fragment::BlockMemory]> =
-        frags.iter().map(|f| f.memory.as_slice()).collect();
-    memory::stack(&mems, frags[0].mem_shape, device, kind)
+        frags.iter().map(|f| which(f).as_slice()).collect();
+    memory::stack(&mems, f0.mem_shape, device, kind)
 }
 
 /// The policy over one chunk from `state` (advanced in place).

@@ -16,7 +16,8 @@ use super::replay::{Replay, ReplayConfig};
 use super::replay_forward::GoalBank;
 use super::rollout::{EpisodeEnd, Rollout, RolloutConfig, TaskSampler};
 use crate::checkpoint;
-use crate::il::plot::{chart, Series};
+use crate::il::plot::{chart, read_history, Series};
+use crate::il::{append_jsonl, write_atomic};
 use crate::model::Rocket2;
 use anyhow::{bail, Context, Result};
 use export::model_config::ModelConfig;
@@ -158,12 +159,6 @@ pub struct RlArgs {
     pub resume: bool,
     pub device: Device,
     pub quiet: bool,
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
 }
 
 /// Runs (or resumes) an RL run; returns the last iteration's metrics.
@@ -347,15 +342,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             dropped_evicted: replay.counts.evicted,
             update,
         };
-        let mut line = serde_json::to_string(&m)?;
-        line.push('\n');
-        use std::io::Write;
-        std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(a.out.join("metrics.jsonl"))
-            .and_then(|mut f| f.write_all(line.as_bytes()))
-            .with_context(|| format!("appending to {}", a.out.join("metrics.jsonl").display()))?;
+        append_jsonl(&a.out.join("metrics.jsonl"), &m)?;
         bar.set_message(format!(
             "{:.0} env-steps/s  success {:.0}%  KL {:.3}  EV {:.2}",
             m.env_steps_per_s,
@@ -391,13 +378,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
 
 /// `plots/rl.png` (success, explained variance, KL) from `metrics.jsonl`.
 pub fn plots(out: &Path) -> Result<()> {
-    let hist: Vec<IterationMetrics> = std::fs::read_to_string(out.join("metrics.jsonl"))
-        .map(|t| {
-            t.lines()
-                .filter_map(|l| serde_json::from_str(l).ok())
-                .collect()
-        })
-        .unwrap_or_default();
+    let hist: Vec<IterationMetrics> = read_history(&out.join("metrics.jsonl"));
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let pts = |f: &dyn Fn(&IterationMetrics) -> f64| {

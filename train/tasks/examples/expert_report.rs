@@ -16,7 +16,11 @@ fn main() {
     let only = args.get(6).cloned();
     let mut cells: std::collections::BTreeMap<(String, String), Vec<rocket_tasks::Task>> =
         Default::default();
-    for t in store.tasks.iter().filter(|t| only.as_deref().is_none_or(|f| t.family.name() == f)) {
+    for t in store
+        .tasks
+        .iter()
+        .filter(|t| only.as_deref().is_none_or(|f| t.family.name() == f))
+    {
         let k = (format!("{:?}", t.family), format!("{:?}", t.difficulty));
         let v = cells.entry(k).or_default();
         if v.len() < n {

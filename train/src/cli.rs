@@ -61,18 +61,41 @@ impl Progress for Bar {
     }
 }
 
-/// `rocket-train synth`: synthesizes `count` tasks into `out` and reports rates and
-/// rejections.
+/// `MIN,MAX` → `[MIN, MAX]`: finite, 1 ≤ MIN ≤ MAX (a toy distance range, blocks).
+pub fn parse_range(s: &str) -> Result<[f64; 2]> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let nums: Vec<f64> = parts.iter().filter_map(|p| p.parse().ok()).collect();
+    match nums[..] {
+        [lo, hi]
+            if parts.len() == 2 && lo.is_finite() && hi.is_finite() && 1.0 <= lo && lo <= hi =>
+        {
+            Ok([lo, hi])
+        }
+        _ => bail!("`{s}`: expected MIN,MAX with 1 <= MIN <= MAX (blocks)"),
+    }
+}
+
 /// `rocket-train synth --toy`: [`rocket_tasks::toy::toy_approach`] tasks as a store.
-pub fn toy_tasks(count: u64, seed: u64, time_limit: u32, out: &Path) -> Result<()> {
+pub fn toy_tasks(
+    count: u64,
+    seed: u64,
+    time_limit: u32,
+    distance: [f64; 2],
+    max_angle: f64,
+    out: &Path,
+) -> Result<()> {
     if count == 0 {
         bail!("--count must be at least 1");
+    }
+    if !(max_angle.is_finite() && (0.0..=180.0).contains(&max_angle)) {
+        bail!("--toy-angle {max_angle}: expected 0 to 180 degrees");
     }
     let cfg = rocket_tasks::toy::ToyConfig {
         count: count as usize,
         seed,
         time_limit,
-        ..Default::default()
+        distance,
+        max_angle,
     };
     let tasks = rocket_tasks::toy::toy_approach(&cfg)?;
     let config = SynthConfig {
@@ -89,6 +112,8 @@ pub fn toy_tasks(count: u64, seed: u64, time_limit: u32, out: &Path) -> Result<(
     Ok(())
 }
 
+/// `rocket-train synth`: synthesizes `count` tasks into `out` and reports rates and
+/// rejections.
 pub fn synth(
     config: SynthConfig,
     count: u64,

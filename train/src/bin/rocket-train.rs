@@ -1,6 +1,6 @@
 //! `rocket-train`: the training toolchain's command line (task synthesis today; imitation
 //! and RL subcommands join it).
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use rocket_tasks::SynthConfig;
 use std::path::PathBuf;
@@ -53,6 +53,12 @@ enum Command {
         /// for tests and smoke runs of the learners.
         #[arg(long)]
         toy: bool,
+        /// With --toy: the start-to-block distance range, blocks, as MIN,MAX.
+        #[arg(long, default_value = "4,7")]
+        toy_distance: String,
+        /// With --toy: the largest angle between the start heading and the block, degrees.
+        #[arg(long, default_value_t = 15.0)]
+        toy_angle: f64,
         #[arg(long)]
         out: PathBuf,
     },
@@ -219,10 +225,13 @@ fn run(cli: Cli) -> Result<()> {
             threads,
             quiet,
             toy,
+            toy_distance,
+            toy_angle,
             out,
         } => {
             if toy {
-                return train::cli::toy_tasks(count, seed, time_limit, &out);
+                let distance = train::cli::parse_range(&toy_distance).context("--toy-distance")?;
+                return train::cli::toy_tasks(count, seed, time_limit, distance, toy_angle, &out);
             }
             let d = SynthConfig::default();
             let config = SynthConfig {

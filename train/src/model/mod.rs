@@ -126,6 +126,20 @@ impl ValueHead {
     }
 }
 
+/// PyTorch's default for a `Linear`/`Conv2d` weight: uniform ±1/√fan_in.
+pub(crate) fn fan_in_uniform(fan_in: i64) -> nn::Init {
+    let b = 1.0 / (fan_in as f64).sqrt();
+    nn::Init::Uniform { lo: -b, up: b }
+}
+
+/// Learned tokens and position embeddings: N(0, 0.02), as timm draws `pos_embed`.
+pub(crate) fn token_init() -> nn::Init {
+    nn::Init::Randn {
+        mean: 0.0,
+        stdev: 0.02,
+    }
+}
+
 /// The policy.
 #[derive(Debug)]
 pub struct Rocket2 {
@@ -201,9 +215,16 @@ impl Rocket2 {
         Self {
             view_backbone: Vit::new(&p / "view_backbone", &c.view_backbone, np),
             mask_backbone: Vit::new(&p / "mask_backbone", &c.mask_backbone, np),
-            updim_obs: (&p / "updim_obs").zeros("weight", &[h, vd, 1, 1]),
-            updim_cross: (&p / "updim_cross").zeros("weight", &[h, vd + md, 1, 1]),
-            view_cls_tokens: p.zeros("view_cls_tokens", &[1, nv, h]),
+            // PyTorch's defaults for a fresh model (a checkpoint overwrites them): a 1×1
+            // `Conv2d` is uniform ±1/√fan_in. These must not start at zero: a zero token
+            // projection in front of the resampler's attention passes no gradient at all.
+            updim_obs: (&p / "updim_obs").var("weight", &[h, vd, 1, 1], fan_in_uniform(vd)),
+            updim_cross: (&p / "updim_cross").var(
+                "weight",
+                &[h, vd + md, 1, 1],
+                fan_in_uniform(vd + md),
+            ),
+            view_cls_tokens: p.var("view_cls_tokens", &[1, nv, h], token_init()),
             dropout_embedding: p.zeros("dropout_embedding", &[1, 1, h]),
             view_resampler: Resampler::new(
                 &p / "view_resampler",

@@ -30,7 +30,13 @@ impl Layer {
             ..Default::default()
         };
         Self {
-            in_proj_weight: sa.zeros("in_proj_weight", &[3 * h, h]),
+            // `nn.MultiheadAttention`'s own init: Xavier-uniform over the (3H, H) matrix,
+            // zero bias. A zero weight here would cut the patch tokens off from every
+            // gradient.
+            in_proj_weight: sa.var("in_proj_weight", &[3 * h, h], {
+                let b = (6.0 / (4 * h) as f64).sqrt();
+                nn::Init::Uniform { lo: -b, up: b }
+            }),
             in_proj_bias: sa.zeros("in_proj_bias", &[3 * h]),
             out_proj: nn::linear(&sa / "out_proj", h, h, Default::default()),
             linear1: nn::linear(&p / "linear1", h, ffn, Default::default()),

@@ -102,8 +102,20 @@ impl Vit {
                 c.patch_size as i64,
                 conv,
             ),
-            cls_token: p.zeros("cls_token", &[1, 1, d]),
-            pos_embed: p.zeros("pos_embed", &[1, num_patches as i64 + 1, d]),
+            // timm's init: N(0, 1e-6) class token, N(0, 0.02) position embedding.
+            cls_token: p.var(
+                "cls_token",
+                &[1, 1, d],
+                nn::Init::Randn {
+                    mean: 0.0,
+                    stdev: 1e-6,
+                },
+            ),
+            pos_embed: p.var(
+                "pos_embed",
+                &[1, num_patches as i64 + 1, d],
+                crate::model::token_init(),
+            ),
             blocks: (0..c.depth)
                 .map(|i| Block::new(&p / "blocks" / i, c))
                 .collect(),

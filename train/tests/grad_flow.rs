@@ -65,7 +65,7 @@ fn bc_loss_reaches_every_parameter_of_a_fresh_model() {
             0.0
         };
         checked += 1;
-        if !(norm > 1e-10) {
+        if norm.is_nan() || norm <= 1e-10 {
             dead.push(format!("{name} (|grad| = {norm:e})"));
         }
     }

@@ -177,3 +177,117 @@ fn bad_rl_configs_name_the_key() {
         );
     }
 }
+
+fn alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+        && !std::fs::read_to_string(format!("/proc/{pid}/stat"))
+            .map(|s| s.contains(") Z "))
+            .unwrap_or(true)
+}
+
+/// `--workers 2`: the experience comes from two `rl-worker` processes. One is killed with
+/// SIGKILL mid-run: the run restarts it, counts it, and still finishes every iteration;
+/// when the run ends its workers end too.
+#[test]
+fn worker_processes_feed_the_trainer_and_a_killed_one_is_restarted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let tasks = d.join("tasks");
+    let ok = rt()
+        .args([
+            "synth",
+            "--toy",
+            "--count",
+            "8",
+            "--seed",
+            "2",
+            "--time-limit",
+            "30",
+        ])
+        .arg("--out")
+        .arg(&tasks)
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _model = Rocket2::new(&vs, &cfg);
+    let init = d.join("init.safetensors");
+    train::checkpoint::save(&vs, &init).unwrap();
+    let config = d.join("rl.toml");
+    std::fs::write(
+        &config,
+        "model = \"rocket2-tiny\"\niterations = 14\nenvs = 2\nfragment_len = 8\nfragments_per_update = 2\ncheckpoint_every = 2\nseed = 5\nworkers = 2\n[ppo]\nminibatch = 2\nlr = 1e-4\n",
+    )
+    .unwrap();
+    let run = d.join("run");
+    let mut child = rt()
+        .arg("rl")
+        .arg("--config")
+        .arg(&config)
+        .arg("--init")
+        .arg(&init)
+        .arg("--tasks")
+        .arg(&tasks)
+        .arg("--out")
+        .arg(&run)
+        .args(["--quiet", "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let state = run.join("rl_state.json");
+    let t0 = Instant::now();
+    while iteration(&state) < 4 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(240),
+            "no iteration 4 in time"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let pids: Vec<u32> =
+        serde_json::from_str(&std::fs::read_to_string(run.join("workers/pids.json")).unwrap())
+            .unwrap();
+    assert_eq!(pids.len(), 2);
+    assert!(pids.iter().all(|&p| alive(p) && p != child.id()));
+    let killed = Command::new("kill")
+        .args(["-9", &pids[0].to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("worker 0 stopped"), "{err}");
+    let text = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let ms: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let its: Vec<u64> = ms
+        .iter()
+        .map(|m| m["iteration"].as_u64().unwrap())
+        .collect();
+    assert_eq!(its, (1..=14).collect::<Vec<_>>());
+    let last = ms.last().unwrap();
+    assert_eq!(last["worker_restarts"].as_u64(), Some(1), "{last}");
+    assert!(last["env_steps"].as_u64().unwrap() >= 14 * 2 * 8);
+    // Updates mix fragments of both worker processes.
+    let most = ms
+        .iter()
+        .map(|m| m["update_workers"].as_u64().unwrap())
+        .max()
+        .unwrap();
+    assert_eq!(most, 2, "fragments of both workers in one update");
+    // The run's workers are gone with it.
+    let now: Vec<u32> =
+        serde_json::from_str(&std::fs::read_to_string(run.join("workers/pids.json")).unwrap())
+            .unwrap();
+    assert_ne!(now[0], pids[0], "worker 0 was replaced");
+    std::thread::sleep(Duration::from_millis(200));
+    for p in now.iter().chain(&pids) {
+        assert!(!alive(*p), "worker {p} outlived the run");
+    }
+}

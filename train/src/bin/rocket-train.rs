@@ -118,6 +118,9 @@ enum Command {
         /// Override the config's iteration count.
         #[arg(long)]
         iterations: Option<u64>,
+        /// Override the config's rollout worker processes (0: envs in the trainer process).
+        #[arg(long)]
+        workers: Option<usize>,
         /// Continue the run in --out from its last checkpoint.
         #[arg(long)]
         resume: bool,
@@ -129,6 +132,16 @@ enum Command {
         threads: Option<i32>,
         #[arg(long)]
         quiet: bool,
+    },
+    /// A rollout worker process of `rl --workers` (started by the trainer, not by hand).
+    #[command(hide = true)]
+    RlWorker {
+        #[arg(long)]
+        spec: PathBuf,
+        #[arg(long)]
+        id: u32,
+        #[arg(long)]
+        seed: u64,
     },
     /// Imitation pre-training on a demonstration set: BC + ROCKET-2's aux heads, tBPTT, AdamW.
     Il {
@@ -262,6 +275,7 @@ fn run(cli: Cli) -> Result<()> {
             tasks,
             out,
             iterations,
+            workers,
             resume,
             device,
             threads,
@@ -274,6 +288,9 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(n) = iterations {
                 config.iterations = n;
             }
+            if let Some(w) = workers {
+                config.workers = w;
+            }
             let h = train::rl::run::run(&train::rl::run::RlArgs {
                 config,
                 init,
@@ -282,6 +299,7 @@ fn run(cli: Cli) -> Result<()> {
                 resume,
                 device: train::il::parse_device(&device)?,
                 quiet,
+                worker_exe: std::env::current_exe().ok(),
             })?;
             if let Some(m) = h.last() {
                 println!(
@@ -291,6 +309,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::RlWorker { spec, id, seed } => train::rl::worker::worker_main(&spec, id, seed),
         Command::Il {
             opts,
             threads,

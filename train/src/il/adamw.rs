@@ -11,6 +11,8 @@ use tch::{nn, Kind, Tensor};
 
 pub struct AdamW {
     params: Vec<(String, Tensor)>,
+    /// Per-parameter multiplier of the learning rate (1 unless [`AdamW::scale_lr`] set it).
+    lr_scale: Vec<f64>,
     m: Vec<Tensor>,
     v: Vec<Tensor>,
     t: i64,
@@ -32,6 +34,7 @@ impl AdamW {
         let m = params.iter().map(|(_, p)| zeros(p)).collect();
         let v = params.iter().map(|(_, p)| zeros(p)).collect();
         AdamW {
+            lr_scale: vec![1.0; params.len()],
             params,
             m,
             v,
@@ -41,6 +44,19 @@ impl AdamW {
             beta2: 0.999,
             eps: 1e-8,
         }
+    }
+
+    /// Multiplies the learning rate of every parameter whose name starts with `prefix` by
+    /// `k`; returns how many parameters matched.
+    pub fn scale_lr(&mut self, prefix: &str, k: f64) -> usize {
+        let mut n = 0;
+        for (i, (name, _)) in self.params.iter().enumerate() {
+            if name.starts_with(prefix) {
+                self.lr_scale[i] = k;
+                n += 1;
+            }
+        }
+        n
     }
 
     pub fn zero_grad(&mut self) {
@@ -96,7 +112,7 @@ impl AdamW {
             let _ = v.g_add_(&(g.square() * (1.0 - b2)));
             let update = (&*m / c1) / ((&*v / c2).sqrt() + self.eps)
                 + p.to_kind(Kind::Float) * self.weight_decay;
-            let _ = p.g_sub_(&(update * lr).to_kind(p.kind()));
+            let _ = p.g_sub_(&(update * (lr * self.lr_scale[i])).to_kind(p.kind()));
         }
     }
 

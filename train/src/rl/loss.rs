@@ -9,6 +9,10 @@
 //!
 //! The log-probability of an action is that of its button class plus that of its camera
 //! class: the two heads are sampled independently, as `edge-run` and the rollout workers do.
+//! The camera class counts only when the button class turns the camera meta-button on (odd
+//! combinations, and the inventory class, whose camera passes through; see `export::vpt`):
+//! otherwise the env never sees it, and its log-probability would only add noise to the
+//! ratio, as MineStudio's BC loss masks the camera term on null-camera labels.
 
 use tch::{Kind, Tensor};
 
@@ -50,7 +54,24 @@ pub fn entropy(logp: &Tensor) -> Tensor {
     -(logp.exp() * logp).sum_dim_intlist(-1, false, Kind::Float)
 }
 
-/// The action's log-probability under both heads: (…, Kb), (…, Kc), (…) i64 ×2 → (…).
+/// Whether a button class moves the camera (its camera meta-button is on, or it is the
+/// inventory class): then the camera class is part of the action.
+pub fn camera_used(button_class: i64) -> bool {
+    button_class == i64::from(export::vpt::INVENTORY_BUTTON) || button_class % 2 == 1
+}
+
+/// [`camera_used`] on a tensor of button classes → f32 0/1 of the same shape.
+pub fn camera_used_mask(buttons: &Tensor) -> Tensor {
+    let inv = i64::from(export::vpt::INVENTORY_BUTTON);
+    buttons
+        .remainder(2)
+        .eq(1)
+        .logical_or(&buttons.eq(inv))
+        .to_kind(Kind::Float)
+}
+
+/// The action's log-probability: (…, Kb), (…, Kc), (…) i64 ×2 → (…). The button class's,
+/// plus the camera class's where [`camera_used`].
 pub fn action_logp(
     buttons_logp: &Tensor,
     camera_logp: &Tensor,
@@ -63,6 +84,16 @@ pub fn action_logp(
         + camera_logp
             .gather(-1, &camera.unsqueeze(-1), false)
             .squeeze_dim(-1)
+            * camera_used_mask(buttons).to_kind(camera_logp.kind())
+}
+
+/// The same from stored per-head log-probabilities (the behaviour policy's).
+pub fn stored_logp(button_class: i64, button_logp: f32, camera_logp: f32) -> f32 {
+    if camera_used(button_class) {
+        button_logp + camera_logp
+    } else {
+        button_logp
+    }
 }
 
 #[cfg(test)]
@@ -128,5 +159,18 @@ mod tests {
             &Tensor::from_slice(&[0i64]),
         );
         close(&l.squeeze(), 0.28f64.ln());
+        assert!((stored_logp(1, 0.7f32.ln(), 0.4f32.ln()) as f64 - 0.28f64.ln()).abs() < 1e-6);
+        // Button class 2 (jump, camera meta off): the camera class does not count.
+        let lb = Tensor::full([1, 3], (1.0f64 / 3.0).ln(), (Kind::Float, tch::Device::Cpu));
+        let l = action_logp(
+            &lb,
+            &lc,
+            &Tensor::from_slice(&[2i64]),
+            &Tensor::from_slice(&[0i64]),
+        );
+        close(&l.squeeze(), (1.0f64 / 3.0).ln());
+        assert_eq!(stored_logp(2, -1.0, -2.0), -1.0);
+        // The inventory class passes its camera through.
+        assert!(camera_used(8640) && camera_used(3) && !camera_used(0) && !camera_used(8638));
     }
 }

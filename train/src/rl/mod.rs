@@ -21,3 +21,4 @@ pub mod replay;
 pub mod replay_forward;
 pub mod rollout;
 pub mod run;
+pub mod worker;

@@ -19,7 +19,9 @@
 
 use super::fragment::{Fragment, DONE, TRUNCATED};
 use super::gae::{gae_fragments, GaeStep};
-use super::loss::{action_logp, entropy, kl_categorical, masked_mean, policy_loss, value_loss};
+use super::loss::{
+    action_logp, entropy, kl_categorical, masked_mean, policy_loss, stored_logp, value_loss,
+};
 use super::normalize::EwmaNormalizer;
 use super::replay_forward::{
     chunk, chunk_cross, forward_chunk, initial_ref_state, initial_state, GoalBank,
@@ -56,6 +58,11 @@ pub struct PpoConfig {
     pub value_beta: f64,
     /// Freeze the view backbone (the paper's setting).
     pub freeze_view_backbone: bool,
+    /// The value head's learning rate is `lr · value_lr_scale`. It starts from zero (the
+    /// imitation run never trained it) and reads a latent whose per-frame variation is small
+    /// next to its LayerNorm'd constant part, so at the policy's small lr it would take
+    /// thousands of steps to explain any variance.
+    pub value_lr_scale: f64,
 }
 
 impl Default for PpoConfig {
@@ -78,6 +85,7 @@ impl Default for PpoConfig {
             normalize_advantages: true,
             value_beta: 0.99999,
             freeze_view_backbone: true,
+            value_lr_scale: 1.0,
         }
     }
 }
@@ -176,7 +184,14 @@ impl Learner {
                 let _ = t.requires_grad_(false);
             }
         }
-        let opt = AdamW::new(&vs, cfg.weight_decay);
+        let mut opt = AdamW::new(&vs, cfg.weight_decay);
+        if !(cfg.value_lr_scale.is_finite() && cfg.value_lr_scale > 0.0) {
+            bail!(
+                "`ppo.value_lr_scale` {}: expected a positive number",
+                cfg.value_lr_scale
+            );
+        }
+        opt.scale_lr("value_head.", cfg.value_lr_scale);
         let device = vs.device();
         Ok(Learner {
             norm: EwmaNormalizer::new(cfg.value_beta),
@@ -305,7 +320,10 @@ impl Learner {
             let tgt_t = pick(tgt);
             let old: Vec<f32> = mf
                 .iter()
-                .flat_map(|f| (t0..t0 + c).map(move |t| f.logp[2 * t] + f.logp[2 * t + 1]))
+                .flat_map(|f| {
+                    (t0..t0 + c)
+                        .map(move |t| stored_logp(f.buttons[t], f.logp[2 * t], f.logp[2 * t + 1]))
+                })
                 .collect();
             let old = Tensor::from_slice(&old)
                 .view([b as i64, c as i64])

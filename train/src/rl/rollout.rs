@@ -101,7 +101,7 @@ pub struct RolloutConfig {
 }
 
 /// A finished episode, for the metrics.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeEnd {
     pub family: Family,
     pub difficulty: Difficulty,
@@ -423,6 +423,15 @@ impl Rollout {
             }
         }
         Ok(out)
+    }
+
+    /// Steps executed into fragments not yet complete (lost if the worker dies now).
+    pub fn open_steps(&self) -> usize {
+        self.slots
+            .iter()
+            .filter_map(|s| s.frag.as_ref())
+            .map(|f| f.reward.len())
+            .sum()
     }
 
     /// Test hook: env `k`'s next step panics (as a simulator bug would).

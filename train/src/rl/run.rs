@@ -15,6 +15,7 @@ use super::ppo::{Learner, PpoConfig, UpdateStats};
 use super::replay::{Replay, ReplayConfig};
 use super::replay_forward::GoalBank;
 use super::rollout::{EpisodeEnd, Rollout, RolloutConfig, TaskSampler};
+use super::worker::{publish, WorkerPool, WorkerSpec};
 use crate::checkpoint;
 use crate::il::plot::{chart, read_history, Series};
 use crate::il::{append_jsonl, write_atomic};
@@ -43,6 +44,9 @@ pub struct RlConfig {
     pub fragments_per_update: usize,
     pub checkpoint_every: u64,
     pub seed: u64,
+    /// Rollout worker processes; 0 steps the envs inside the trainer process.
+    #[serde(default)]
+    pub workers: usize,
     /// Family weights; default uniform.
     #[serde(default)]
     pub families: BTreeMap<String, f64>,
@@ -148,6 +152,17 @@ pub struct IterationMetrics {
     pub policy_lag: f64,
     pub dropped_stale: u64,
     pub dropped_evicted: u64,
+    /// Worker processes restarted so far, and the steps lost with them.
+    #[serde(default)]
+    pub worker_restarts: u64,
+    #[serde(default)]
+    pub lost_steps: u64,
+    /// Steps of partial fragments dropped with rebuilt envs, so far.
+    #[serde(default)]
+    pub dropped_steps: u64,
+    /// Distinct workers (worker ids) the update's fragments came from.
+    #[serde(default)]
+    pub update_workers: usize,
     pub update: UpdateStats,
 }
 
@@ -159,6 +174,14 @@ pub struct RlArgs {
     pub resume: bool,
     pub device: Device,
     pub quiet: bool,
+    /// The `rocket-train` binary the worker processes run (`config.workers` > 0).
+    pub worker_exe: Option<PathBuf>,
+}
+
+/// Where experience comes from: envs stepped in this process, or worker processes.
+enum Collector {
+    Local(Box<Rollout>),
+    Pool(WorkerPool),
 }
 
 /// Runs (or resumes) an RL run; returns the last iteration's metrics.
@@ -247,17 +270,42 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         rng.next_u64(),
     )?;
     let mut bank = GoalBank::new(&tasks, mcfg.image_size());
-    let worker = learner.iteration as u32; // a fresh worker id per (re)start keeps keys unique
-    let mut roll = Rollout::new(
-        RolloutConfig {
-            worker,
-            envs: c.envs,
-            fragment_len: c.fragment_len,
-            seed: rng.next_u64(),
-        },
-        &mcfg,
-        a.device,
-    )?;
+    let broadcast = a.out.join("broadcast");
+    let mut collector = if c.workers == 0 {
+        let worker = learner.iteration as u32; // a fresh worker id per (re)start keeps keys unique
+        Collector::Local(Box::new(Rollout::new(
+            RolloutConfig {
+                worker,
+                envs: c.envs,
+                fragment_len: c.fragment_len,
+                seed: rng.next_u64(),
+            },
+            &mcfg,
+            a.device,
+        )?))
+    } else {
+        let exe = a
+            .worker_exe
+            .as_ref()
+            .context("`workers` > 0 needs the rocket-train binary for the worker processes")?;
+        publish(&broadcast, &learner.vs, learner.iteration, &learner.norm)?;
+        let spec = WorkerSpec {
+            config: c.clone(),
+            tasks: a.tasks.clone(),
+            reference: a.init.clone(),
+            broadcast: broadcast.clone(),
+            device: device_name(a.device),
+            threads: 1,
+        };
+        Collector::Pool(WorkerPool::start(
+            exe,
+            &a.out,
+            &spec,
+            c.workers,
+            rng.next_u64(),
+        )?)
+    };
+    let mut dropped_steps = 0u64;
     let bar = if a.quiet {
         ProgressBar::hidden()
     } else {
@@ -277,14 +325,18 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         let mut fresh = 0;
         let mut steps = 0u64;
         while fresh < c.fragments_per_update {
-            let out = roll.tick(
-                &learner.model,
-                Some(&learner.reference),
-                version,
-                &mut sampler,
-                &learner.norm,
-            )?;
+            let out = match &mut collector {
+                Collector::Local(roll) => roll.tick(
+                    &learner.model,
+                    Some(&learner.reference),
+                    version,
+                    &mut sampler,
+                    &learner.norm,
+                )?,
+                Collector::Pool(pool) => pool.collect(64)?,
+            };
             steps += out.steps as u64;
+            dropped_steps += out.dropped_steps as u64;
             for e in out.episodes {
                 recent.push_back(e);
                 if recent.len() > 100 {
@@ -319,6 +371,13 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         for k in replay.set_version(learner.iteration) {
             frag_store.remove(&k)?;
         }
+        if let Collector::Pool(_) = collector {
+            publish(&broadcast, &learner.vs, learner.iteration, &learner.norm)?;
+        }
+        let (worker_restarts, lost_steps) = match &collector {
+            Collector::Pool(p) => (p.restarts, p.lost_steps),
+            Collector::Local(_) => (0, 0),
+        };
         let dt = t0.elapsed().as_secs_f64();
         let mut cells: BTreeMap<String, (f64, f64)> = BTreeMap::new();
         for e in &recent {
@@ -340,6 +399,14 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             policy_lag: lag,
             dropped_stale: replay.counts.stale,
             dropped_evicted: replay.counts.evicted,
+            worker_restarts,
+            lost_steps,
+            dropped_steps,
+            update_workers: metas
+                .iter()
+                .map(|m| m.key.worker)
+                .collect::<std::collections::BTreeSet<_>>()
+                .len(),
             update,
         };
         append_jsonl(&a.out.join("metrics.jsonl"), &m)?;
@@ -374,6 +441,14 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
     }
     bar.finish_and_clear();
     Ok(history)
+}
+
+/// The `--device` spelling of a device.
+fn device_name(d: Device) -> String {
+    match d {
+        Device::Cuda(i) => format!("cuda:{i}"),
+        _ => "cpu".into(),
+    }
 }
 
 /// `plots/rl.png` (success, explained variance, KL) from `metrics.jsonl`.

@@ -98,7 +98,13 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
     for (i, t) in tasks.iter_mut().enumerate() {
         t.time_limit = 5 + 3 * i as u32;
     }
-    for prev in [false, true] {
+    // Lockstep with and without the previous-action input, and asynchronous resets with a
+    // zero deadline (ticks run on whichever envs are ready).
+    for (prev, deadline) in [
+        (false, None),
+        (true, None),
+        (false, Some(std::time::Duration::ZERO)),
+    ] {
         let cfg = config(prev);
         tch::manual_seed(3);
         let vs = nn::VarStore::new(Device::Cpu);
@@ -128,17 +134,33 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
                 envs: 3,
                 fragment_len: len,
                 seed: 4,
+                reset_deadline: deadline,
             },
             &cfg,
             Device::Cpu,
         )
         .unwrap();
         let mut frags: Vec<Fragment> = Vec::new();
-        let mut episodes = 0;
-        for _ in 0..48 {
+        let (mut episodes, mut ticks, mut partial) = (0, 0, 0);
+        while ticks < 48 || (deadline.is_some() && (frags.len() < 9 || episodes < 6)) {
+            assert!(
+                ticks < 4000,
+                "{} fragments, {episodes} episodes",
+                frags.len()
+            );
             let out = roll.tick(&model, None, 7, &mut sampler, &norm).unwrap();
             episodes += out.episodes.len();
+            partial += usize::from(out.acted < 3);
             frags.extend(out.fragments);
+            ticks += 1;
+        }
+        if deadline.is_none() {
+            assert_eq!(partial, 0, "lockstep: every tick runs every env");
+        } else {
+            assert!(
+                partial > 0,
+                "with a zero deadline some tick runs without a resetting env"
+            );
         }
         assert!(frags.len() >= 9, "{} fragments", frags.len());
         assert!(episodes >= 6, "{episodes} episodes");
@@ -179,7 +201,8 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
         let _g = tch::no_grad_guard();
         let worst = replay_worst(&model, &refs, &mut bank, &norm, len, 4);
         println!(
-            "prev-action {prev}: {} fragments replayed, worst |Δ| {worst:.2e}",
+            "prev-action {prev}, deadline {deadline:?}: {} fragments replayed ({partial} of \
+             {ticks} ticks without every env), worst |Δ| {worst:.2e}",
             refs.len()
         );
         // The replay is not trivially equal: dropping the stored memory changes the result.
@@ -251,6 +274,7 @@ fn a_ppo_update_follows_the_advantages() {
             envs: 4,
             fragment_len: 16,
             seed: 6,
+            reset_deadline: None,
         },
         &cfg,
         Device::Cpu,
@@ -353,6 +377,7 @@ fn an_env_panic_loses_no_other_envs_data() {
             envs: 3,
             fragment_len: len,
             seed: 2,
+            reset_deadline: None,
         },
         &cfg,
         Device::Cpu,

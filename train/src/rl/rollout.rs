@@ -1,6 +1,12 @@
-//! A rollout worker's envs: N [`TaskEnv`]s stepped in lockstep, one batched forward pass of
-//! the current policy per tick (no grad), actions sampled from both heads, and fragments of
-//! `fragment_len` steps per env cut as they fill.
+//! A rollout worker's envs: N [`TaskEnv`]s, one batched forward pass of the current policy
+//! per tick (no grad), actions sampled from both heads, and fragments of `fragment_len`
+//! steps per env cut as they fill.
+//!
+//! * **Resets run asynchronously**: an env that starts an episode generates its world and
+//!   renders its goal view on a thread of its own. A tick waits for the resetting envs up
+//!   to [`RolloutConfig::reset_deadline`] (`None`: for all of them, i.e. lockstep), then
+//!   runs the batch on the envs that are ready; the others keep their memory untouched and
+//!   join a later tick.
 //!
 //! * Each env's memory is carried across ticks and reset when its episode starts; the goal
 //!   is encoded once per episode.
@@ -98,6 +104,10 @@ pub struct RolloutConfig {
     pub envs: usize,
     pub fragment_len: usize,
     pub seed: u64,
+    /// How long a tick waits for envs still resetting before it runs the batch without
+    /// them (`None`: wait for every env, i.e. lockstep). A tick with no env ready always
+    /// waits for the first.
+    pub reset_deadline: Option<std::time::Duration>,
 }
 
 /// A finished episode, for the metrics.
@@ -114,13 +124,22 @@ pub struct EpisodeEnd {
 enum Phase {
     /// Needs a new episode before the next forward pass.
     Reset,
+    /// Its env is resetting (world generation, goal view) on a thread of its own.
+    Resetting,
     Running,
     /// Truncated: the next forward pass values the final observation.
     Final,
 }
 
+/// What a reset thread hands back: the env, its goal renderer, and the goal view (`None`
+/// when the reset failed or panicked).
+type ResetResult = (TaskEnv, GoalRenderer, Option<rocket_tasks::GoalView>);
+
 struct Slot {
     env: TaskEnv,
+    /// The slot's goal renderer (it travels with the env to the reset thread).
+    goals: GoalRenderer,
+    pending: Option<std::thread::JoinHandle<ResetResult>>,
     task: Option<Task>,
     phase: Phase,
     frag: Option<Fragment>,
@@ -142,6 +161,8 @@ pub struct TickOut {
     pub episodes: Vec<EpisodeEnd>,
     /// Env steps taken (actions executed).
     pub steps: usize,
+    /// Envs in this tick's forward pass (fewer than all when resets ran past the deadline).
+    pub acted: usize,
     /// Envs rebuilt after a panic, an error or a non-finite reward.
     pub failures: usize,
     /// Steps of the partial fragments those envs dropped.
@@ -158,7 +179,6 @@ pub struct Rollout {
     ref_state: PolicyState,
     ref_cross: Tensor,
     sampler: vpt::Sampler,
-    goals: GoalRenderer,
     device: Device,
 }
 
@@ -171,6 +191,8 @@ impl Rollout {
         let slots = (0..cfg.envs)
             .map(|_| Slot {
                 env: new_env(s),
+                goals: GoalRenderer::new(),
+                pending: None,
                 task: None,
                 phase: Phase::Reset,
                 frag: None,
@@ -197,7 +219,6 @@ impl Rollout {
             ref_state: PolicyState::initial(model_cfg, cfg.envs, device),
             ref_cross: Tensor::zeros([b, n, h], (Kind::Float, device)),
             sampler: vpt::Sampler::new(cfg.seed),
-            goals: GoalRenderer::new(),
             device,
         })
     }
@@ -223,23 +244,74 @@ impl Rollout {
         let (si, l) = (s as i64, self.cfg.fragment_len);
         let b = self.slots.len();
         let mut out = TickOut::default();
-        // Episode starts: new task, goal tokens, memory reset.
-        let mut reset = vec![false; b];
-        for (k, slot) in self.slots.iter_mut().enumerate() {
+        // Episode starts: every slot that needs one draws a task and resets on a thread of
+        // its own (world generation and the goal view are the slow part of a reset).
+        for slot in self.slots.iter_mut() {
             if slot.phase != Phase::Reset {
                 continue;
             }
             let task = tasks.draw();
-            let env = &mut slot.env;
-            let ok =
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| env.reset(&task).is_ok()))
-                    .unwrap_or(false);
-            if !ok {
-                // Rebuilt; it tries another task next tick.
-                fault_steps(slot, s, &mut out);
+            let mut env = std::mem::replace(&mut slot.env, new_env(s));
+            let mut goals = std::mem::take(&mut slot.goals);
+            let t = task.clone();
+            slot.pending = Some(std::thread::spawn(move || {
+                let g = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    env.reset(&t).ok()?;
+                    goals.goal(&t, s, s).ok()
+                }))
+                .ok()
+                .flatten();
+                (env, goals, g)
+            }));
+            slot.task = Some(task);
+            slot.phase = Phase::Resetting;
+        }
+        // Wait for resets: for all of them (lockstep), or until the deadline, or at least
+        // until one env is ready to act.
+        let t0 = std::time::Instant::now();
+        loop {
+            let resetting = self.slots.iter().filter(|s| s.phase == Phase::Resetting);
+            let unfinished = resetting
+                .clone()
+                .filter(|s| !s.pending.as_ref().is_some_and(|h| h.is_finished()))
+                .count();
+            let ready = self.slots.iter().any(|s| {
+                matches!(s.phase, Phase::Running | Phase::Final)
+                    || (s.phase == Phase::Resetting
+                        && s.pending.as_ref().is_some_and(|h| h.is_finished()))
+            });
+            let past_deadline = self.cfg.reset_deadline.is_some_and(|d| t0.elapsed() >= d);
+            if unfinished == 0 || (ready && past_deadline) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        // Finished resets: goal tokens, memory reset.
+        let mut reset = vec![false; b];
+        for (k, slot) in self.slots.iter_mut().enumerate() {
+            if slot.phase != Phase::Resetting
+                || !slot.pending.as_ref().is_some_and(|h| h.is_finished())
+            {
                 continue;
             }
-            let g = self.goals.goal(&task, s, s)?;
+            let joined = slot.pending.take().expect("checked").join();
+            let g = match joined {
+                Ok((env, goals, Some(g))) => {
+                    slot.env = env;
+                    slot.goals = goals;
+                    g
+                }
+                Ok((_, goals, None)) => {
+                    // Rebuilt; it tries another task next tick.
+                    slot.goals = goals;
+                    fault_steps(slot, s, &mut out);
+                    continue;
+                }
+                Err(_) => {
+                    fault_steps(slot, s, &mut out);
+                    continue;
+                }
+            };
             let gi = Tensor::from_slice(&g.rgb)
                 .view([1, si, si, 3])
                 .to_device(self.device);
@@ -256,7 +328,6 @@ impl Rollout {
             }
             (slot.t, slot.ret, slot.success, slot.prev) = (0, 0.0, false, vpt::EnvAction::noop());
             slot.prev_classes = None;
-            slot.task = Some(task);
             slot.phase = Phase::Running;
             reset[k] = true;
         }
@@ -274,20 +345,28 @@ impl Rollout {
                 start_mem[k] = Some((memory::capture(&self.state, k)?, ref_mem));
             }
         }
-        // The forward pass.
-        let mut frames = Vec::with_capacity(b * s * s * 3);
+        // The forward pass, on the envs ready to act (or to value their final frame).
+        let part: Vec<usize> = (0..b)
+            .filter(|&k| matches!(self.slots[k].phase, Phase::Running | Phase::Final))
+            .collect();
+        if part.is_empty() {
+            return Ok(out);
+        }
+        out.acted = part.len();
+        let mut frames = Vec::with_capacity(part.len() * s * s * 3);
         let (mut obj, mut pb, mut pc) = (
-            Vec::with_capacity(b),
-            Vec::with_capacity(b * 19),
-            Vec::with_capacity(b * 2),
+            Vec::with_capacity(part.len()),
+            Vec::with_capacity(part.len() * 19),
+            Vec::with_capacity(part.len() * 2),
         );
-        for slot in &self.slots {
+        for &k in &part {
+            let slot = &self.slots[k];
             frames.extend_from_slice(slot.env.obs().rgb);
             obj.push(slot.task.as_ref().map_or(-1, |t| t.obj_id));
             pb.extend_from_slice(&slot.prev.binary_values());
             pc.extend_from_slice(&slot.prev.camera);
         }
-        let bi = b as i64;
+        let bi = part.len() as i64;
         let image = Tensor::from_slice(&frames)
             .view([bi, 1, si, si, 3])
             .to_device(self.device);
@@ -306,9 +385,19 @@ impl Rollout {
             prev_buttons: &prev_buttons,
             prev_camera: &prev_camera,
         };
-        let o = model.forward(&input, &self.cross, &mut self.state);
+        let idx = (part.len() < b).then(|| {
+            Tensor::from_slice(&part.iter().map(|&k| k as i64).collect::<Vec<_>>())
+                .to_device(self.device)
+        });
+        let o = forward_subset(model, &input, &self.cross, &mut self.state, idx.as_ref());
         if let Some(r) = reference {
-            r.forward(&input, &self.ref_cross, &mut self.ref_state);
+            forward_subset(
+                r,
+                &input,
+                &self.ref_cross,
+                &mut self.ref_state,
+                idx.as_ref(),
+            );
         }
         let cpu = |t: &Tensor| -> Result<Vec<f32>> {
             Ok(Vec::try_from(
@@ -316,8 +405,9 @@ impl Rollout {
             )?)
         };
         let (bl, cl, vp) = (cpu(&o.buttons_logp)?, cpu(&o.camera_logp)?, cpu(&o.vpred)?);
-        for (k, slot) in self.slots.iter_mut().enumerate() {
-            let value = norm.denormalize(vp[k]);
+        for (j, &k) in part.iter().enumerate() {
+            let slot = &mut self.slots[k];
+            let value = norm.denormalize(vp[j]);
             let full = slot.frag.as_ref().is_some_and(|f| f.len() >= l);
             if full || slot.phase == Phase::Final {
                 if let Some(f) = slot.frag.as_mut() {
@@ -365,8 +455,8 @@ impl Rollout {
                 });
                 slot.seq += 1;
             }
-            let brow = &bl[k * BUTTON_CLASSES..(k + 1) * BUTTON_CLASSES];
-            let crow = &cl[k * CAMERA_CLASSES..(k + 1) * CAMERA_CLASSES];
+            let brow = &bl[j * BUTTON_CLASSES..(j + 1) * BUTTON_CLASSES];
+            let crow = &cl[j * CAMERA_CLASSES..(j + 1) * CAMERA_CLASSES];
             let a = self.sampler.sample(brow, crow);
             let task = slot.task.as_ref().expect("a running slot has a task");
             let f = slot.frag.as_mut().expect("a running slot has a fragment");
@@ -439,6 +529,38 @@ impl Rollout {
     pub fn inject_fault(&mut self, k: usize) {
         self.slots[k].fault = true;
     }
+}
+
+/// The policy on the batch rows `idx` of `state` and `cross` (all rows when `None`); the
+/// memory of the other rows is left as it is.
+fn forward_subset(
+    model: &Rocket2,
+    input: &PolicyInput,
+    cross: &Tensor,
+    state: &mut PolicyState,
+    idx: Option<&Tensor>,
+) -> crate::model::PolicyOutput {
+    let Some(idx) = idx else {
+        return model.forward(input, cross, state);
+    };
+    let mut sub = PolicyState {
+        blocks: state
+            .blocks
+            .iter()
+            .map(|s| crate::model::recurrent::BlockState {
+                k: s.k.index_select(0, idx),
+                v: s.v.index_select(0, idx),
+                valid: s.valid.index_select(0, idx),
+            })
+            .collect(),
+    };
+    let o = model.forward(input, &cross.index_select(0, idx), &mut sub);
+    for (s, n) in state.blocks.iter_mut().zip(sub.blocks) {
+        s.k = s.k.index_copy(0, idx, &n.k);
+        s.v = s.v.index_copy(0, idx, &n.v);
+        s.valid = s.valid.index_copy(0, idx, &n.valid);
+    }
+    o
 }
 
 /// An env for frames of `s`×`s`.

@@ -47,6 +47,10 @@ pub struct RlConfig {
     /// Rollout worker processes; 0 steps the envs inside the trainer process.
     #[serde(default)]
     pub workers: usize,
+    /// How long a rollout tick waits for envs still resetting (world generation runs on a
+    /// thread per env) before it runs the batch without them; absent: lockstep.
+    #[serde(default)]
+    pub reset_deadline_ms: Option<u64>,
     /// Family weights; default uniform.
     #[serde(default)]
     pub families: BTreeMap<String, f64>,
@@ -279,6 +283,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 envs: c.envs,
                 fragment_len: c.fragment_len,
                 seed: rng.next_u64(),
+                reset_deadline: c.reset_deadline_ms.map(std::time::Duration::from_millis),
             },
             &mcfg,
             a.device,
@@ -346,10 +351,13 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             }
             for f in out.fragments {
                 let meta = frag_store.put(&f)?;
+                let key = meta.key;
+                let mut accepted = true;
                 for k in replay.add(meta) {
+                    accepted &= k != key; // too stale on arrival (a worker's backlog)
                     frag_store.remove(&k)?;
                 }
-                fresh += 1;
+                fresh += usize::from(accepted);
             }
         }
         env_steps += steps;

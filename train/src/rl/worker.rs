@@ -176,6 +176,7 @@ pub fn worker_main(spec_path: &Path, id: u32, seed: u64) -> Result<()> {
             envs: c.envs,
             fragment_len: c.fragment_len,
             seed: seed ^ 0x9E37_79B9_7F4A_7C15,
+            reset_deadline: c.reset_deadline_ms.map(Duration::from_millis),
         },
         &mcfg,
         device,
@@ -200,6 +201,7 @@ pub fn worker_main(spec_path: &Path, id: u32, seed: u64) -> Result<()> {
             steps,
             failures,
             dropped_steps,
+            ..
         } = roll.tick(&model, Some(&reference), b.version, &mut sampler, &b.norm)?;
         let mut msgs: Vec<Msg> = episodes.into_iter().map(Msg::Episode).collect();
         msgs.extend(fragments.into_iter().map(|f| Msg::Fragment(Box::new(f))));

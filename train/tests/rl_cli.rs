@@ -3,7 +3,7 @@
 //! leaves a checkpoint `export` can read. Bad configs are refused with the key named.
 
 use export::model_config::ModelConfig;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use tch::{nn, Device};
@@ -19,6 +19,29 @@ fn iteration(state: &Path) -> u64 {
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v["iteration"].as_u64())
         .unwrap_or(0)
+}
+
+/// Waits (at most 4 minutes) until the run's state records `it` iterations.
+fn wait_for_checkpoint(child: &mut std::process::Child, state: &Path, it: u64) {
+    let t0 = Instant::now();
+    while iteration(state) < it {
+        assert!(
+            t0.elapsed() < Duration::from_secs(240),
+            "no checkpoint at iteration {it} in time"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A random-init rocket2-tiny standing in for the imitation checkpoint: `dir/init.safetensors`.
+fn fresh_init(dir: &Path) -> (ModelConfig, PathBuf) {
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _model = Rocket2::new(&vs, &cfg);
+    let init = dir.join("init.safetensors");
+    train::checkpoint::save(&vs, &init).unwrap();
+    (cfg, init)
 }
 
 #[test]
@@ -40,12 +63,7 @@ fn a_killed_run_resumes_from_its_checkpoint() {
         .status()
         .unwrap();
     assert!(ok.success());
-    // A random-init rocket2-tiny stands in for the imitation checkpoint.
-    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
-    let vs = nn::VarStore::new(Device::Cpu);
-    let _model = Rocket2::new(&vs, &cfg);
-    let init = d.join("init.safetensors");
-    train::checkpoint::save(&vs, &init).unwrap();
+    let (cfg, init) = fresh_init(d);
     let config = d.join("rl.toml");
     std::fs::write(
         &config,
@@ -81,15 +99,7 @@ fn a_killed_run_resumes_from_its_checkpoint() {
         .spawn()
         .unwrap();
     let state = run.join("rl_state.json");
-    let t0 = Instant::now();
-    while iteration(&state) < 4 {
-        assert!(
-            t0.elapsed() < Duration::from_secs(240),
-            "no checkpoint at iteration 4 in time"
-        );
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_checkpoint(&mut child, &state, 4);
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let at_kill = iteration(&state);
@@ -210,11 +220,7 @@ fn worker_processes_feed_the_trainer_and_a_killed_one_is_restarted() {
         .status()
         .unwrap();
     assert!(ok.success());
-    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
-    let vs = nn::VarStore::new(Device::Cpu);
-    let _model = Rocket2::new(&vs, &cfg);
-    let init = d.join("init.safetensors");
-    train::checkpoint::save(&vs, &init).unwrap();
+    let (_, init) = fresh_init(d);
     let config = d.join("rl.toml");
     std::fs::write(
         &config,
@@ -238,15 +244,7 @@ fn worker_processes_feed_the_trainer_and_a_killed_one_is_restarted() {
         .spawn()
         .unwrap();
     let state = run.join("rl_state.json");
-    let t0 = Instant::now();
-    while iteration(&state) < 4 {
-        assert!(
-            t0.elapsed() < Duration::from_secs(240),
-            "no iteration 4 in time"
-        );
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_checkpoint(&mut child, &state, 4);
     let pids: Vec<u32> =
         serde_json::from_str(&std::fs::read_to_string(run.join("workers/pids.json")).unwrap())
             .unwrap();

@@ -307,7 +307,11 @@ fn a_ppo_update_follows_the_advantages() {
         let o = forward_chunk(model, &ch, &cross, &mut state);
         let lp =
             train::rl::loss::action_logp(&o.buttons_logp, &o.camera_logp, &ch.buttons, &ch.camera);
+        // Centred, as the learner normalises them: PPO raises Σ (A − Ā)·log π, and with
+        // Ā ≠ 0 the raw Σ A·log π also moves with the overall log-probability.
         let a: Vec<f32> = adv.iter().flat_map(|(a, _)| a.iter().copied()).collect();
+        let mean = a.iter().sum::<f32>() / a.len() as f32;
+        let a: Vec<f32> = a.iter().map(|x| x - mean).collect();
         (lp.reshape([-1]) * Tensor::from_slice(&a))
             .sum(Kind::Float)
             .double_value(&[])
@@ -316,7 +320,9 @@ fn a_ppo_update_follows_the_advantages() {
     let cfgp = PpoConfig {
         gamma: 0.9,
         lambda: 0.9,
-        lr: 3e-4,
+        // Small enough that the first update does not overshoot: with the visual path
+        // trainable, Adam's first step at 3e-4 moved the policy by a KL of ~0.6.
+        lr: 1e-4,
         context: 8,
         minibatch: 8,
         ..PpoConfig::default()
@@ -332,10 +338,10 @@ fn a_ppo_update_follows_the_advantages() {
     let s2 = learner.update(&refs, &mut bank).unwrap();
     let after = score(&learner.model, &mut bank);
     println!(
-        "Σ A·logπ {before:.3} → {after:.3}; KL {:.2e} → {:.2e}; clip {:.3}",
+        "Σ (A − Ā)·logπ {before:.3} → {after:.3}; KL {:.2e} → {:.2e}; clip {:.3}",
         s1.kl, s2.kl, s2.clip_frac
     );
-    assert!(after > before + 1.0, "Σ A·logπ {before} → {after}");
+    assert!(after > before + 1.0, "Σ (A − Ā)·logπ {before} → {after}");
     assert!(
         s2.kl > 1e-5,
         "the policy moved from the reference: KL {}",

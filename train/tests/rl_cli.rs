@@ -289,3 +289,38 @@ fn worker_processes_feed_the_trainer_and_a_killed_one_is_restarted() {
         assert!(!alive(*p), "worker {p} outlived the run");
     }
 }
+
+/// A worker that dies before delivering anything, again and again, stops the run with its
+/// log named, instead of restarting forever.
+#[test]
+fn a_crash_looping_worker_stops_the_run() {
+    use train::rl::worker::{WorkerPool, WorkerSpec};
+    let tmp = tempfile::tempdir().unwrap();
+    let config: train::rl::run::RlConfig = toml::from_str(
+        "model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n",
+    )
+    .unwrap();
+    let spec = WorkerSpec {
+        config,
+        tasks: tmp.path().join("tasks"),
+        reference: tmp.path().join("init.safetensors"),
+        broadcast: tmp.path().join("broadcast"),
+        device: "cpu".into(),
+        threads: 1,
+    };
+    // `false` exits at once: every start of the slot ends without a fragment.
+    let mut pool = WorkerPool::start(Path::new("/bin/false"), tmp.path(), &spec, 1, 7).unwrap();
+    let mut err = None;
+    for _ in 0..20 {
+        if let Err(e) = pool.collect(8) {
+            err = Some(e.to_string());
+            break;
+        }
+    }
+    let err = err.expect("the pool gave up");
+    assert!(
+        err.contains("5 times in a row") && err.contains("worker-0.log"),
+        "{err}"
+    );
+    assert_eq!(pool.restarts, 5);
+}

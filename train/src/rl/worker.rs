@@ -232,7 +232,13 @@ struct Slot {
     /// Which start of this slot the events come from.
     generation: u64,
     last_open_steps: u64,
+    /// Consecutive starts of this slot that ended before it delivered a fragment.
+    barren_starts: u32,
 }
+
+/// A slot whose worker dies this many times in a row without delivering a fragment stops
+/// the run (a crash loop: a bad spec, a missing file), naming its log.
+const MAX_BARREN_STARTS: u32 = 5;
 
 /// The trainer's side: W worker processes and the queue their streams feed.
 pub struct WorkerPool {
@@ -341,6 +347,7 @@ impl WorkerPool {
             child,
             generation,
             last_open_steps: 0,
+            barren_starts: 0,
         })
     }
 
@@ -373,7 +380,10 @@ impl WorkerPool {
                 continue; // from a worker already replaced
             }
             match ev {
-                Event::Msg(Msg::Fragment(f)) => out.fragments.push(*f),
+                Event::Msg(Msg::Fragment(f)) => {
+                    self.slots[i].barren_starts = 0;
+                    out.fragments.push(*f);
+                }
                 Event::Msg(Msg::Episode(e)) => out.episodes.push(e),
                 Event::Msg(Msg::Progress(p)) => {
                     out.steps += p.steps as usize;
@@ -391,7 +401,15 @@ impl WorkerPool {
                     );
                     self.restarts += 1;
                     self.lost_steps += self.slots[i].last_open_steps;
+                    let barren = self.slots[i].barren_starts + 1;
+                    if barren >= MAX_BARREN_STARTS {
+                        bail!(
+                            "rollout worker {i} stopped {barren} times in a row before delivering a fragment ({why}); see {}",
+                            self.logs.join(format!("worker-{i}.log")).display()
+                        );
+                    }
                     self.slots[i] = self.spawn(i)?;
+                    self.slots[i].barren_starts = barren;
                     self.write_pids()?;
                 }
             }

@@ -44,32 +44,39 @@ fn fresh_init(dir: &Path) -> (ModelConfig, PathBuf) {
     (cfg, init)
 }
 
+/// A run's inputs in `dir`: a task store from `synth SYNTH_ARGS`, a fresh init checkpoint
+/// and the config `rl.toml`. Returns (model config, init, config path, task store).
+fn setup(
+    dir: &Path,
+    synth_args: &[&str],
+    config_text: &str,
+) -> (ModelConfig, PathBuf, PathBuf, PathBuf) {
+    let tasks = dir.join("tasks");
+    let ok = rt()
+        .arg("synth")
+        .args(synth_args)
+        .arg("--out")
+        .arg(&tasks)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let (cfg, init) = fresh_init(dir);
+    let config = dir.join("rl.toml");
+    std::fs::write(&config, config_text).unwrap();
+    (cfg, init, config, tasks)
+}
+
 #[test]
 fn a_killed_run_resumes_from_its_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    let tasks = d.join("tasks");
-    let ok = rt()
-        .args([
-            "synth",
-            "--count",
-            "12",
-            "--seed",
-            "4",
-            "--out",
-            tasks.to_str().unwrap(),
-            "--quiet",
-        ])
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let (cfg, init) = fresh_init(d);
-    let config = d.join("rl.toml");
-    std::fs::write(
-        &config,
+    let (cfg, init, config, tasks) = setup(
+        d,
+        &["--count", "12", "--seed", "4"],
         "model = \"rocket2-tiny\"\niterations = 1000\nenvs = 2\nfragment_len = 16\nfragments_per_update = 2\ncheckpoint_every = 2\nseed = 3\n[ppo]\nminibatch = 2\nlr = 1e-4\n",
-    )
-    .unwrap();
+    );
     let run = d.join("run");
     let args = |extra: &[&str]| -> Vec<String> {
         let mut v: Vec<String> = [
@@ -202,31 +209,11 @@ fn alive(pid: u32) -> bool {
 fn worker_processes_feed_the_trainer_and_a_killed_one_is_restarted() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
-    let tasks = d.join("tasks");
-    let ok = rt()
-        .args([
-            "synth",
-            "--toy",
-            "--count",
-            "8",
-            "--seed",
-            "2",
-            "--time-limit",
-            "30",
-        ])
-        .arg("--out")
-        .arg(&tasks)
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(ok.success());
-    let (_, init) = fresh_init(d);
-    let config = d.join("rl.toml");
-    std::fs::write(
-        &config,
+    let (_, init, config, tasks) = setup(
+        d,
+        &["--toy", "--count", "8", "--seed", "2", "--time-limit", "30"],
         "model = \"rocket2-tiny\"\niterations = 14\nenvs = 2\nfragment_len = 8\nfragments_per_update = 2\ncheckpoint_every = 2\nseed = 5\nworkers = 2\n[ppo]\nminibatch = 2\nlr = 1e-4\n",
-    )
-    .unwrap();
+    );
     let run = d.join("run");
     let mut child = rt()
         .arg("rl")

@@ -296,7 +296,7 @@ fn a_ppo_update_follows_the_advantages() {
         assert!(!f.ref_memory.is_empty());
     }
     let refs: Vec<&Fragment> = frags.iter().collect();
-    let adv = advantages(&refs, 0.9, 0.9);
+    let adv = advantages(&refs, 0.9, 0.9, false);
     let mut bank = GoalBank::new(&tasks, cfg.image_size());
     let score = |model: &Rocket2, bank: &mut GoalBank| -> f64 {
         // Σ advantage · log π(a) over every step (from stored memory).

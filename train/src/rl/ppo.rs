@@ -58,6 +58,12 @@ pub struct PpoConfig {
     pub value_beta: f64,
     /// Freeze the view backbone (the paper's setting).
     pub freeze_view_backbone: bool,
+    /// Bootstrap the return at a time-limit end from the value of the final frame (the
+    /// "truncation" of infinite-horizon RL). Off by default: a task's success counts only
+    /// within its time limit, so a timeout is a terminal failure with return 0. Bootstrapping
+    /// it with γ = 0.999 rates a timed-out episode almost like a success (the value of
+    /// "eventually, at some point past the limit"), and the advantage signal is lost.
+    pub bootstrap_time_limit: bool,
     /// The value head's learning rate is `lr · value_lr_scale`. It starts from zero (the
     /// imitation run never trained it) and reads a latent whose per-frame variation is small
     /// next to its LayerNorm'd constant part, so at the policy's small lr it would take
@@ -85,6 +91,7 @@ impl Default for PpoConfig {
             normalize_advantages: true,
             value_beta: 0.99999,
             freeze_view_backbone: true,
+            bootstrap_time_limit: false,
             value_lr_scale: 1.0,
         }
     }
@@ -110,18 +117,27 @@ pub struct UpdateStats {
     pub mean_return_target: f64,
 }
 
-/// Advantages and returns of each fragment (same order), chained per env.
-pub fn advantages(frags: &[&Fragment], gamma: f32, lambda: f32) -> Vec<(Vec<f32>, Vec<f32>)> {
+/// Advantages and returns of each fragment (same order), chained per env. A time-limit end
+/// is bootstrapped from `trunc_value` with `bootstrap_time_limit`, and terminal otherwise.
+pub fn advantages(
+    frags: &[&Fragment],
+    gamma: f32,
+    lambda: f32,
+    bootstrap_time_limit: bool,
+) -> Vec<(Vec<f32>, Vec<f32>)> {
     let steps: Vec<Vec<GaeStep>> = frags
         .iter()
         .map(|f| {
             (0..f.len())
-                .map(|t| GaeStep {
-                    reward: f.reward[t],
-                    value: f.value[t],
-                    done: f.flags[t] & DONE != 0,
-                    truncated: f.flags[t] & TRUNCATED != 0,
-                    trunc_value: f.trunc_value[t],
+                .map(|t| {
+                    let timeout = f.flags[t] & TRUNCATED != 0;
+                    GaeStep {
+                        reward: f.reward[t],
+                        value: f.value[t],
+                        done: f.flags[t] & DONE != 0 || (timeout && !bootstrap_time_limit),
+                        truncated: timeout && bootstrap_time_limit,
+                        trunc_value: f.trunc_value[t],
+                    }
                 })
                 .collect()
         })
@@ -216,7 +232,12 @@ impl Learner {
         if frags.iter().any(|f| f.len() != len) {
             bail!("fragments of different lengths in one update");
         }
-        let gae = advantages(frags, self.cfg.gamma, self.cfg.lambda);
+        let gae = advantages(
+            frags,
+            self.cfg.gamma,
+            self.cfg.lambda,
+            self.cfg.bootstrap_time_limit,
+        );
         let rets: Vec<f32> = gae.iter().flat_map(|(_, r)| r.iter().copied()).collect();
         let mut advs: Vec<f32> = gae.iter().flat_map(|(a, _)| a.iter().copied()).collect();
         // Explained variance of the behaviour values against the returns.
@@ -406,5 +427,36 @@ pub fn explained_variance(values: &[f32], returns: &[f32]) -> f64 {
         0.0
     } else {
         1.0 - var_d / var_r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rl::fragment::{tests::random_fragment, FragmentKey, FIRST};
+    use rocket_rng::Xoshiro256StarStar;
+
+    #[test]
+    fn a_timeout_is_terminal_unless_bootstrapped() {
+        let key = FragmentKey {
+            worker: 0,
+            env: 0,
+            seq: 0,
+        };
+        let mut f = random_fragment(key, 0, 3, &mut Xoshiro256StarStar::new(1));
+        f.reward = vec![0.0; 3];
+        f.value = vec![0.0; 3];
+        f.flags = vec![FIRST, 0, TRUNCATED];
+        f.trunc_value = vec![0.0, 0.0, 5.0];
+        f.next_value = 7.0; // the next episode's first frame: never part of this return
+        let (_, ret) = &advantages(&[&f], 1.0, 1.0, false)[0];
+        assert_eq!(ret, &vec![0.0; 3], "a timeout is a failure: return 0");
+        let (adv, ret) = &advantages(&[&f], 1.0, 1.0, true)[0];
+        assert_eq!(
+            ret,
+            &vec![5.0; 3],
+            "bootstrapped from the final frame's value"
+        );
+        assert_eq!(adv, &vec![5.0; 3]);
     }
 }

@@ -554,6 +554,16 @@ impl ButtonChoice {
             _ => ButtonCombo::from_index(index).map(Self::Combo),
         }
     }
+
+    /// Whether the camera head's class is applied with this button class: a combination's
+    /// camera meta-button, and always for the inventory class (the reference leaves its
+    /// camera meta "on").
+    pub fn applies_camera(&self) -> bool {
+        match self {
+            Self::Combo(c) => c.camera,
+            Self::Inventory => true,
+        }
+    }
 }
 
 /// The policy's two categorical outputs (serialized as the recording's `agent_action`).
@@ -622,12 +632,12 @@ pub fn agent_to_env(action: &AgentAction) -> EnvAction {
     let (pitch_bin, yaw_bin) = camera_bins(action.camera);
     let moved = [bin_to_camera(pitch_bin), bin_to_camera(yaw_bin)];
     let mut env = EnvAction::noop();
-    match ButtonChoice::from_index(action.buttons).expect("button class out of range") {
-        ButtonChoice::Inventory => {
-            env.inventory = true;
-            // The reference leaves the camera meta "on" for the inventory class.
-            env.camera = moved;
-        }
+    let choice = ButtonChoice::from_index(action.buttons).expect("button class out of range");
+    if choice.applies_camera() {
+        env.camera = moved;
+    }
+    match choice {
+        ButtonChoice::Inventory => env.inventory = true,
         ButtonChoice::Combo(c) => {
             if let Some(slot) = usize::from(c.hotbar).checked_sub(1) {
                 env.hotbar[slot] = true;
@@ -642,9 +652,6 @@ pub fn agent_to_env(action: &AgentAction) -> EnvAction {
             env.drop = c.drop;
             env.attack = c.attack;
             env.jump = c.jump;
-            if c.camera {
-                env.camera = moved;
-            }
         }
     }
     env

@@ -14,6 +14,7 @@
 //! otherwise the env never sees it, and its log-probability would only add noise to the
 //! ratio, as MineStudio's BC loss masks the camera term on null-camera labels.
 
+use export::vpt;
 use tch::{Kind, Tensor};
 
 /// Masked mean: Σ(x·mask) / max(Σ mask, 1).
@@ -54,20 +55,31 @@ pub fn entropy(logp: &Tensor) -> Tensor {
     -(logp.exp() * logp).sum_dim_intlist(-1, false, Kind::Float)
 }
 
-/// Whether a button class moves the camera (its camera meta-button is on, or it is the
-/// inventory class): then the camera class is part of the action.
+/// Whether a button class moves the camera ([`vpt::ButtonChoice::applies_camera`]): then
+/// the camera class is part of the action. Out-of-range classes never do.
 pub fn camera_used(button_class: i64) -> bool {
-    button_class == i64::from(export::vpt::INVENTORY_BUTTON) || button_class % 2 == 1
+    u16::try_from(button_class)
+        .ok()
+        .and_then(vpt::ButtonChoice::from_index)
+        .is_some_and(|c| c.applies_camera())
+}
+
+/// [`camera_used`] of every button class, as f32 0/1 (built once).
+fn camera_used_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..vpt::BUTTON_CLASSES as i64)
+            .map(|c| f32::from(u8::from(camera_used(c))))
+            .collect()
+    })
 }
 
 /// [`camera_used`] on a tensor of button classes → f32 0/1 of the same shape.
 pub fn camera_used_mask(buttons: &Tensor) -> Tensor {
-    let inv = i64::from(export::vpt::INVENTORY_BUTTON);
-    buttons
-        .remainder(2)
-        .eq(1)
-        .logical_or(&buttons.eq(inv))
-        .to_kind(Kind::Float)
+    Tensor::from_slice(camera_used_table())
+        .to_device(buttons.device())
+        .index_select(0, &buttons.reshape([-1]))
+        .view_as(buttons)
 }
 
 /// The action's log-probability: (…, Kb), (…, Kc), (…) i64 ×2 → (…). The button class's,
@@ -172,5 +184,14 @@ mod tests {
         assert_eq!(stored_logp(2, -1.0, -2.0), -1.0);
         // The inventory class passes its camera through.
         assert!(camera_used(8640) && camera_used(3) && !camera_used(0) && !camera_used(8638));
+        // The tensor mask agrees with the scalar rule on every class.
+        let all = Tensor::arange(8641, (Kind::Int64, tch::Device::Cpu)).view([1, 8641]);
+        let mask = Vec::<f32>::try_from(camera_used_mask(&all).reshape([-1])).unwrap();
+        assert!((0..8641).all(|c| (mask[c as usize] == 1.0) == camera_used(c)));
+        assert_eq!(
+            mask.iter().sum::<f32>(),
+            4321.0,
+            "4320 meta-on combinations + inventory"
+        );
     }
 }

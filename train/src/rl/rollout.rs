@@ -136,7 +136,8 @@ enum Phase {
 type ResetResult = (TaskEnv, GoalRenderer, Option<rocket_tasks::GoalView>);
 
 struct Slot {
-    env: TaskEnv,
+    /// `None` while a reset thread holds it, or after a fault (the next reset builds one).
+    env: Option<TaskEnv>,
     /// The slot's goal renderer (it travels with the env to the reset thread).
     goals: GoalRenderer,
     pending: Option<std::thread::JoinHandle<ResetResult>>,
@@ -152,6 +153,18 @@ struct Slot {
     prev_classes: Option<[i64; 2]>,
     /// Test hook: the next step panics.
     fault: bool,
+}
+
+impl Slot {
+    /// A reset thread that has finished (its result waits to be joined).
+    fn reset_finished(&self) -> bool {
+        self.phase == Phase::Resetting && self.pending.as_ref().is_some_and(|h| h.is_finished())
+    }
+
+    /// The env of a slot that is running (or valuing its final frame).
+    fn running_env(&self) -> &TaskEnv {
+        self.env.as_ref().expect("a running slot has its env")
+    }
 }
 
 /// What one tick produced.
@@ -187,10 +200,9 @@ impl Rollout {
         if cfg.envs == 0 || cfg.fragment_len == 0 {
             bail!("a rollout needs at least one env and a fragment length of at least 1");
         }
-        let s = model_cfg.image_size();
         let slots = (0..cfg.envs)
             .map(|_| Slot {
-                env: new_env(s),
+                env: None,
                 goals: GoalRenderer::new(),
                 pending: None,
                 task: None,
@@ -251,10 +263,12 @@ impl Rollout {
                 continue;
             }
             let task = tasks.draw();
-            let mut env = std::mem::replace(&mut slot.env, new_env(s));
+            let env = slot.env.take();
             let mut goals = std::mem::take(&mut slot.goals);
             let t = task.clone();
             slot.pending = Some(std::thread::spawn(move || {
+                // A new env only for the first episode and after a fault.
+                let mut env = env.unwrap_or_else(|| new_env(s));
                 let g = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     env.reset(&t).ok()?;
                     goals.goal(&t, s, s).ok()
@@ -270,18 +284,16 @@ impl Rollout {
         // until one env is ready to act.
         let t0 = std::time::Instant::now();
         loop {
-            let resetting = self.slots.iter().filter(|s| s.phase == Phase::Resetting);
-            let unfinished = resetting
-                .clone()
-                .filter(|s| !s.pending.as_ref().is_some_and(|h| h.is_finished()))
-                .count();
-            let ready = self.slots.iter().any(|s| {
-                matches!(s.phase, Phase::Running | Phase::Final)
-                    || (s.phase == Phase::Resetting
-                        && s.pending.as_ref().is_some_and(|h| h.is_finished()))
-            });
+            let unfinished = self
+                .slots
+                .iter()
+                .any(|s| s.phase == Phase::Resetting && !s.reset_finished());
+            let ready = self
+                .slots
+                .iter()
+                .any(|s| matches!(s.phase, Phase::Running | Phase::Final) || s.reset_finished());
             let past_deadline = self.cfg.reset_deadline.is_some_and(|d| t0.elapsed() >= d);
-            if unfinished == 0 || (ready && past_deadline) {
+            if !unfinished || (ready && past_deadline) {
                 break;
             }
             std::thread::sleep(std::time::Duration::from_micros(200));
@@ -289,26 +301,24 @@ impl Rollout {
         // Finished resets: goal tokens, memory reset.
         let mut reset = vec![false; b];
         for (k, slot) in self.slots.iter_mut().enumerate() {
-            if slot.phase != Phase::Resetting
-                || !slot.pending.as_ref().is_some_and(|h| h.is_finished())
-            {
+            if !slot.reset_finished() {
                 continue;
             }
             let joined = slot.pending.take().expect("checked").join();
             let g = match joined {
                 Ok((env, goals, Some(g))) => {
-                    slot.env = env;
+                    slot.env = Some(env);
                     slot.goals = goals;
                     g
                 }
                 Ok((_, goals, None)) => {
                     // Rebuilt; it tries another task next tick.
                     slot.goals = goals;
-                    fault_steps(slot, s, &mut out);
+                    fault_steps(slot, &mut out);
                     continue;
                 }
                 Err(_) => {
-                    fault_steps(slot, s, &mut out);
+                    fault_steps(slot, &mut out);
                     continue;
                 }
             };
@@ -361,7 +371,7 @@ impl Rollout {
         );
         for &k in &part {
             let slot = &self.slots[k];
-            frames.extend_from_slice(slot.env.obs().rgb);
+            frames.extend_from_slice(slot.running_env().obs().rgb);
             obj.push(slot.task.as_ref().map_or(-1, |t| t.obj_id));
             pb.extend_from_slice(&slot.prev.binary_values());
             pc.extend_from_slice(&slot.prev.camera);
@@ -460,7 +470,8 @@ impl Rollout {
             let a = self.sampler.sample(brow, crow);
             let task = slot.task.as_ref().expect("a running slot has a task");
             let f = slot.frag.as_mut().expect("a running slot has a fragment");
-            f.frames.extend_from_slice(slot.env.obs().rgb);
+            let env = slot.env.as_ref().expect("a running slot has its env");
+            f.frames.extend_from_slice(env.obs().rgb);
             f.buttons.push(i64::from(a.buttons));
             f.camera.push(i64::from(a.camera));
             f.task_id.push(task.id as i64);
@@ -470,7 +481,7 @@ impl Rollout {
             f.value.push(value);
             f.trunc_value.push(0.0);
             let env_a = agent_to_env(&a);
-            let env = &mut slot.env;
+            let env = slot.env.as_mut().expect("a running slot has its env");
             let fault = std::mem::take(&mut slot.fault);
             let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 assert!(!fault, "injected env fault");
@@ -479,7 +490,7 @@ impl Rollout {
             let step = match stepped {
                 Ok(st) if st.reward.is_finite() => st,
                 _ => {
-                    fault_steps(slot, s, &mut out);
+                    fault_steps(slot, &mut out);
                     continue;
                 }
             };
@@ -497,7 +508,7 @@ impl Rollout {
             slot.ret += step.reward;
             slot.success |= step.success;
             out.steps += 1;
-            if slot.env.done() {
+            if slot.running_env().done() {
                 out.episodes.push(EpisodeEnd {
                     family: task.family,
                     difficulty: task.difficulty,
@@ -572,9 +583,10 @@ fn new_env(s: usize) -> TaskEnv {
     })
 }
 
-/// A faulted slot: the env is rebuilt, its partial fragment dropped, and it starts over.
-fn fault_steps(slot: &mut Slot, s: usize, out: &mut TickOut) {
-    slot.env = new_env(s);
+/// A faulted slot: the env is dropped (its next reset thread builds a new one), its partial
+/// fragment dropped, and it starts over.
+fn fault_steps(slot: &mut Slot, out: &mut TickOut) {
+    slot.env = None;
     out.failures += 1;
     out.dropped_steps += slot.frag.take().map_or(0, |f| f.reward.len()); // executed steps
     slot.phase = Phase::Reset;

@@ -56,6 +56,8 @@ pub enum EdgeError {
     TwoTargets,
     #[error("--cfg-scale {0}: expected a finite guidance scale")]
     CfgScale(f32),
+    #[error("--temperature {0}: expected a finite temperature above 0")]
+    Temperature(f32),
     #[error("encoding the goal")]
     EncodeGoal(#[source] PolicyError),
     #[error(transparent)]
@@ -138,6 +140,8 @@ pub struct EdgeOptions {
     pub record: Option<PathBuf>,
     /// `None`: greedy decoding; `Some(seed)`: seeded Gumbel-max sampling.
     pub seed: Option<u64>,
+    /// Sampling temperature with `seed`: `softmax(logp / T)`; 1.0 is the policy as trained.
+    pub temperature: f32,
     pub action_map: Option<PathBuf>,
     pub threads: usize,
     /// Frames older than this when the tick reads them are refused (the car is stopped).
@@ -294,6 +298,9 @@ impl EdgeRun {
                 return Err(EdgeError::CfgScale(k));
             }
         }
+        if !(opts.temperature.is_finite() && opts.temperature > 0.0) {
+            return Err(EdgeError::Temperature(opts.temperature));
+        }
         let model_err = |source| EdgeError::Model {
             dir: opts.model.clone(),
             source,
@@ -405,7 +412,9 @@ impl EdgeRun {
             })()
             .map_err(EdgeError::Record)?;
         }
-        let sampler = opts.seed.map(Sampler::new);
+        let sampler = opts
+            .seed
+            .map(|s| Sampler::with_temperature(s, opts.temperature));
         let n = model.cfg.image_size();
         Ok(Self {
             pre: Preprocessor::new(s),

@@ -37,6 +37,7 @@ fn options(dir: &Path, clock: Arc<MockClock>, tty: &str) -> EdgeOptions {
         max_steps: None,
         record: None,
         seed: None,
+        temperature: 1.0,
         action_map: None,
         threads: 1,
         max_frame_age: Duration::from_secs(1),

@@ -289,6 +289,58 @@ fn cfg_scale_zero_equals_no_guidance_and_is_recorded() {
     );
 }
 
+/// `--temperature T` with `--seed`: T = 1 is plain sampling; as T → 0 the draw is the
+/// greedy action; a temperature that is not a positive number is refused before anything
+/// starts.
+#[test]
+fn sampling_temperature_runs_from_greedy_to_plain_sampling() {
+    let tmp = exported_small_model();
+    let dir = tmp.path();
+    write_inputs(dir, 3);
+    let camera = format!("dir:{}", dir.join("frames").display());
+    let actions = |name: &str, extra: &[&str]| -> Vec<_> {
+        let rec = dir.join(name);
+        let out = edge_run(dir, &camera, "mock", &rec, extra);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        read_recording(&rec)
+            .unwrap()
+            .steps
+            .iter()
+            .map(|s| s.agent_action)
+            .collect()
+    };
+    let greedy = actions("greedy.mcap", &[]);
+    let sampled = actions("sampled.mcap", &["--seed", "5"]);
+    let t1 = actions("t1.mcap", &["--seed", "5", "--temperature", "1"]);
+    let cold = actions("cold.mcap", &["--seed", "5", "--temperature", "1e-6"]);
+    assert_eq!(greedy.len(), 3);
+    assert_eq!(sampled, t1, "temperature 1 is plain sampling");
+    assert_eq!(cold, greedy, "a temperature near 0 decodes greedily");
+    assert_ne!(
+        sampled, greedy,
+        "an untrained model's samples are not its argmax"
+    );
+    for bad in ["0", "-1", "NaN"] {
+        let out = edge_run(
+            dir,
+            &camera,
+            "mock",
+            &dir.join("bad.mcap"),
+            &["--seed", "5", "--temperature", bad],
+        );
+        assert!(!out.status.success(), "--temperature {bad} was accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--temperature") && err.contains("above 0"),
+            "{bad}: {err}"
+        );
+    }
+}
+
 #[test]
 fn ctrl_c_stops_the_car_and_closes_the_recording() {
     let tmp = exported_small_model();

@@ -81,6 +81,7 @@ fn ticks_allocate_nothing(cfg_scale: Option<f32>) {
         max_steps: None,
         record: None,
         seed: None,
+        temperature: 1.0,
         action_map: Some(quick_action_map(dir)),
         threads: 1,
         max_frame_age: Duration::from_secs(1),

@@ -91,6 +91,9 @@ pub struct EvalArgs {
     /// Sample actions (seeded Gumbel-max, as `edge-run --seed`) instead of greedy decoding;
     /// exported models only.
     pub sample: Option<u64>,
+    /// Sampling temperature (with `sample`): `softmax(logp / T)`; 1.0 is the policy as
+    /// trained.
+    pub temperature: f32,
     pub quiet: bool,
 }
 
@@ -427,6 +430,18 @@ pub fn balanced(tasks: Vec<Task>, n: usize) -> Result<Vec<Task>> {
 
 /// `rocket-train eval`.
 pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
+    if !(args.temperature.is_finite() && args.temperature > 0.0) {
+        bail!(
+            "--temperature {}: expected a finite number above 0",
+            args.temperature
+        );
+    }
+    if args.temperature != 1.0 && args.sample.is_none() {
+        bail!(
+            "--temperature {}: only sampling has a temperature (add --sample SEED)",
+            args.temperature
+        );
+    }
     let store = TaskStore::open(&args.tasks)?;
     let mut tasks = store.tasks.clone();
     if let Some(n) = args.episodes {
@@ -485,7 +500,9 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                     prev: vpt::EnvAction::noop(),
                     goals: GoalRenderer::new(),
                     size,
-                    sampler: args.sample.map(|s| vpt::Sampler::new(s ^ (w as u64 + 1))),
+                    sampler: args.sample.map(|s| {
+                        vpt::Sampler::with_temperature(s ^ (w as u64 + 1), args.temperature)
+                    }),
                 }))
             })?
         }

@@ -61,6 +61,36 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
             &["eval", "--policy", "random", "--tasks", m, "--report", o],
             &["nowhere"],
         ),
+        (
+            &[
+                "eval",
+                "--policy",
+                "random",
+                "--tasks",
+                m,
+                "--report",
+                o,
+                "--sample",
+                "1",
+                "--temperature",
+                "0",
+            ],
+            &["--temperature 0", "above 0"],
+        ),
+        (
+            &[
+                "eval",
+                "--policy",
+                "random",
+                "--tasks",
+                m,
+                "--report",
+                o,
+                "--temperature",
+                "0.5",
+            ],
+            &["--temperature 0.5", "--sample"],
+        ),
     ];
     for (args, needles) in cases {
         let r = Command::new(env!("CARGO_BIN_EXE_rocket-train"))

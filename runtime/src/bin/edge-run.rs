@@ -55,6 +55,9 @@ struct Cli {
     /// Sample actions with this seed (default: greedy)
     #[arg(long)]
     seed: Option<u64>,
+    /// Sampling temperature with --seed: softmax(logp / T)
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    temperature: f32,
     /// Action-mapping table (default: embedded configs/action_maps/robot_car.toml)
     #[arg(long)]
     action_map: Option<PathBuf>,
@@ -101,6 +104,7 @@ fn run() -> Result<()> {
         max_steps: cli.max_steps,
         record: cli.record,
         seed: cli.seed,
+        temperature: cli.temperature,
         action_map: cli.action_map,
         threads: cli.threads,
         max_frame_age: Duration::from_millis(cli.max_frame_age_ms),

@@ -196,6 +196,9 @@ enum Command {
         /// greedy decoding (exported models).
         #[arg(long)]
         sample: Option<u64>,
+        /// Sampling temperature with --sample: softmax(logp / T) (as edge-run --temperature)
+        #[arg(long, default_value_t = 1.0)]
+        temperature: f32,
         #[arg(long)]
         quiet: bool,
     },
@@ -340,6 +343,7 @@ fn run(cli: Cli) -> Result<()> {
             strips_per_outcome,
             device,
             sample,
+            temperature,
             quiet,
         } => {
             let args = train::eval::EvalArgs {
@@ -356,6 +360,7 @@ fn run(cli: Cli) -> Result<()> {
                 strips_per_outcome,
                 device,
                 sample,
+                temperature,
                 quiet,
             };
             let r = train::eval::eval(&args)?;

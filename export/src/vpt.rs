@@ -767,11 +767,17 @@ impl Sampler {
         Self::with_temperature(seed, 1.0)
     }
 
+    /// Whether `with_temperature` takes `temperature`: finite and above 0. Callers that
+    /// read a temperature from the user check it with this and report their own error.
+    pub fn valid_temperature(temperature: f32) -> bool {
+        temperature.is_finite() && temperature > 0.0
+    }
+
     /// # Panics
-    /// If `temperature` is not finite and positive.
+    /// If `temperature` is not finite and positive (`valid_temperature`).
     pub fn with_temperature(seed: u64, temperature: f32) -> Self {
         assert!(
-            temperature.is_finite() && temperature > 0.0,
+            Self::valid_temperature(temperature),
             "temperature must be finite and positive, got {temperature}"
         );
         Self {

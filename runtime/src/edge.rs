@@ -298,7 +298,7 @@ impl EdgeRun {
                 return Err(EdgeError::CfgScale(k));
             }
         }
-        if !(opts.temperature.is_finite() && opts.temperature > 0.0) {
+        if !Sampler::valid_temperature(opts.temperature) {
             return Err(EdgeError::Temperature(opts.temperature));
         }
         let model_err = |source| EdgeError::Model {

@@ -430,7 +430,7 @@ pub fn balanced(tasks: Vec<Task>, n: usize) -> Result<Vec<Task>> {
 
 /// `rocket-train eval`.
 pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
-    if !(args.temperature.is_finite() && args.temperature > 0.0) {
+    if !vpt::Sampler::valid_temperature(args.temperature) {
         bail!(
             "--temperature {}: expected a finite number above 0",
             args.temperature

@@ -11,27 +11,18 @@
 //! stated floor within a fixed budget of iterations. docs/TRAINING.md §6 has the runs that
 //! set the numbers.
 
-use rocket_tasks::store::Manifest;
-use rocket_tasks::toy::{toy_approach, ToyConfig};
-use rocket_tasks::{Difficulty, Family, SynthConfig, TaskStore};
+use rocket_tasks::toy::ToyConfig;
 use std::path::Path;
 use tch::Device;
+use train::cli::toy_tasks;
 use train::expert_cmd::{expert, ExpertArgs};
 use train::il::{self, IlOptions};
 use train::rl::run::{run, RlArgs, RlConfig};
 
-fn toy_store(dir: &Path, cfg: &ToyConfig) {
-    let tasks = toy_approach(cfg).unwrap();
-    let config = SynthConfig {
-        seed: cfg.seed,
-        mix: vec![(Family::Approach, 1.0)],
-        difficulties: vec![Difficulty::Easy],
-        time_limit: cfg.time_limit,
-        ..SynthConfig::default()
-    };
-    let mut manifest = Manifest::new(&config, &tasks, Default::default());
-    manifest.generator = Some("toy_approach".into());
-    TaskStore::write(dir, &tasks, &manifest).unwrap();
+/// A toy approach store through `rocket-train synth --toy`'s own code.
+fn toy_store(dir: &Path, count: u64, seed: u64, time_limit: u32) {
+    let d = ToyConfig::default();
+    toy_tasks(count, seed, time_limit, d.distance, d.max_angle, dir).unwrap();
 }
 
 const IL_STEPS: u64 = 100;
@@ -75,25 +66,10 @@ fn ppo_from_imitation_raises_toy_success() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let demo_tasks = d.join("near");
-    toy_store(
-        &demo_tasks,
-        &ToyConfig {
-            count: 64,
-            seed: 1,
-            ..ToyConfig::default()
-        },
-    );
+    toy_store(&demo_tasks, 64, 1, 60);
     // The same kind of tasks (other seeds), with a limit that leaves ~6 steps of slack.
     let rl_tasks = d.join("near-20");
-    toy_store(
-        &rl_tasks,
-        &ToyConfig {
-            count: 64,
-            seed: 21,
-            time_limit: 20,
-            ..ToyConfig::default()
-        },
-    );
+    toy_store(&rl_tasks, 64, 21, 20);
 
     // 1. Demonstrations.
     let demos = d.join("demos");

@@ -5,6 +5,8 @@
 #   .deps/libtorch/      the CPU half of libtorch 2.13.0, for `tch`/`torch-sys` (crate `train`)
 #   .deps/onnxruntime/   libonnxruntime 1.31.1, loaded at run time by `ort` (crate `runtime`)
 #
+# and the OS package nats-server (the distributed trainer's message bus and its tests).
+#
 # `.cargo/config.toml` points LIBTORCH and ORT_DYLIB_PATH at these folders.
 #
 # Idempotent: a stamp holding the hash of this script is written last, so a rerun with the
@@ -50,6 +52,24 @@ already_done() {
     [[ -e "$f" ]] || return 1
   done
 }
+
+# --- nats-server, for the distributed trainer and its tests (docs/DISTRIBUTED.md): the OS
+# package where there is one (Debian ships nats-server 2.9, JetStream included). Checked on
+# every run, before the quick exit below, so a machine that lost it gets it back.
+ensure_nats() {
+  command -v nats-server >/dev/null 2>&1 && return 0
+  if ! command -v apt-get >/dev/null 2>&1; then
+    die "nats-server is not installed and there is no apt-get here: install nats-server >= 2.9 (JetStream) from your OS packages and put it on PATH"
+  fi
+  local sudo=()
+  [[ $(id -u) -eq 0 ]] || sudo=(sudo)
+  log "installing the Debian package nats-server"
+  "${sudo[@]}" apt-get update -q
+  DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -q --no-install-recommends nats-server \
+    || die "apt-get could not install nats-server (needed by the distributed tests)"
+  command -v nats-server >/dev/null 2>&1 || die "nats-server installed but not on PATH"
+}
+ensure_nats
 
 if already_done; then
   log "already done (.deps/libtorch, .deps/onnxruntime); delete $STAMP to force a reinstall"

@@ -130,6 +130,7 @@ fn ppo_from_imitation_raises_toy_success() {
         device: Device::Cpu,
         quiet: true,
         worker_exe: None,
+        net: None,
     })
     .unwrap();
 

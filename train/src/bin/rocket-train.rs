@@ -12,6 +12,20 @@ struct Cli {
     command: Command,
 }
 
+#[derive(clap::Args)]
+struct NetArgs {
+    /// NATS server URL(s), comma-separated.
+    #[arg(long)]
+    nats: String,
+    /// Object store for fragments and weights: a directory, file:///dir, or s3://… with
+    /// the `s3` feature (gs://, az:// likewise).
+    #[arg(long)]
+    store: String,
+    /// The run's name on the bus and in the store.
+    #[arg(long, default_value = "rocket")]
+    run: String,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Synthesize cross-view tasks into a task store (DIR/tasks.jsonl + manifest.json).
@@ -132,6 +146,75 @@ enum Command {
         threads: Option<i32>,
         #[arg(long)]
         quiet: bool,
+    },
+    /// The networked trainer: PPO as `rl`, with experience from `rocket-train worker`
+    /// processes on any machines, over NATS JetStream and an object store.
+    Trainer {
+        #[command(flatten)]
+        net: NetArgs,
+        /// The run's TOML config (configs/train/); `workers` must be 0.
+        #[arg(long)]
+        config: PathBuf,
+        /// The imitation checkpoint: the initial policy and the frozen KL reference.
+        #[arg(long)]
+        init: PathBuf,
+        /// The task store to train on (put in the object store for the workers).
+        #[arg(long)]
+        tasks: PathBuf,
+        /// The run directory (checkpoints, metrics, the consumption ledger).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        iterations: Option<u64>,
+        /// Continue the run in --out from its last checkpoint and ledger.
+        #[arg(long)]
+        resume: bool,
+        /// Messages the stream holds for the trainer before workers must wait (back-pressure).
+        #[arg(long, default_value_t = 256)]
+        stream_max_msgs: i64,
+        /// Bytes the stream holds (index messages only; fragments are in the store).
+        #[arg(long, default_value_t = 64 << 20)]
+        stream_max_bytes: i64,
+        /// Seconds before an unacked message is redelivered.
+        #[arg(long, default_value_t = 30.0)]
+        ack_wait: f64,
+        /// Seconds a worker's heartbeat lease lasts.
+        #[arg(long, default_value_t = 10.0)]
+        lease_ttl: f64,
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        #[arg(long)]
+        threads: Option<i32>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// A networked rollout worker: joins run --run at --nats/--store, acts until the trainer
+    /// ends the run. Start and stop any number, any time.
+    Worker {
+        #[command(flatten)]
+        net: NetArgs,
+        /// Envs stepped in this process (default: the run config's `envs`).
+        #[arg(long)]
+        envs: Option<usize>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Append the id of every fragment the server acknowledged to this file.
+        #[arg(long)]
+        ledger: Option<PathBuf>,
+        /// Test hook: truncate every K-th fragment object after its checksum was taken.
+        #[arg(long, hide = true)]
+        fault_corrupt_every: Option<u64>,
+        #[arg(long, default_value = "cpu")]
+        device: String,
+        #[arg(long)]
+        threads: Option<i32>,
+    },
+    /// The run's stream, trainer consumer and live workers, as JSON.
+    NetStatus {
+        #[arg(long)]
+        nats: String,
+        #[arg(long, default_value = "rocket")]
+        run: String,
     },
     /// A rollout worker process of `rl --workers` (started by the trainer, not by hand).
     #[command(hide = true)]
@@ -303,6 +386,7 @@ fn run(cli: Cli) -> Result<()> {
                 device: train::il::parse_device(&device)?,
                 quiet,
                 worker_exe: std::env::current_exe().ok(),
+                net: None,
             })?;
             if let Some(m) = h.last() {
                 println!(
@@ -310,6 +394,84 @@ fn run(cli: Cli) -> Result<()> {
                     m.iteration, m.env_steps, 100.0 * m.success, m.update.kl, m.update.explained_variance, out.display()
                 );
             }
+            Ok(())
+        }
+        Command::Trainer {
+            net,
+            config,
+            init,
+            tasks,
+            out,
+            iterations,
+            resume,
+            stream_max_msgs,
+            stream_max_bytes,
+            ack_wait,
+            lease_ttl,
+            device,
+            threads,
+            quiet,
+        } => {
+            if let Some(n) = threads {
+                train::tch::set_num_threads(n);
+            }
+            let mut config = train::rl::run::RlConfig::load(&config)?;
+            if let Some(n) = iterations {
+                config.iterations = n;
+            }
+            let secs = |name: &str, v: f64| -> Result<std::time::Duration> {
+                anyhow::ensure!(
+                    v.is_finite() && v > 0.0,
+                    "--{name} {v}: expected seconds > 0"
+                );
+                Ok(std::time::Duration::from_secs_f64(v))
+            };
+            let mut opts = train::rl::net::NetOptions::new(&net.nats, &net.store, &net.run);
+            opts.max_msgs = stream_max_msgs;
+            opts.max_bytes = stream_max_bytes;
+            opts.ack_wait = secs("ack-wait", ack_wait)?;
+            opts.lease_ttl = secs("lease-ttl", lease_ttl)?;
+            let h = train::rl::run::run(&train::rl::run::RlArgs {
+                config,
+                init,
+                tasks,
+                out: out.clone(),
+                resume,
+                device: train::il::parse_device(&device)?,
+                quiet,
+                worker_exe: None,
+                net: Some(opts),
+            })?;
+            if let Some(m) = h.last() {
+                println!(
+                    "iteration {}: {} env steps, success {:.1}% (last 100 episodes), {} live workers -> {}",
+                    m.iteration, m.env_steps, 100.0 * m.success, m.live_workers, out.display()
+                );
+            }
+            Ok(())
+        }
+        Command::Worker {
+            net,
+            envs,
+            seed,
+            ledger,
+            fault_corrupt_every,
+            device,
+            threads,
+        } => {
+            train::tch::set_num_threads(threads.unwrap_or(1).max(1));
+            train::rl::net::worker_main(&train::rl::net::WorkerArgs {
+                net: train::rl::net::NetOptions::new(&net.nats, &net.store, &net.run),
+                envs,
+                device: train::il::parse_device(&device)?,
+                seed,
+                ledger,
+                corrupt_every: fault_corrupt_every,
+            })
+        }
+        Command::NetStatus { nats, run } => {
+            let v = train::rl::net::status(&nats, &run)?;
+            println!("{}", serde_json::to_string_pretty(&v)?);
             Ok(())
         }
         Command::RlWorker { spec, id, seed } => train::rl::worker::worker_main(&spec, id, seed),

@@ -132,6 +132,11 @@ struct Header {
 
 const CASTAGNOLI: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISCSI);
 
+/// The CRC-32C (Castagnoli) the stores and the index messages carry.
+pub fn checksum(bytes: &[u8]) -> u32 {
+    CASTAGNOLI.checksum(bytes)
+}
+
 impl Fragment {
     pub fn len(&self) -> usize {
         self.buttons.len()
@@ -477,7 +482,8 @@ impl DirStore {
     }
 }
 
-fn meta_of(f: &Fragment, bytes: &[u8]) -> FragmentMeta {
+/// The index entry of a fragment serialised to `bytes`.
+pub fn meta_of(f: &Fragment, bytes: &[u8]) -> FragmentMeta {
     FragmentMeta {
         key: f.key,
         version: f.version,

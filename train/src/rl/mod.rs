@@ -9,12 +9,14 @@
 //! * [`rollout`]: a worker's envs, batched inference, fragments.
 //! * [`ppo`]: the learner: GAE, normalisers, tBPTT PPO with the KL anchor, guards.
 //! * [`run`]: `rocket-train rl`, the one-machine loop with checkpoints and resume.
+//! * [`net`]: the networked trainer and workers (NATS JetStream + an object store).
 //! * [`replay_forward`]: a fragment's steps as model inputs, run in chunks from its memory.
 
 pub mod fragment;
 pub mod gae;
 pub mod loss;
 pub mod memory;
+pub mod net;
 pub mod normalize;
 pub mod ppo;
 pub mod replay;

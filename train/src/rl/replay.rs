@@ -77,6 +77,11 @@ impl Replay {
         self.entries.iter().map(|e| e.meta.key).collect()
     }
 
+    /// The entries held, oldest first.
+    pub fn metas(&self) -> Vec<FragmentMeta> {
+        self.entries.iter().map(|e| e.meta.clone()).collect()
+    }
+
     fn stale(&self, m: &FragmentMeta) -> bool {
         self.version.saturating_sub(m.version) > self.cfg.max_staleness
     }

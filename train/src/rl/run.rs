@@ -10,6 +10,7 @@
 //! continues from the last checkpoint (episodes in flight restart).
 
 use super::fragment::{DirStore, Fragment, FragmentStore};
+use super::net::{NetOptions, NetState, NetTrainer, ObjFragStore};
 use super::normalize::EwmaNormalizer;
 use super::ppo::{Learner, PpoConfig, UpdateStats};
 use super::replay::{Replay, ReplayConfig};
@@ -168,6 +169,11 @@ pub struct IterationMetrics {
     #[serde(default)]
     pub update_workers: usize,
     pub update: UpdateStats,
+    /// Networked runs: workers with a live lease, and the bus counters so far.
+    #[serde(default)]
+    pub live_workers: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub net: Option<super::net::NetCounts>,
 }
 
 pub struct RlArgs {
@@ -180,12 +186,17 @@ pub struct RlArgs {
     pub quiet: bool,
     /// The `rocket-train` binary the worker processes run (`config.workers` > 0).
     pub worker_exe: Option<PathBuf>,
+    /// `rocket-train trainer`: experience from networked workers over NATS and an object
+    /// store ([`super::net`]) instead of local envs or child processes.
+    pub net: Option<NetOptions>,
 }
 
-/// Where experience comes from: envs stepped in this process, or worker processes.
+/// Where experience comes from: envs stepped in this process, worker processes, or
+/// networked workers.
 enum Collector {
     Local(Box<Rollout>),
     Pool(WorkerPool),
+    Net(Box<NetTrainer>, std::sync::Arc<ObjFragStore>),
 }
 
 /// Runs (or resumes) an RL run; returns the last iteration's metrics.
@@ -258,14 +269,47 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             }
         });
     }
-    let frag_store = DirStore::open(&a.out.join("fragments"))?;
-    // Fragments on disk the replay does not hold (written after the last checkpoint) go.
-    let held: std::collections::HashSet<_> = replay.keys().into_iter().collect();
-    for m in frag_store.list() {
-        if !held.contains(&m.key) {
-            frag_store.remove(&m.key)?;
+    let net_path = a.out.join("net_state.json");
+    let mut net_state = NetState::default();
+    type Net = Option<(NetTrainer, std::sync::Arc<ObjFragStore>)>;
+    let (frag_store, mut net): (std::sync::Arc<dyn FragmentStore>, Net) = match &a.net {
+        None => {
+            let frag_store = DirStore::open(&a.out.join("fragments"))?;
+            // Fragments on disk the replay does not hold (written after the last checkpoint) go.
+            let held: std::collections::HashSet<_> = replay.keys().into_iter().collect();
+            for m in frag_store.list() {
+                if !held.contains(&m.key) {
+                    frag_store.remove(&m.key)?;
+                }
+            }
+            (std::sync::Arc::new(frag_store), None)
         }
-    }
+        Some(opts) => {
+            if c.workers > 0 {
+                bail!("`workers` must be 0 for `rocket-train trainer` (its workers are `rocket-train worker` processes)");
+            }
+            if resumed {
+                // The ledger is newer than the checkpoint: its replay and use counts hold.
+                if let Some(st) = NetState::load(&net_path)? {
+                    net_state = st;
+                    if let Some(r) = net_state.replay.take() {
+                        replay = r;
+                    }
+                }
+            } else if net_path.exists() {
+                bail!(
+                    "{}: a networked run is already there (pass --resume)",
+                    net_path.display()
+                );
+            }
+            let (t, fs) = NetTrainer::connect(opts, c, &a.tasks, &a.init, net_state.counts)?;
+            for m in replay.metas() {
+                fs.adopt(m);
+            }
+            let fs = std::sync::Arc::new(fs);
+            (fs.clone(), Some((t, fs)))
+        }
+    };
     let tasks = store.tasks.clone();
     let mut sampler = TaskSampler::new(
         &tasks,
@@ -275,7 +319,10 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
     )?;
     let mut bank = GoalBank::new(&tasks, mcfg.image_size());
     let broadcast = a.out.join("broadcast");
-    let mut collector = if c.workers == 0 {
+    let mut collector = if let Some((mut t, fs)) = net.take() {
+        t.publish_weights(&learner.vs, learner.iteration, &learner.norm, false)?;
+        Collector::Net(Box::new(t), fs)
+    } else if c.workers == 0 {
         let worker = learner.iteration as u32; // a fresh worker id per (re)start keeps keys unique
         Collector::Local(Box::new(Rollout::new(
             RolloutConfig {
@@ -339,6 +386,41 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                     &learner.norm,
                 )?,
                 Collector::Pool(pool) => pool.collect(64)?,
+                Collector::Net(t, fs) => {
+                    let got = t.receive(
+                        64,
+                        std::time::Duration::from_millis(500),
+                        &net_state.consumed,
+                        fs.as_ref(),
+                    )?;
+                    for e in got.episodes {
+                        recent.push_back(e);
+                        if recent.len() > 100 {
+                            recent.pop_front();
+                        }
+                        episodes += 1;
+                    }
+                    for meta in got.fresh {
+                        steps += meta.steps as u64;
+                        net_state.consumed.insert(meta.key.id(), 0);
+                        let key = meta.key;
+                        let mut accepted = true;
+                        for k in replay.add(meta) {
+                            accepted &= k != key;
+                            frag_store.remove(&k)?;
+                        }
+                        fresh += usize::from(accepted);
+                    }
+                    // Durable first, then acked: a crash in between redelivers, and the
+                    // ledger skips what it already holds.
+                    net_state.replay = Some(replay.clone());
+                    net_state.counts = t.counts;
+                    net_state.save(&net_path)?;
+                    net_state.replay = None;
+                    t.ack()?;
+                    t.liveness();
+                    continue;
+                }
             };
             steps += out.steps as u64;
             dropped_steps += out.dropped_steps as u64;
@@ -362,6 +444,17 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         }
         env_steps += steps;
         let (metas, retired) = replay.sample(c.fragments_per_update, &mut rng);
+        if let Collector::Net(t, _) = &collector {
+            // The uses count before the update runs: a crash during it never lets a
+            // fragment be trained on beyond `max_reuse`.
+            for m in &metas {
+                *net_state.consumed.entry(m.key.id()).or_default() += 1;
+            }
+            net_state.replay = Some(replay.clone());
+            net_state.counts = t.counts;
+            net_state.save(&net_path)?;
+            net_state.replay = None;
+        }
         let frags: Vec<Fragment> = metas
             .iter()
             .map(|m| frag_store.get(&m.key))
@@ -379,12 +472,30 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         for k in replay.set_version(learner.iteration) {
             frag_store.remove(&k)?;
         }
-        if let Collector::Pool(_) = collector {
-            publish(&broadcast, &learner.vs, learner.iteration, &learner.norm)?;
+        let last = learner.iteration >= c.iterations;
+        match &mut collector {
+            Collector::Pool(_) => {
+                publish(&broadcast, &learner.vs, learner.iteration, &learner.norm)?
+            }
+            Collector::Net(t, _) => {
+                t.publish_weights(&learner.vs, learner.iteration, &learner.norm, last)?
+            }
+            Collector::Local(_) => {}
         }
         let (worker_restarts, lost_steps) = match &collector {
             Collector::Pool(p) => (p.restarts, p.lost_steps),
-            Collector::Local(_) => (0, 0),
+            _ => (0, 0),
+        };
+        let (live_workers, net_counts) = match &mut collector {
+            Collector::Net(t, _) => {
+                let live = t.liveness();
+                net_state.replay = Some(replay.clone());
+                net_state.counts = t.counts;
+                net_state.save(&net_path)?;
+                net_state.replay = None;
+                (live, Some(t.counts))
+            }
+            _ => (0, None),
         };
         let dt = t0.elapsed().as_secs_f64();
         let mut cells: BTreeMap<String, (f64, f64)> = BTreeMap::new();
@@ -416,6 +527,8 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 .collect::<std::collections::BTreeSet<_>>()
                 .len(),
             update,
+            live_workers,
+            net: net_counts,
         };
         append_jsonl(&a.out.join("metrics.jsonl"), &m)?;
         bar.set_message(format!(

@@ -1,0 +1,7 @@
+apiVersion: kustomize.config.k8s.io/v1beta1
+kind: Kustomization
+resources:
+  - nats.yaml
+  - store.yaml
+  - trainer.yaml
+  - workers.yaml

@@ -55,8 +55,9 @@ w, s, e, run = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), sys.arg
 L = [json.loads(l) for l in open(f"{run}/metrics.jsonl")]
 c = json.load(open(f"{run}/net_state.json"))["counts"]
 med = statistics.median(m["env_steps_per_s"] for m in L[3:])
+learn = statistics.median(m["update"]["steps"] / m["update_s"] for m in L[3:] if m.get("update_s"))
 n = max(c["received"], 1)
-print(f"net_throughput workers={w} env_steps_per_s={med:.0f} wall_env_steps_per_s={L[-1]['env_steps']/(e-s):.0f} "
+print(f"net_throughput workers={w} env_steps_per_s={med:.0f} learner_steps_per_s={learn:.0f} wall_env_steps_per_s={L[-1]['env_steps']/(e-s):.0f} "
       f"index_bytes_per_fragment={c['index_bytes']/n:.0f} store_bytes_per_fragment={c['store_bytes']/n:.0f} "
       f"fragments={c['received']} corrupt={c['corrupt']} live_workers_last={L[-1]['live_workers']}")
 PY

@@ -172,6 +172,12 @@ pub struct IterationMetrics {
     /// Networked runs: workers with a live lease, and the bus counters so far.
     #[serde(default)]
     pub live_workers: usize,
+    /// Seconds of the iteration in the PPO update (the learner's own rate is
+    /// `update.steps / update_s`), and of the whole iteration.
+    #[serde(default)]
+    pub update_s: f64,
+    #[serde(default)]
+    pub iteration_s: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub net: Option<super::net::NetCounts>,
 }
@@ -468,7 +474,9 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             .sum::<f64>()
             / metas.len().max(1) as f64;
         let refs: Vec<&Fragment> = frags.iter().collect();
+        let t_update = Instant::now();
         let update = learner.update(&refs, &mut bank)?;
+        let update_s = t_update.elapsed().as_secs_f64();
         for k in replay.set_version(learner.iteration) {
             frag_store.remove(&k)?;
         }
@@ -529,6 +537,8 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             update,
             live_workers,
             net: net_counts,
+            update_s,
+            iteration_s: dt,
         };
         append_jsonl(&a.out.join("metrics.jsonl"), &m)?;
         bar.set_message(format!(

@@ -7,6 +7,8 @@
 //! * a worker killed with SIGKILL: its lease expires, the others go on, a new one joins;
 //! * the trainer killed with SIGKILL and resumed: it continues from its checkpoint, gets the
 //!   unacked fragments, trains on none twice; meanwhile the bounded stream stops the workers;
+//! * the trainer aborted after pulling fragments and before recording or acking them: the
+//!   server redelivers them to the resumed trainer;
 //! * the server restarted mid-run: everyone reconnects, no acked fragment is lost;
 //! * corrupt fragment objects: detected by checksum, counted, skipped.
 //!
@@ -535,6 +537,51 @@ fn a_killed_trainer_resumes_and_the_bounded_stream_holds_the_workers() {
             > 0,
         "{st}"
     );
+}
+
+/// The trainer dies after it pulled fragments and before it recorded or acked them: the
+/// resumed trainer gets them again from the server (redelivered after `--ack-wait`).
+#[test]
+fn unacked_fragments_come_back_after_a_trainer_crash() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let r = setup(tmp.path(), 6);
+    let mut trainer = r.trainer(&["--fault-abort-before-ack", "4"], "trainer.log");
+    let mut ws = Procs((0..2).map(|i| r.worker(i, &[])).collect());
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = trainer.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "{}",
+            r.log("trainer.log")
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(!status.success(), "the hook aborts the trainer");
+    assert!(r.log("trainer.log").contains("aborting before the ack"));
+    // Past the 3 s ack wait: the server redelivers what the dead trainer held.
+    std::thread::sleep(Duration::from_secs(4));
+    let mut trainer = r.trainer(&["--resume"], "trainer2.log");
+    wait_exit(
+        &mut trainer,
+        300,
+        "the resumed trainer",
+        r.dir.join("trainer2.log"),
+    );
+    for (i, w) in ws.0.iter_mut().enumerate() {
+        wait_exit(w, 60, "a worker", r.dir.join(format!("worker-{i}.log")));
+    }
+    r.audit(2);
+    let st = r.net_state();
+    assert!(st["counts"]["redelivered"].as_u64().unwrap() >= 1, "{st}");
+    let its: Vec<u64> = metrics(&r.out)
+        .iter()
+        .map(|m| m["iteration"].as_u64().unwrap())
+        .collect();
+    assert_eq!(its, (1..=6).collect::<Vec<_>>());
 }
 
 #[test]

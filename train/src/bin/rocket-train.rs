@@ -181,6 +181,9 @@ enum Command {
         /// Seconds a worker's heartbeat lease lasts.
         #[arg(long, default_value_t = 10.0)]
         lease_ttl: f64,
+        /// Test hook: abort in iteration N after receiving fragments, before the ack.
+        #[arg(long, hide = true)]
+        fault_abort_before_ack: Option<u64>,
         #[arg(long, default_value = "cpu")]
         device: String,
         #[arg(long)]
@@ -408,6 +411,7 @@ fn run(cli: Cli) -> Result<()> {
             stream_max_bytes,
             ack_wait,
             lease_ttl,
+            fault_abort_before_ack,
             device,
             threads,
             quiet,
@@ -431,6 +435,7 @@ fn run(cli: Cli) -> Result<()> {
             opts.max_bytes = stream_max_bytes;
             opts.ack_wait = secs("ack-wait", ack_wait)?;
             opts.lease_ttl = secs("lease-ttl", lease_ttl)?;
+            opts.fault_abort_before_ack = fault_abort_before_ack;
             let h = train::rl::run::run(&train::rl::run::RlArgs {
                 config,
                 init,

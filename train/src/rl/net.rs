@@ -77,6 +77,9 @@ pub struct NetOptions {
     pub ack_wait: Duration,
     /// A worker's lease: heartbeats older than this have expired.
     pub lease_ttl: Duration,
+    /// Test hook: the trainer aborts in this iteration after receiving fragments and before
+    /// recording or acking them (a crash at the worst moment).
+    pub fault_abort_before_ack: Option<u64>,
 }
 
 impl NetOptions {
@@ -89,6 +92,7 @@ impl NetOptions {
             max_bytes: 64 << 20,
             ack_wait: Duration::from_secs(30),
             lease_ttl: Duration::from_secs(10),
+            fault_abort_before_ack: None,
         }
     }
 }

@@ -399,6 +399,11 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                         &net_state.consumed,
                         fs.as_ref(),
                     )?;
+                    let fault = a.net.as_ref().and_then(|n| n.fault_abort_before_ack);
+                    if fault == Some(learner.iteration + 1) && !got.fresh.is_empty() {
+                        eprintln!("trainer: test hook: aborting before the ack");
+                        std::process::abort();
+                    }
                     for e in got.episodes {
                         recent.push_back(e);
                         if recent.len() > 100 {

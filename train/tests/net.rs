@@ -464,6 +464,7 @@ fn a_killed_worker_loses_its_lease_and_a_new_one_joins() {
     let last = ms.last().unwrap();
     assert_eq!(last["iteration"], 40);
     assert_eq!(last["net"]["lost_workers"], 1, "{last}");
+    assert_eq!(last["net"]["joined_workers"], 4, "{last}");
 }
 
 #[test]

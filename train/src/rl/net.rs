@@ -478,6 +478,9 @@ pub struct NetCounts {
     pub index_bytes: u64,
     #[serde(default)]
     pub store_bytes: u64,
+    /// Worker processes seen joining (a restarted worker joins anew).
+    #[serde(default)]
+    pub joined_workers: u64,
 }
 
 impl NetState {
@@ -521,6 +524,8 @@ pub struct NetTrainer {
     live: Arc<Mutex<BTreeMap<String, LiveEntry>>>,
     episodes: Arc<Mutex<Vec<EpisodeEnd>>>,
     joined: Arc<std::sync::atomic::AtomicU64>,
+    /// `joined_workers` before this process started.
+    joined_base: u64,
     /// Received messages not yet acked.
     pending: Vec<jetstream::Message>,
     pub counts: NetCounts,
@@ -619,6 +624,7 @@ impl NetTrainer {
                 live,
                 episodes,
                 joined,
+                joined_base: counts.joined_workers,
                 pending: Vec::new(),
                 counts,
             },
@@ -803,12 +809,9 @@ impl NetTrainer {
             self.counts.lost_workers += 1;
         }
         live.retain(|_, e| !(e.hb.leaving && e.seen.elapsed() > ttl));
+        self.counts.joined_workers =
+            self.joined_base + self.joined.load(std::sync::atomic::Ordering::Relaxed);
         live.values().filter(|e| !e.hb.leaving).count()
-    }
-
-    /// Workers seen joining so far.
-    pub fn joined(&self) -> u64 {
-        self.joined.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     pub fn stream_name(&self) -> &str {
@@ -862,36 +865,34 @@ async fn watch_live(
 ) {
     loop {
         if let Ok(mut w) = kv.watch_all().await {
-            {
-                while let Some(e) = w.next().await {
-                    let Ok(e) = e else { break };
-                    match e.operation {
-                        kv::Operation::Put => {
-                            let Ok(hb) = serde_json::from_slice::<Heartbeat>(&e.value) else {
-                                continue;
-                            };
-                            let mut l = live.lock().expect("live lock");
-                            if !l.contains_key(&e.key) && !hb.leaving {
-                                joined.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                                eprintln!(
-                                    "trainer: worker {} joined (host {}, pid {}, {} envs)",
-                                    e.key, hb.host, hb.pid, hb.envs
-                                );
-                            }
-                            if hb.leaving && l.get(&e.key).is_some_and(|x| !x.hb.leaving) {
-                                eprintln!("trainer: worker {} left", e.key);
-                            }
-                            l.insert(
-                                e.key.clone(),
-                                LiveEntry {
-                                    seen: Instant::now(),
-                                    hb,
-                                },
+            while let Some(e) = w.next().await {
+                let Ok(e) = e else { break };
+                match e.operation {
+                    kv::Operation::Put => {
+                        let Ok(hb) = serde_json::from_slice::<Heartbeat>(&e.value) else {
+                            continue;
+                        };
+                        let mut l = live.lock().expect("live lock");
+                        if !l.contains_key(&e.key) && !hb.leaving {
+                            joined.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            eprintln!(
+                                "trainer: worker {} joined (host {}, pid {}, {} envs)",
+                                e.key, hb.host, hb.pid, hb.envs
                             );
                         }
-                        kv::Operation::Delete | kv::Operation::Purge => {
-                            live.lock().expect("live lock").remove(&e.key);
+                        if hb.leaving && l.get(&e.key).is_some_and(|x| !x.hb.leaving) {
+                            eprintln!("trainer: worker {} left", e.key);
                         }
+                        l.insert(
+                            e.key.clone(),
+                            LiveEntry {
+                                seen: Instant::now(),
+                                hb,
+                            },
+                        );
+                    }
+                    kv::Operation::Delete | kv::Operation::Purge => {
+                        live.lock().expect("live lock").remove(&e.key);
                     }
                 }
             }
@@ -1094,6 +1095,7 @@ pub fn worker_main(a: &WorkerArgs) -> Result<()> {
         None => None,
     };
     let mut published = 0u64;
+    let hostname = host();
     'run: loop {
         let rec = latest.lock().expect("lock").clone();
         if let Some(rec) = rec {
@@ -1130,7 +1132,7 @@ pub fn worker_main(a: &WorkerArgs) -> Result<()> {
                 id: f.key.id(),
                 object: frag_object(&f.key),
                 meta,
-                host: host(),
+                host: hostname.clone(),
             };
             let corrupt = a
                 .corrupt_every

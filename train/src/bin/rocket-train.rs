@@ -26,6 +26,70 @@ struct NetArgs {
     run: String,
 }
 
+/// What `rl` and `trainer` share.
+#[derive(clap::Args)]
+struct PpoRun {
+    /// The run's TOML config (configs/train/).
+    #[arg(long)]
+    config: PathBuf,
+    /// The imitation checkpoint: the initial policy and the frozen KL reference.
+    #[arg(long)]
+    init: PathBuf,
+    /// The task store to train on.
+    #[arg(long)]
+    tasks: PathBuf,
+    /// The run directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Override the config's iteration count.
+    #[arg(long)]
+    iterations: Option<u64>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// cpu, cuda or cuda:N.
+    #[arg(long, default_value = "cpu")]
+    device: String,
+    /// libtorch intra-op threads (default: libtorch's choice).
+    #[arg(long)]
+    threads: Option<i32>,
+    #[arg(long)]
+    quiet: bool,
+}
+
+impl PpoRun {
+    /// Sets the threads and loads the config, with the overrides applied.
+    fn prepare(&self) -> Result<train::rl::run::RlConfig> {
+        if let Some(n) = self.threads {
+            train::tch::set_num_threads(n);
+        }
+        let mut config = train::rl::run::RlConfig::load(&self.config)?;
+        if let Some(n) = self.iterations {
+            config.iterations = n;
+        }
+        Ok(config)
+    }
+
+    fn args(
+        &self,
+        config: train::rl::run::RlConfig,
+        worker_exe: Option<PathBuf>,
+        net: Option<train::rl::net::NetOptions>,
+    ) -> Result<train::rl::run::RlArgs> {
+        Ok(train::rl::run::RlArgs {
+            config,
+            init: self.init.clone(),
+            tasks: self.tasks.clone(),
+            out: self.out.clone(),
+            resume: self.resume,
+            device: train::il::parse_device(&self.device)?,
+            quiet: self.quiet,
+            worker_exe,
+            net,
+        })
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Synthesize cross-view tasks into a task store (DIR/tasks.jsonl + manifest.json).
@@ -117,58 +181,21 @@ enum Command {
     },
     /// PPO post-training from an imitation checkpoint, KL-anchored to it (one machine).
     Rl {
-        /// The run's TOML config (configs/train/).
-        #[arg(long)]
-        config: PathBuf,
-        /// The imitation checkpoint: the initial policy and the frozen KL reference.
-        #[arg(long)]
-        init: PathBuf,
-        /// The task store to train on.
-        #[arg(long)]
-        tasks: PathBuf,
-        /// The run directory.
-        #[arg(long)]
-        out: PathBuf,
-        /// Override the config's iteration count.
-        #[arg(long)]
-        iterations: Option<u64>,
+        #[command(flatten)]
+        run: PpoRun,
         /// Override the config's rollout worker processes (0: envs in the trainer process).
         #[arg(long)]
         workers: Option<usize>,
-        /// Continue the run in --out from its last checkpoint.
-        #[arg(long)]
-        resume: bool,
-        /// cpu, cuda or cuda:N.
-        #[arg(long, default_value = "cpu")]
-        device: String,
-        /// libtorch intra-op threads (default: libtorch's choice).
-        #[arg(long)]
-        threads: Option<i32>,
-        #[arg(long)]
-        quiet: bool,
     },
     /// The networked trainer: PPO as `rl`, with experience from `rocket-train worker`
     /// processes on any machines, over NATS JetStream and an object store.
     Trainer {
         #[command(flatten)]
         net: NetArgs,
-        /// The run's TOML config (configs/train/); `workers` must be 0.
-        #[arg(long)]
-        config: PathBuf,
-        /// The imitation checkpoint: the initial policy and the frozen KL reference.
-        #[arg(long)]
-        init: PathBuf,
-        /// The task store to train on (put in the object store for the workers).
-        #[arg(long)]
-        tasks: PathBuf,
-        /// The run directory (checkpoints, metrics, the consumption ledger).
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long)]
-        iterations: Option<u64>,
-        /// Continue the run in --out from its last checkpoint and ledger.
-        #[arg(long)]
-        resume: bool,
+        // `workers` in the config must be 0; the task store is put in the object store for
+        // the workers.
+        #[command(flatten)]
+        run: PpoRun,
         /// Messages the stream holds for the trainer before workers must wait (back-pressure).
         #[arg(long, default_value_t = 256)]
         stream_max_msgs: i64,
@@ -184,12 +211,6 @@ enum Command {
         /// Test hook: abort in iteration N after receiving fragments, before the ack.
         #[arg(long, hide = true)]
         fault_abort_before_ack: Option<u64>,
-        #[arg(long, default_value = "cpu")]
-        device: String,
-        #[arg(long)]
-        threads: Option<i32>,
-        #[arg(long)]
-        quiet: bool,
     },
     /// A networked rollout worker: joins run --run at --nats/--store, acts until the trainer
     /// ends the run. Start and stop any number, any time.
@@ -358,71 +379,30 @@ fn run(cli: Cli) -> Result<()> {
             out,
             per_sheet,
         } => train::cli::tasks_gallery(&dir, &out, per_sheet),
-        Command::Rl {
-            config,
-            init,
-            tasks,
-            out,
-            iterations,
-            workers,
-            resume,
-            device,
-            threads,
-            quiet,
-        } => {
-            if let Some(n) = threads {
-                train::tch::set_num_threads(n);
-            }
-            let mut config = train::rl::run::RlConfig::load(&config)?;
-            if let Some(n) = iterations {
-                config.iterations = n;
-            }
+        Command::Rl { run, workers } => {
+            let mut config = run.prepare()?;
             if let Some(w) = workers {
                 config.workers = w;
             }
-            let h = train::rl::run::run(&train::rl::run::RlArgs {
-                config,
-                init,
-                tasks,
-                out: out.clone(),
-                resume,
-                device: train::il::parse_device(&device)?,
-                quiet,
-                worker_exe: std::env::current_exe().ok(),
-                net: None,
-            })?;
+            let h = train::rl::run::run(&run.args(config, std::env::current_exe().ok(), None)?)?;
             if let Some(m) = h.last() {
                 println!(
                     "iteration {}: {} env steps, success {:.1}% (last 100 episodes), KL {:.4}, explained variance {:.3} -> {}",
-                    m.iteration, m.env_steps, 100.0 * m.success, m.update.kl, m.update.explained_variance, out.display()
+                    m.iteration, m.env_steps, 100.0 * m.success, m.update.kl, m.update.explained_variance, run.out.display()
                 );
             }
             Ok(())
         }
         Command::Trainer {
             net,
-            config,
-            init,
-            tasks,
-            out,
-            iterations,
-            resume,
+            run,
             stream_max_msgs,
             stream_max_bytes,
             ack_wait,
             lease_ttl,
             fault_abort_before_ack,
-            device,
-            threads,
-            quiet,
         } => {
-            if let Some(n) = threads {
-                train::tch::set_num_threads(n);
-            }
-            let mut config = train::rl::run::RlConfig::load(&config)?;
-            if let Some(n) = iterations {
-                config.iterations = n;
-            }
+            let config = run.prepare()?;
             let secs = |name: &str, v: f64| -> Result<std::time::Duration> {
                 anyhow::ensure!(
                     v.is_finite() && v > 0.0,
@@ -436,21 +416,11 @@ fn run(cli: Cli) -> Result<()> {
             opts.ack_wait = secs("ack-wait", ack_wait)?;
             opts.lease_ttl = secs("lease-ttl", lease_ttl)?;
             opts.fault_abort_before_ack = fault_abort_before_ack;
-            let h = train::rl::run::run(&train::rl::run::RlArgs {
-                config,
-                init,
-                tasks,
-                out: out.clone(),
-                resume,
-                device: train::il::parse_device(&device)?,
-                quiet,
-                worker_exe: None,
-                net: Some(opts),
-            })?;
+            let h = train::rl::run::run(&run.args(config, None, Some(opts))?)?;
             if let Some(m) = h.last() {
                 println!(
                     "iteration {}: {} env steps, success {:.1}% (last 100 episodes), {} live workers -> {}",
-                    m.iteration, m.env_steps, 100.0 * m.success, m.live_workers, out.display()
+                    m.iteration, m.env_steps, 100.0 * m.success, m.live_workers, run.out.display()
                 );
             }
             Ok(())

@@ -499,6 +499,15 @@ impl NetState {
     pub fn save(&self, path: &Path) -> Result<()> {
         write_atomic(path, &serde_json::to_vec(self)?)
     }
+
+    /// Writes the ledger with `replay` and `counts` (the replay is not kept in memory here).
+    pub fn save_with(&mut self, replay: &Replay, counts: NetCounts, path: &Path) -> Result<()> {
+        self.replay = Some(replay.clone());
+        self.counts = counts;
+        let r = self.save(path);
+        self.replay = None;
+        r
+    }
 }
 
 struct LiveEntry {

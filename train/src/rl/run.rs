@@ -405,29 +405,16 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                         std::process::abort();
                     }
                     for e in got.episodes {
-                        recent.push_back(e);
-                        if recent.len() > 100 {
-                            recent.pop_front();
-                        }
-                        episodes += 1;
+                        episodes += record(&mut recent, e);
                     }
                     for meta in got.fresh {
                         steps += meta.steps as u64;
                         net_state.consumed.insert(meta.key.id(), 0);
-                        let key = meta.key;
-                        let mut accepted = true;
-                        for k in replay.add(meta) {
-                            accepted &= k != key;
-                            frag_store.remove(&k)?;
-                        }
-                        fresh += usize::from(accepted);
+                        fresh += usize::from(admit(&mut replay, frag_store.as_ref(), meta)?);
                     }
                     // Durable first, then acked: a crash in between redelivers, and the
                     // ledger skips what it already holds.
-                    net_state.replay = Some(replay.clone());
-                    net_state.counts = t.counts;
-                    net_state.save(&net_path)?;
-                    net_state.replay = None;
+                    net_state.save_with(&replay, t.counts, &net_path)?;
                     t.ack()?;
                     t.liveness();
                     continue;
@@ -436,21 +423,11 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             steps += out.steps as u64;
             dropped_steps += out.dropped_steps as u64;
             for e in out.episodes {
-                recent.push_back(e);
-                if recent.len() > 100 {
-                    recent.pop_front();
-                }
-                episodes += 1;
+                episodes += record(&mut recent, e);
             }
             for f in out.fragments {
                 let meta = frag_store.put(&f)?;
-                let key = meta.key;
-                let mut accepted = true;
-                for k in replay.add(meta) {
-                    accepted &= k != key; // too stale on arrival (a worker's backlog)
-                    frag_store.remove(&k)?;
-                }
-                fresh += usize::from(accepted);
+                fresh += usize::from(admit(&mut replay, frag_store.as_ref(), meta)?);
             }
         }
         env_steps += steps;
@@ -461,10 +438,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             for m in &metas {
                 *net_state.consumed.entry(m.key.id()).or_default() += 1;
             }
-            net_state.replay = Some(replay.clone());
-            net_state.counts = t.counts;
-            net_state.save(&net_path)?;
-            net_state.replay = None;
+            net_state.save_with(&replay, t.counts, &net_path)?;
         }
         let frags: Vec<Fragment> = metas
             .iter()
@@ -502,10 +476,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         let (live_workers, net_counts) = match &mut collector {
             Collector::Net(t, _) => {
                 let live = t.liveness();
-                net_state.replay = Some(replay.clone());
-                net_state.counts = t.counts;
-                net_state.save(&net_path)?;
-                net_state.replay = None;
+                net_state.save_with(&replay, t.counts, &net_path)?;
                 (live, Some(t.counts))
             }
             _ => (0, None),
@@ -577,6 +548,31 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
     }
     bar.finish_and_clear();
     Ok(history)
+}
+
+/// Keeps a finished episode among the last 100 (the rolling success); returns 1 (the count).
+fn record(recent: &mut VecDeque<EpisodeEnd>, e: EpisodeEnd) -> u64 {
+    recent.push_back(e);
+    if recent.len() > 100 {
+        recent.pop_front();
+    }
+    1
+}
+
+/// Adds a stored fragment to the replay and removes what the replay retires from the store;
+/// false when the fragment itself was too stale on arrival (a worker's backlog).
+fn admit(
+    replay: &mut Replay,
+    store: &dyn FragmentStore,
+    meta: super::fragment::FragmentMeta,
+) -> Result<bool> {
+    let key = meta.key;
+    let mut accepted = true;
+    for k in replay.add(meta) {
+        accepted &= k != key;
+        store.remove(&k)?;
+    }
+    Ok(accepted)
 }
 
 /// The `--device` spelling of a device.

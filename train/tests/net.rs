@@ -287,21 +287,40 @@ impl Run {
             .unwrap_or(0)
     }
 
-    fn wait_iteration(&self, trainer: &mut Child, it: u64) {
+    /// Waits (at most `secs`) until `done` holds, the trainer still running meanwhile.
+    fn wait_for(&self, trainer: &mut Child, secs: u64, what: &str, done: impl Fn(&Run) -> bool) {
         let t0 = Instant::now();
-        while self.iteration() < it {
+        while !done(self) {
             assert!(
-                t0.elapsed() < Duration::from_secs(300),
-                "no checkpoint at iteration {it}:\n{}",
+                t0.elapsed() < Duration::from_secs(secs),
+                "no {what} in time:\n{}",
                 self.log("trainer.log")
             );
             assert!(
                 trainer.try_wait().unwrap().is_none(),
-                "the trainer ended early:\n{}",
+                "the trainer ended before {what}:\n{}",
                 self.log("trainer.log")
             );
             std::thread::sleep(Duration::from_millis(100));
         }
+    }
+
+    /// Waits for the trainer (its log `log`), then for every worker still running, all to
+    /// exit successfully.
+    fn finish(&self, trainer: &mut Child, log: &str, ws: &mut Procs, skip: usize) {
+        wait_exit(trainer, 300, log, self.dir.join(log));
+        for (i, w) in ws.0.iter_mut().enumerate().skip(skip) {
+            wait_exit(w, 90, "a worker", self.dir.join(format!("worker-{i}.log")));
+        }
+    }
+
+    fn wait_iteration(&self, trainer: &mut Child, it: u64) {
+        self.wait_for(
+            trainer,
+            300,
+            &format!("checkpoint at iteration {it}"),
+            |r| r.iteration() >= it,
+        );
     }
 
     /// Checks the books: no id published twice, every consumed id was published, none trained
@@ -381,10 +400,7 @@ fn every_fragment_is_trained_at_most_max_reuse_times_and_none_is_lost() {
     let r = setup(tmp.path(), 6);
     let mut trainer = r.trainer(&[], "trainer.log");
     let mut ws = Procs((0..3).map(|i| r.worker(i, &[])).collect());
-    wait_exit(&mut trainer, 300, "the trainer", r.dir.join("trainer.log"));
-    for (i, w) in ws.0.iter_mut().enumerate() {
-        wait_exit(w, 60, "a worker", r.dir.join(format!("worker-{i}.log")));
-    }
+    r.finish(&mut trainer, "trainer.log", &mut ws, 0);
     let consumed = r.audit(3);
     let trained: u64 = consumed.values().sum();
     assert_eq!(trained, 6 * 3, "6 updates of 3 fragments, each used once");
@@ -418,26 +434,12 @@ fn a_killed_worker_loses_its_lease_and_a_new_one_joins() {
     r.wait_iteration(&mut trainer, 2);
     signal(ws.0[0].id(), "-KILL");
     let _ = ws.0[0].wait();
-    let t0 = Instant::now();
-    while !r.log("trainer.log").contains("lease expired") {
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no lease expiry:\n{}",
-            r.log("trainer.log")
-        );
-        assert!(
-            trainer.try_wait().unwrap().is_none(),
-            "{}",
-            r.log("trainer.log")
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    r.wait_for(&mut trainer, 60, "lease expiry", |r| {
+        r.log("trainer.log").contains("lease expired")
+    });
     // The replacement joins (slot 3) while the run goes on.
     ws.0.push(r.worker(3, &[]));
-    wait_exit(&mut trainer, 300, "the trainer", r.dir.join("trainer.log"));
-    for (i, w) in ws.0.iter_mut().enumerate().skip(1) {
-        wait_exit(w, 60, "a worker", r.dir.join(format!("worker-{i}.log")));
-    }
+    r.finish(&mut trainer, "trainer.log", &mut ws, 1);
     let log = r.log("trainer.log");
     assert_eq!(log.matches("lease expired").count(), 1, "{log}");
     assert_eq!(log.matches("joined").count(), 4, "{log}");
@@ -513,15 +515,7 @@ fn a_killed_trainer_resumes_and_the_bounded_stream_holds_the_workers() {
         "the workers' heartbeats report waiting on the full stream: {s}"
     );
     let mut trainer = r.trainer(&[&bound[..], &["--resume"]].concat(), "trainer2.log");
-    wait_exit(
-        &mut trainer,
-        300,
-        "the resumed trainer",
-        r.dir.join("trainer2.log"),
-    );
-    for (i, w) in ws.0.iter_mut().enumerate() {
-        wait_exit(w, 60, "a worker", r.dir.join(format!("worker-{i}.log")));
-    }
+    r.finish(&mut trainer, "trainer2.log", &mut ws, 0);
     r.audit(3);
     let its: Vec<u64> = metrics(&r.out)
         .iter()
@@ -566,15 +560,7 @@ fn unacked_fragments_come_back_after_a_trainer_crash() {
     // Past the 3 s ack wait: the server redelivers what the dead trainer held.
     std::thread::sleep(Duration::from_secs(4));
     let mut trainer = r.trainer(&["--resume"], "trainer2.log");
-    wait_exit(
-        &mut trainer,
-        300,
-        "the resumed trainer",
-        r.dir.join("trainer2.log"),
-    );
-    for (i, w) in ws.0.iter_mut().enumerate() {
-        wait_exit(w, 60, "a worker", r.dir.join(format!("worker-{i}.log")));
-    }
+    r.finish(&mut trainer, "trainer2.log", &mut ws, 0);
     r.audit(2);
     let st = r.net_state();
     assert!(st["counts"]["redelivered"].as_u64().unwrap() >= 1, "{st}");
@@ -597,10 +583,7 @@ fn a_restarted_server_loses_no_acked_fragment() {
     r.nats.stop();
     std::thread::sleep(Duration::from_secs(1));
     r.nats.spawn();
-    wait_exit(&mut trainer, 300, "the trainer", r.dir.join("trainer.log"));
-    for (i, w) in ws.0.iter_mut().enumerate() {
-        wait_exit(w, 90, "a worker", r.dir.join(format!("worker-{i}.log")));
-    }
+    r.finish(&mut trainer, "trainer.log", &mut ws, 0);
     assert!(
         r.produced(3).len() > before,
         "workers published after the restart"
@@ -616,8 +599,7 @@ fn corrupt_fragment_objects_are_counted_and_skipped() {
     let r = setup(tmp.path(), 4);
     let mut trainer = r.trainer(&[], "trainer.log");
     let mut ws = Procs(vec![r.worker(0, &["--fault-corrupt-every", "3"])]);
-    wait_exit(&mut trainer, 300, "the trainer", r.dir.join("trainer.log"));
-    wait_exit(&mut ws.0[0], 60, "the worker", r.dir.join("worker-0.log"));
+    r.finish(&mut trainer, "trainer.log", &mut ws, 0);
     let consumed = r.audit(1);
     assert_eq!(consumed.values().sum::<u64>(), 4 * 3);
     let st = r.net_state();

@@ -57,7 +57,9 @@ already_done() {
 # package where there is one (Debian ships nats-server 2.9, JetStream included). Checked on
 # every run, before the quick exit below, so a machine that lost it gets it back.
 ensure_nats() {
+  # Debian puts it in /usr/sbin, which not every user has on PATH (the tests look there too).
   command -v nats-server >/dev/null 2>&1 && return 0
+  [[ -x /usr/sbin/nats-server ]] && return 0
   if ! command -v apt-get >/dev/null 2>&1; then
     die "nats-server is not installed and there is no apt-get here: install nats-server >= 2.9 (JetStream) from your OS packages and put it on PATH"
   fi
@@ -67,7 +69,8 @@ ensure_nats() {
   "${sudo[@]}" apt-get update -q
   DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -q --no-install-recommends nats-server \
     || die "apt-get could not install nats-server (needed by the distributed tests)"
-  command -v nats-server >/dev/null 2>&1 || die "nats-server installed but not on PATH"
+  command -v nats-server >/dev/null 2>&1 || [[ -x /usr/sbin/nats-server ]] \
+    || die "nats-server installed but found neither on PATH nor in /usr/sbin"
 }
 ensure_nats
 

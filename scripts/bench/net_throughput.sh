@@ -15,7 +15,8 @@ shift 2
 WS=("$@"); [[ ${#WS[@]} -gt 0 ]] || WS=(1 2 4)
 rm -rf "$O"; mkdir -p "$O"
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-nats-server -a 127.0.0.1 -p "$PORT" -js -sd "$O/js" 2>"$O/nats.log" &
+NATS_SERVER=${NATS_SERVER:-$(command -v nats-server || echo /usr/sbin/nats-server)}
+"$NATS_SERVER" -a 127.0.0.1 -p "$PORT" -js -sd "$O/js" 2>"$O/nats.log" &
 NATS=$!
 trap 'kill $NATS 2>/dev/null; kill $(jobs -p) 2>/dev/null || true' EXIT
 sleep 1

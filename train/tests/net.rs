@@ -58,7 +58,7 @@ impl Nats {
             .append(true)
             .open(self.dir.join("nats.log"))
             .unwrap();
-        let child = Command::new("nats-server")
+        let child = Command::new(nats_server())
             .args([
                 "-a",
                 "127.0.0.1",
@@ -102,6 +102,22 @@ impl Drop for Nats {
             let _ = c.kill();
             let _ = c.wait();
         }
+    }
+}
+
+/// `$NATS_SERVER`, else `nats-server` on PATH, else Debian's /usr/sbin/nats-server (not on
+/// every user's PATH).
+fn nats_server() -> PathBuf {
+    if let Some(p) = std::env::var_os("NATS_SERVER") {
+        return PathBuf::from(p);
+    }
+    let on_path = std::env::var_os("PATH")
+        .map(|p| std::env::split_paths(&p).any(|d| d.join("nats-server").is_file()))
+        .unwrap_or(false);
+    if on_path || !Path::new("/usr/sbin/nats-server").is_file() {
+        PathBuf::from("nats-server")
+    } else {
+        PathBuf::from("/usr/sbin/nats-server")
     }
 }
 

@@ -407,14 +407,18 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                     for e in got.episodes {
                         episodes += record(&mut recent, e);
                     }
+                    let any = !got.fresh.is_empty();
                     for meta in got.fresh {
                         steps += meta.steps as u64;
                         net_state.consumed.insert(meta.key.id(), 0);
                         fresh += usize::from(admit(&mut replay, frag_store.as_ref(), meta)?);
                     }
                     // Durable first, then acked: a crash in between redelivers, and the
-                    // ledger skips what it already holds.
-                    net_state.save_with(&replay, t.counts, &net_path)?;
+                    // ledger skips what it already holds. An empty or all-duplicate pull
+                    // changes nothing the ledger holds, so it is not rewritten.
+                    if any {
+                        net_state.save_with(&replay, t.counts, &net_path)?;
+                    }
                     t.ack()?;
                     t.liveness();
                     continue;

@@ -1,11 +1,24 @@
 //! `rocket-train expert`: the scripted expert on a task store, written as a demonstration set
 //! (`rocket_tasks::demo`) with a success report per family × difficulty.
+//!
+//! **DAgger** (`--policy ONNX_DIR`): a learner drives and the expert labels. Every step the
+//! expert computes its action for the state the learner reached (the BC label); the exported
+//! policy, through the same `EdgeModel` graphs and decoding as `edge-run`, picks what is
+//! executed, except with probability `--beta` per step, when the expert's action is. The
+//! learner is fed the executed action as its previous action, as it is at deployment. The
+//! set records the learner's states with the expert's labels (steps the learner chose are
+//! marked `perturbed`), so imitation on it teaches recovery from the learner's own mistakes:
+//! facing the ground, walking off, a trunk in the way. The report is then the success of the
+//! mixture that drove.
 
 use anyhow::{bail, Context, Result};
+use export::vpt::{self, agent_to_env};
 use indicatif::{ProgressBar, ProgressStyle};
-use rocket_tasks::demo::{record_episode, DemoConfig, DemoWriter, EpisodeRecord};
-use rocket_tasks::expert::{Expert, ExpertConfig};
+use rocket_rng::Xoshiro256StarStar;
+use rocket_tasks::demo::{record_episode_with, DemoConfig, DemoWriter, EpisodeRecord};
+use rocket_tasks::expert::{Expert, ExpertAction, ExpertConfig};
 use rocket_tasks::report::Tally;
+use rocket_tasks::vpt::from_env;
 use rocket_tasks::{GoalRenderer, TaskEnv, TaskStore};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -30,7 +43,55 @@ pub struct ExpertArgs {
     pub threads: usize,
     pub shard_frames: usize,
     pub report: Option<PathBuf>,
+    /// DAgger: this exported model drives (see the module docs).
+    pub policy: Option<PathBuf>,
+    /// DAgger: probability per step that the expert's action is executed instead.
+    pub beta: f64,
+    /// DAgger: the learner's sampling temperature (seeded Gumbel-max, as `edge-run`).
+    pub temperature: f32,
     pub quiet: bool,
+}
+
+/// The learner of a DAgger episode: an exported model with its episode state, sampling its
+/// actions; with probability `beta` per step the expert's label is executed instead.
+struct Learner<'m> {
+    model: &'m runtime::policy::EdgeModel,
+    state: runtime::policy::EpisodeState,
+    goals: GoalRenderer,
+    sampler: vpt::Sampler,
+    rng: Xoshiro256StarStar,
+    beta: f64,
+    prev: vpt::EnvAction,
+}
+
+impl Learner<'_> {
+    fn begin(&mut self, task: &rocket_tasks::Task, size: usize) -> Result<()> {
+        let g = self.goals.goal(task, size, size)?;
+        self.model
+            .begin_episode(&mut self.state, &g.rgb, &g.mask, task.obj_id)?;
+        self.prev = vpt::EnvAction::noop();
+        Ok(())
+    }
+
+    /// The learner's step in `env`'s current state: `None` when the expert's action runs.
+    /// The model steps either way, so its memory holds every frame.
+    fn act(
+        &mut self,
+        env: &mut TaskEnv,
+        expert: &ExpertAction,
+    ) -> Result<Option<voxel_sim::Action>> {
+        let (b, c) = (self.prev.binary_values(), self.prev.camera);
+        self.state.set_prev_action(&b, c);
+        self.model.vision(&mut self.state, env.obs().rgb)?;
+        let o = self.model.step(&mut self.state)?;
+        let a = self.sampler.sample(o.buttons_logp, o.camera_logp);
+        if self.beta > 0.0 && self.rng.next_f64() < self.beta {
+            self.prev = agent_to_env(&rocket_tasks::expert::classes(&expert.executed));
+            return Ok(None);
+        }
+        self.prev = agent_to_env(&a);
+        Ok(Some(from_env(&self.prev)))
+    }
 }
 
 /// Runs the expert and writes the set; returns the tally.
@@ -56,6 +117,35 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
             a.size
         );
     }
+    if !(0.0..=1.0).contains(&a.beta) {
+        bail!("--beta {}: expected a probability in [0, 1]", a.beta);
+    }
+    if !vpt::Sampler::valid_temperature(a.temperature) {
+        bail!(
+            "--temperature {}: expected a finite number above 0",
+            a.temperature
+        );
+    }
+    if a.policy.is_none() && (a.beta != 0.0 || a.temperature != 1.0) {
+        bail!("--beta and --temperature steer the DAgger learner: add --policy ONNX_DIR");
+    }
+    let model = match &a.policy {
+        Some(dir) => {
+            let m = runtime::policy::EdgeModel::load(dir, 1).with_context(|| {
+                format!("--policy {}: loading the exported model", dir.display())
+            })?;
+            let s = export::package::Manifest::load(dir)?.1.image_size();
+            if s != a.size {
+                bail!(
+                    "--policy {} takes {s}×{s} frames but --size is {}: pass --size {s}",
+                    dir.display(),
+                    a.size
+                );
+            }
+            Some(m)
+        }
+        None => None,
+    };
     let store = TaskStore::open(&a.tasks)?;
     if store.tasks.is_empty() {
         bail!("{}: the store has no tasks", a.tasks.display());
@@ -67,6 +157,11 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     source.insert("search".into(), a.search.to_string());
     source.insert("search_pixels".into(), a.search_pixels.to_string());
     source.insert("seed".into(), a.seed.to_string());
+    if let Some(p) = &a.policy {
+        source.insert("dagger_policy".into(), p.display().to_string());
+        source.insert("dagger_beta".into(), a.beta.to_string());
+        source.insert("dagger_temperature".into(), a.temperature.to_string());
+    }
     source.insert(
         "argv".into(),
         std::env::args().collect::<Vec<_>>().join(" "),
@@ -96,7 +191,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     let mut frames = 0usize;
     std::thread::scope(|s| -> Result<()> {
         for _ in 0..a.threads {
-            let (tx, next, store) = (tx.clone(), &next, &store);
+            let (tx, next, store, model) = (tx.clone(), &next, &store, model.as_ref());
             s.spawn(move || {
                 let mut env = TaskEnv::new(ObsConfig {
                     width: a.size,
@@ -104,22 +199,62 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                     ids: true,
                 });
                 let mut goals = GoalRenderer::new();
+                let mut learner = match model.map(|m| m.new_state().map(|st| (m, st))).transpose() {
+                    Ok(l) => l.map(|(model, state)| Learner {
+                        model,
+                        state,
+                        goals: GoalRenderer::new(),
+                        sampler: vpt::Sampler::with_temperature(0, a.temperature),
+                        rng: Xoshiro256StarStar::new(0),
+                        beta: a.beta,
+                        prev: vpt::EnvAction::noop(),
+                    }),
+                    Err(e) => {
+                        let _ = tx.send((0, Err(e.into())));
+                        return;
+                    }
+                };
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     if i >= a.episodes {
                         return;
                     }
                     let task = &store.tasks[i % store.tasks.len()];
+                    let seed = rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37));
                     let mut ex = Expert::new(ExpertConfig {
                         epsilon: a.epsilon,
                         burst: a.burst,
                         search: a.search,
                         search_pixels: a.search_pixels,
-                        seed: rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37)),
+                        seed,
                     });
-                    let rec =
-                        record_episode(&mut env, task, &mut ex, &mut goals, config.min_relabel_len)
-                            .with_context(|| format!("task {}", task.id));
+                    let rec = match learner.as_mut() {
+                        None => record_episode_with::<anyhow::Error>(
+                            &mut env,
+                            task,
+                            &mut ex,
+                            &mut goals,
+                            config.min_relabel_len,
+                            &mut |_, _| Ok(None),
+                        ),
+                        Some(l) => {
+                            // Seeded by the episode, so the set does not depend on the threads.
+                            l.sampler =
+                                vpt::Sampler::with_temperature(seed ^ 0x5A3F, a.temperature);
+                            l.rng = Xoshiro256StarStar::new(seed ^ 0xBE7A);
+                            l.begin(task, a.size).and_then(|()| {
+                                record_episode_with(
+                                    &mut env,
+                                    task,
+                                    &mut ex,
+                                    &mut goals,
+                                    config.min_relabel_len,
+                                    &mut |env, x| l.act(env, x),
+                                )
+                            })
+                        }
+                    }
+                    .with_context(|| format!("task {}", task.id));
                     if tx.send((i, rec)).is_err() {
                         return;
                     }
@@ -193,6 +328,9 @@ mod tests {
             threads: 1,
             shard_frames: 16384,
             report: None,
+            policy: None,
+            beta: 0.0,
+            temperature: 1.0,
             quiet: true,
         };
         let e = expert(&a).unwrap_err().to_string();

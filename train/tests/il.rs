@@ -74,7 +74,7 @@ fn demos(dir: &Path) {
 
 fn options(data: &Path, out: &Path, steps: u64) -> IlOptions {
     IlOptions {
-        data: data.to_path_buf(),
+        data: vec![data.to_path_buf()],
         out: out.to_path_buf(),
         steps,
         batch: 4,
@@ -199,4 +199,75 @@ fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
         worst < 1e-5,
         "resumed weights differ from the straight run by {worst}"
     );
+}
+
+#[test]
+fn sets_aggregate_with_a_frame_cap_and_init_starts_from_given_weights() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    demos(&a);
+    demos(&b);
+    tch::set_num_threads(2);
+    let one = il::data::Demos::load(&a).unwrap();
+    let two = il::data::Demos::load_sets(&[a.clone(), b.clone()], None).unwrap();
+    assert_eq!(two.frames, 2 * one.frames);
+    assert_eq!(two.train_segments(), 2 * one.train_segments());
+    // A cap below the first shard keeps the first shard of each set.
+    let first = DemoSet::open(&a).unwrap().manifest.shards[0].frames;
+    assert!(first < one.frames);
+    let capped = il::data::Demos::load_sets(&[a.clone(), b.clone()], Some(first)).unwrap();
+    assert_eq!(capped.frames, 2 * first);
+    // Sets at different frame sizes are refused, naming both.
+    let c = tmp.path().join("c");
+    DemoWriter::create(
+        &c,
+        DemoConfig {
+            image_size: 32,
+            ..DemoConfig::default()
+        },
+        Default::default(),
+    )
+    .unwrap()
+    .finish()
+    .unwrap();
+    let e = il::data::Demos::load_sets(&[a.clone(), c.clone()], None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("32×32") && e.contains("64×64"), "{e}");
+
+    // Train on both sets, then --init from that run: one step at a negligible learning rate
+    // stays at its weights; a fresh model does not.
+    let run = tmp.path().join("run");
+    let mut o = options(&a, &run, 20);
+    o.data.push(b.clone());
+    il::train(&o, false).unwrap();
+    let tuned = tmp.path().join("tuned");
+    let mut o = options(&a, &tuned, 1);
+    o.lr = 1e-12;
+    o.warmup = 1;
+    o.init = Some(run.clone());
+    il::train(&o, false).unwrap();
+    let fresh = tmp.path().join("fresh");
+    let mut o = options(&a, &fresh, 1);
+    o.lr = 1e-12;
+    o.warmup = 1;
+    il::train(&o, false).unwrap();
+    let dist = |x: &Path, y: &Path| {
+        weights(&x.join("checkpoint.safetensors"))
+            .iter()
+            .zip(&weights(&y.join("checkpoint.safetensors")))
+            .map(|((_, s), (_, t))| (s - t).abs().max().double_value(&[]))
+            .fold(0f64, f64::max)
+    };
+    assert!(dist(&run, &tuned) < 1e-6, "--init moved the weights");
+    assert!(
+        dist(&run, &fresh) > 1e-3,
+        "a fresh model equals the trained one"
+    );
+    // --init naming a directory without a checkpoint is an error naming the flag.
+    let mut o = options(&a, &tmp.path().join("bad"), 1);
+    o.init = Some(tmp.path().join("nothing"));
+    let e = format!("{:#}", il::train(&o, false).unwrap_err());
+    assert!(e.contains("--init"), "{e}");
 }

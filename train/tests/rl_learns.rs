@@ -100,7 +100,7 @@ fn ppo_from_imitation_raises_toy_success() {
     let il_run = d.join("il");
     il::train(
         &IlOptions {
-            data: demos,
+            data: vec![demos],
             out: il_run.clone(),
             steps: IL_STEPS,
             batch: 8,

@@ -179,6 +179,16 @@ enum Command {
         /// Also write the success report here (JSON, and Markdown beside it).
         #[arg(long)]
         report: Option<PathBuf>,
+        /// DAgger: an exported model directory drives (sampled, as edge-run) and the expert
+        /// labels the states it reaches.
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// DAgger: probability per step that the expert's own action runs instead.
+        #[arg(long, default_value_t = 0.0)]
+        beta: f64,
+        /// DAgger: the learner's sampling temperature.
+        #[arg(long, default_value_t = 1.0)]
+        temperature: f32,
         #[arg(long)]
         quiet: bool,
     },
@@ -538,6 +548,9 @@ fn run(cli: Cli) -> Result<()> {
             threads,
             shard_frames,
             report,
+            policy,
+            beta,
+            temperature,
             quiet,
         } => train::expert_cmd::expert(&train::expert_cmd::ExpertArgs {
             tasks,
@@ -552,6 +565,9 @@ fn run(cli: Cli) -> Result<()> {
             threads: threads.unwrap_or_else(all_cores),
             shard_frames,
             report,
+            policy,
+            beta,
+            temperature,
             quiet,
         })
         .map(|_| ()),

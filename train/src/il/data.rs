@@ -69,13 +69,51 @@ pub struct Batch {
 impl Demos {
     /// Reads every shard of the set at `dir`.
     pub fn load(dir: &std::path::Path) -> Result<Demos> {
-        let set = DemoSet::open(dir)?;
-        let s = set.manifest.config.image_size;
+        Self::load_sets(&[dir.to_path_buf()], None)
+    }
+
+    /// Reads several sets (all at one frame size) as one; with `max_frames`, each set only
+    /// up to that many frames in whole shards (always at least its first shard).
+    pub fn load_sets(dirs: &[std::path::PathBuf], max_frames: Option<usize>) -> Result<Demos> {
+        let mut sets = Vec::new();
+        for dir in dirs {
+            let set = DemoSet::open(dir)?;
+            if let Some((first, s0)) = sets
+                .first()
+                .map(|(d, s): &(&std::path::PathBuf, DemoSet)| (*d, s.manifest.config.image_size))
+            {
+                let s = set.manifest.config.image_size;
+                if s != s0 {
+                    bail!(
+                        "--data {}: frames are {s}×{s} but --data {} has {s0}×{s0}",
+                        dir.display(),
+                        first.display()
+                    );
+                }
+            }
+            sets.push((dir, set));
+        }
+        let Some(s) = sets.first().map(|(_, set)| set.manifest.config.image_size) else {
+            bail!("--data: expected at least one demonstration set");
+        };
         let mut shards = Vec::new();
         let (mut train, mut val) = (Vec::new(), Vec::new());
         let mut frames = 0;
-        for i in 0..set.manifest.shards.len() {
-            let shard = set.shard(i)?;
+        let mut picks = Vec::new();
+        for (_, set) in &sets {
+            let mut have = 0;
+            for (k, e) in set.manifest.shards.iter().enumerate() {
+                if k > 0 && max_frames.is_some_and(|m| have + e.frames > m) {
+                    break;
+                }
+                have += e.frames;
+                picks.push((set, k));
+            }
+        }
+        let dir = dirs[0].as_path();
+        for (set, k) in picks {
+            let i = shards.len();
+            let shard = set.shard(k)?;
             let n = shard.len();
             frames += n;
             let mut prev_buttons = vec![0i64; n * NUM_BINARY_KEYS];

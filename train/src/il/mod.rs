@@ -51,9 +51,21 @@ pub const NULL_CAMERA: i64 = export::vpt::NULL_CAMERA_CLASS as i64;
 /// The training options: `rocket-train il`'s flags, saved in `train_state.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, clap::Args)]
 pub struct IlOptions {
-    /// The demonstration set (from `rocket-train expert`).
+    /// Demonstration sets (from `rocket-train expert`, with or without `--policy`): repeat
+    /// the flag to train on several (DAgger aggregates its rounds this way).
+    #[arg(long, required = true)]
+    #[serde(deserialize_with = "one_or_many")]
+    pub data: Vec<PathBuf>,
+    /// Load at most this many frames of each set: whole shards in order, stopping before the
+    /// shard that would pass the cap (at least one). Frames live in memory (S×S×3 bytes each).
     #[arg(long)]
-    pub data: PathBuf,
+    #[serde(default)]
+    pub max_frames_per_set: Option<usize>,
+    /// Start from these weights (a checkpoint or a run directory) with a fresh optimizer,
+    /// instead of a fresh model (fine-tuning, DAgger rounds).
+    #[arg(long)]
+    #[serde(default)]
+    pub init: Option<PathBuf>,
     /// Model preset or TOML file.
     #[arg(long, default_value = "rocket2-tiny")]
     pub config: String,
@@ -102,7 +114,9 @@ pub struct IlOptions {
 impl Default for IlOptions {
     fn default() -> Self {
         IlOptions {
-            data: PathBuf::new(),
+            data: Vec::new(),
+            max_frames_per_set: None,
+            init: None,
             config: "rocket2-tiny".into(),
             out: PathBuf::new(),
             steps: 1000,
@@ -121,6 +135,20 @@ impl Default for IlOptions {
             quiet: false,
         }
     }
+}
+
+/// `data` as a list, or as the one path of the runs written before several sets were allowed.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<PathBuf>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        One(PathBuf),
+        Many(Vec<PathBuf>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::One(p) => vec![p],
+        OneOrMany::Many(v) => v,
+    })
 }
 
 /// `train_state.json`.
@@ -320,7 +348,15 @@ pub fn save_run(out: &Path, vs: &nn::VarStore, opt: &AdamW, st: &TrainState) -> 
 
 /// `rocket-train il`. Returns the last logged metrics.
 pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
-    data::check_data_dir(&opts.data)?;
+    if opts.data.is_empty() {
+        bail!("--data: expected at least one demonstration set");
+    }
+    for d in &opts.data {
+        data::check_data_dir(d)?;
+    }
+    if opts.max_frames_per_set == Some(0) {
+        bail!("--max-frames-per-set must be at least 1");
+    }
     if opts.batch == 0 || opts.seq_len == 0 || opts.steps == 0 {
         bail!("--batch, --seq-len and --steps must be at least 1");
     }
@@ -332,11 +368,11 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     }
     let device = parse_device(&opts.device)?;
     let cfg = ModelConfig::preset_or_file(&opts.config)?;
-    let demos = Demos::load(&opts.data)?;
+    let demos = Demos::load_sets(&opts.data, opts.max_frames_per_set)?;
     if demos.image_size != cfg.image_size() {
         bail!(
             "--data {}: frames are {}×{} but --config {} takes {}×{}",
-            opts.data.display(),
+            opts.data[0].display(),
             demos.image_size,
             demos.image_size,
             opts.config,
@@ -369,6 +405,22 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 "{} already holds a run; pass --resume to continue it or choose a new --out",
                 opts.out.display()
             );
+        }
+        if let Some(init) = &opts.init {
+            let w = if init.is_dir() {
+                init.join("checkpoint.safetensors")
+            } else {
+                init.clone()
+            };
+            let sd = checkpoint::StateDict::read(&w)
+                .with_context(|| format!("--init {}", init.display()))?;
+            checkpoint::load_into(&mut vs, &sd).with_context(|| {
+                format!(
+                    "--init {}: not a {} checkpoint",
+                    init.display(),
+                    opts.config
+                )
+            })?;
         }
         (0, Xoshiro256StarStar::new(opts.seed), 0)
     };
@@ -447,4 +499,28 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     }
     bar.finish_and_clear();
     Ok(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_read_one_data_path_or_several() {
+        let mut v = serde_json::to_value(IlOptions {
+            data: vec!["a".into(), "b".into()],
+            ..IlOptions::default()
+        })
+        .unwrap();
+        let o: IlOptions = serde_json::from_value(v.clone()).unwrap();
+        assert_eq!(o.data, vec![PathBuf::from("a"), PathBuf::from("b")]);
+        // A run written before several sets were allowed: one path, no cap, no init.
+        let m = v.as_object_mut().unwrap();
+        m.insert("data".into(), "old/demos".into());
+        m.remove("max_frames_per_set");
+        m.remove("init");
+        let o: IlOptions = serde_json::from_value(v).unwrap();
+        assert_eq!(o.data, vec![PathBuf::from("old/demos")]);
+        assert_eq!((o.max_frames_per_set, o.init), (None, None));
+    }
 }

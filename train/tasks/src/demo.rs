@@ -560,6 +560,27 @@ pub fn record_episode(
     goals: &mut crate::GoalRenderer,
     min_len: usize,
 ) -> Result<EpisodeRecord, crate::TaskError> {
+    record_episode_with::<crate::TaskError>(env, task, expert, goals, min_len, &mut |_, _| Ok(None))
+}
+
+/// What a learner executes in place of the expert (DAgger): `Ok(None)` runs the expert's own
+/// step (its perturbations included), `Ok(Some(a))` runs `a`, labelled with the expert's
+/// action in the same state. Called after the expert has seen the state, before the step.
+pub type Executor<'a, E> = dyn FnMut(&mut crate::TaskEnv, &crate::expert::ExpertAction) -> Result<Option<voxel_sim::Action>, E>
+    + 'a;
+
+/// [`record_episode`] with another policy in control (DAgger): every step the expert labels the
+/// state and `exec` decides what is executed; a step it takes over is recorded as perturbed
+/// (executed ≠ the expert's choice). The env is reset here; `exec` sees the episode from its
+/// first frame.
+pub fn record_episode_with<E: From<crate::TaskError>>(
+    env: &mut crate::TaskEnv,
+    task: &Task,
+    expert: &mut crate::expert::Expert,
+    goals: &mut crate::GoalRenderer,
+    min_len: usize,
+    exec: &mut Executor<'_, E>,
+) -> Result<EpisodeRecord, E> {
     let first = env.reset(task)?;
     let size = first.width;
     let mut frames = first.rgb.to_vec();
@@ -584,7 +605,11 @@ pub fn record_episode(
                 relabel = Some((t, mask));
             }
         }
-        let a = expert.act(env);
+        let mut a = expert.act(env);
+        if let Some(x) = exec(env, &a)? {
+            a.executed = x;
+            a.perturbed = true;
+        }
         let (_, step) = env.step(&a.executed);
         success |= step.success;
         steps.push(StepRecord {

@@ -86,6 +86,9 @@ fn ppo_from_imitation_raises_toy_success() {
         threads: 2,
         shard_frames: 16384,
         report: None,
+        policy: None,
+        beta: 0.0,
+        temperature: 1.0,
         quiet: true,
     })
     .unwrap();

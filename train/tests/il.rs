@@ -271,3 +271,47 @@ fn sets_aggregate_with_a_frame_cap_and_init_starts_from_given_weights() {
     let e = format!("{:#}", il::train(&o, false).unwrap_err());
     assert!(e.contains("--init"), "{e}");
 }
+
+#[test]
+fn streamed_shards_read_the_same_frames_and_a_truncated_one_is_an_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("demos");
+    demos(&dir);
+    let set = DemoSet::open(&dir).unwrap();
+    let fr = 64 * 64 * 3;
+    for i in 0..set.manifest.shards.len() {
+        let full = set.shard(i).unwrap();
+        let (lazy, frames) = set.shard_streamed(i).unwrap();
+        assert!(lazy.frames.is_empty(), "a streamed shard holds no frames");
+        assert_eq!(lazy.label_camera, full.label_camera);
+        assert_eq!(lazy.segments, full.segments);
+        assert_eq!(lazy.goal_masks, full.goal_masks);
+        assert_eq!(frames.len(), full.len());
+        // Every frame, read in uneven pieces.
+        let mut got = vec![0u8; full.len() * fr];
+        let mut t = 0;
+        while t < full.len() {
+            let n = (t % 7 + 1).min(full.len() - t);
+            frames.read(t, &mut got[t * fr..(t + n) * fr]).unwrap();
+            t += n;
+        }
+        assert!(got == full.frames, "shard {i}: streamed frames differ");
+        // Past the end: an error, not a short read.
+        let e = frames
+            .read(full.len() - 1, &mut vec![0u8; 2 * fr])
+            .unwrap_err();
+        assert!(e.to_string().contains("of a shard of"), "{e}");
+    }
+    // A shard cut short names its file.
+    let f = dir.join(&set.manifest.shards[0].file);
+    let len = std::fs::metadata(&f).unwrap().len();
+    let bytes = std::fs::read(&f).unwrap();
+    std::fs::write(&f, &bytes[..(len / 2) as usize]).unwrap();
+    let e = set.shard_streamed(0).unwrap_err().to_string();
+    assert!(
+        e.contains(&set.manifest.shards[0].file) && e.contains("truncated"),
+        "{e}"
+    );
+    let e = format!("{:#}", il::data::Demos::load(&dir).err().unwrap());
+    assert!(e.contains("truncated"), "{e}");
+}

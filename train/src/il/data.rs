@@ -7,11 +7,18 @@
 //! a window longer than what is left of its segment is padded (`valid = 0`). The sampler is
 //! a seeded xoshiro whose state is saved with the checkpoint, so a resumed run draws the same
 //! batches as an uninterrupted one.
+//!
+//! **Streaming:** frames stay on disk. Each shard is opened with
+//! [`DemoSet::shard_streamed`]: labels, aux targets, goals and segments are held (about 200
+//! bytes a frame with the precomputed previous action, besides the goals), and a batch reads
+//! its windows' frames from the shard files by byte range. The OS page cache keeps what fits
+//! in memory, so a set larger than memory trains (slower, from disk) instead of failing to
+//! load.
 
 use anyhow::{bail, Context, Result};
 use export::vpt::{agent_to_env, AgentAction, NUM_BINARY_KEYS};
 use rocket_rng::Xoshiro256StarStar;
-use rocket_tasks::demo::{DemoSet, Shard, AUX_DIM};
+use rocket_tasks::demo::{DemoSet, FrameFile, Shard, AUX_DIM};
 use tch::{Device, Kind, Tensor};
 
 /// Every `VAL_EVERY`-th task (by id) is held out for validation.
@@ -20,9 +27,10 @@ pub const VAL_EVERY: i64 = 20;
 /// Seeds the choice of validation windows (fixed, so every evaluation sees the same ones).
 const VAL_SEED: u64 = 0x5EED_0F_5A1;
 
-/// One shard in memory with the previous executed action of every frame precomputed.
+/// One shard (frames on disk) with the previous executed action of every frame precomputed.
 struct Loaded {
     shard: Shard,
+    frames: FrameFile,
     prev_buttons: Vec<i64>,
     prev_camera: Vec<f32>,
 }
@@ -113,7 +121,7 @@ impl Demos {
         let dir = dirs[0].as_path();
         for (set, k) in picks {
             let i = shards.len();
-            let shard = set.shard(k)?;
+            let (shard, frame_file) = set.shard_streamed(k)?;
             let n = shard.len();
             frames += n;
             let mut prev_buttons = vec![0i64; n * NUM_BINARY_KEYS];
@@ -149,6 +157,7 @@ impl Demos {
             }
             shards.push(Loaded {
                 shard,
+                frames: frame_file,
                 prev_buttons,
                 prev_camera,
             });
@@ -184,7 +193,7 @@ impl Demos {
         batch: usize,
         seq_len: usize,
         device: Device,
-    ) -> Batch {
+    ) -> Result<Batch> {
         let picks: Vec<(Window, usize)> = (0..batch)
             .map(|_| {
                 let w = self.train[rng.below(self.train.len() as u64) as usize];
@@ -206,7 +215,7 @@ impl Demos {
         batch: usize,
         seq_len: usize,
         device: Device,
-    ) -> Vec<Batch> {
+    ) -> Result<Vec<Batch>> {
         let mut all: Vec<(Window, usize)> = Vec::new();
         for &w in &self.val {
             let len = self.shards[w.shard].shard.segments[w.segment][1] as usize;
@@ -224,7 +233,7 @@ impl Demos {
             .collect()
     }
 
-    fn build(&self, picks: &[(Window, usize)], l: usize, device: Device) -> Batch {
+    fn build(&self, picks: &[(Window, usize)], l: usize, device: Device) -> Result<Batch> {
         let s = self.image_size;
         let b = picks.len();
         let fr = s * s * 3;
@@ -250,10 +259,12 @@ impl Demos {
             goal_mask[i * s * s..(i + 1) * s * s]
                 .copy_from_slice(&sh.goal_masks[goal * s * s..(goal + 1) * s * s]);
             let n = l.min(len - off);
+            ld.frames
+                .read(start + off, &mut image[i * l * fr..(i * l + n) * fr])
+                .context("a training window")?;
             for t in 0..n {
                 let f = start + off + t;
                 let j = i * l + t;
-                image[j * fr..(j + 1) * fr].copy_from_slice(&sh.frames[f * fr..(f + 1) * fr]);
                 obj_id[j] = obj;
                 prev_buttons[j * NUM_BINARY_KEYS..(j + 1) * NUM_BINARY_KEYS].copy_from_slice(
                     &ld.prev_buttons[f * NUM_BINARY_KEYS..(f + 1) * NUM_BINARY_KEYS],
@@ -269,7 +280,7 @@ impl Demos {
         }
         let (bi, li, si) = (b as i64, l as i64, s as i64);
         let t = |v: Tensor, shape: &[i64]| v.view(shape).to_device(device);
-        Batch {
+        Ok(Batch {
             image: t(Tensor::from_slice(&image), &[bi, li, si, si, 3]),
             goal_image: t(Tensor::from_slice(&goal_image), &[bi, si, si, 3]),
             goal_mask: t(Tensor::from_slice(&goal_mask), &[bi, si, si]),
@@ -284,7 +295,7 @@ impl Demos {
             aux: t(Tensor::from_slice(&aux), &[bi, li, AUX_DIM as i64]),
             valid: t(Tensor::from_slice(&valid), &[bi, li]).to_kind(Kind::Float),
             steps,
-        }
+        })
     }
 }
 

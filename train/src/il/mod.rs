@@ -435,13 +435,13 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             .progress_chars("=> "),
     );
     bar.set_position(step);
-    let val = demos.val_batches(opts.val_windows, opts.batch, opts.seq_len, device);
+    let val = demos.val_batches(opts.val_windows, opts.batch, opts.seq_len, device)?;
     let mut last = Metrics::default();
     let mut window = Instant::now();
     let mut window_frames = 0u64;
     let mut history: Vec<Metrics> = plot::read_history(&opts.out.join("metrics.jsonl"));
     while step < opts.steps {
-        let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device);
+        let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
         opt.zero_grad();
         let mut m = run_batch(&model, &cfg, &b, device, true);
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);

@@ -415,30 +415,6 @@ impl Shard {
     }
 }
 
-fn tensor<'a>(
-    st: &'a safetensors::SafeTensors<'a>,
-    path: &Path,
-    name: &str,
-    dtype: Dtype,
-    shape: &[usize],
-) -> Result<&'a [u8], DemoError> {
-    let t = st.tensor(name).map_err(|e| DemoError::Format {
-        path: path.to_path_buf(),
-        message: format!("tensor `{name}`: {e}"),
-    })?;
-    if t.dtype() != dtype || t.shape() != shape {
-        return Err(DemoError::Format {
-            path: path.to_path_buf(),
-            message: format!(
-                "tensor `{name}`: {:?} {:?}, expected {dtype:?} {shape:?}",
-                t.dtype(),
-                t.shape()
-            ),
-        });
-    }
-    Ok(t.data())
-}
-
 /// A safetensors payload back into plain old data (the inverse of [`bytes_of`]).
 pub fn pod<T: Copy + Default>(bytes: &[u8]) -> Vec<T> {
     let n = bytes.len() / std::mem::size_of::<T>();
@@ -484,6 +460,19 @@ impl DemoSet {
 
     /// Reads shard `i` and checks every tensor's dtype and shape against the manifest.
     pub fn shard(&self, i: usize) -> Result<Shard, DemoError> {
+        self.load(i, true).map(|(s, _)| s)
+    }
+
+    /// Shard `i` without its frames in memory: everything else is read and checked as by
+    /// [`DemoSet::shard`] (`frames` is left empty), and the frames are read from the file on
+    /// demand through the returned [`FrameFile`]. A trainer streams from this: what it holds
+    /// is ~30 bytes a frame (plus the goals) instead of S×S×3, and the page cache keeps what
+    /// fits.
+    pub fn shard_streamed(&self, i: usize) -> Result<(Shard, FrameFile), DemoError> {
+        self.load(i, false)
+    }
+
+    fn load(&self, i: usize, with_frames: bool) -> Result<(Shard, FrameFile), DemoError> {
         let entry = self
             .manifest
             .shards
@@ -493,36 +482,35 @@ impl DemoSet {
                 message: format!("no shard {i} (the set has {})", self.manifest.shards.len()),
             })?;
         let path = self.dir.join(&entry.file);
-        let bytes = std::fs::read(&path).map_err(io(&path))?;
-        let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| DemoError::Format {
-            path: path.clone(),
-            message: format!("not a safetensors file: {e}"),
-        })?;
+        let file = SafetensorsFile::open(&path)?;
         let s = self.manifest.config.image_size;
         let (n, e, k) = (entry.frames, entry.episodes, entry.segments);
-        let g_len = st
-            .tensor("goal_masks")
-            .map(|t| t.shape().first().copied().unwrap_or(0))
-            .unwrap_or(0);
-        let t = |name: &str, dtype: Dtype, shape: &[usize]| tensor(&st, &path, name, dtype, shape);
-        let episodes: Vec<i64> = pod(t("episodes", Dtype::I64, &[e, 6])?);
-        let segments: Vec<i64> = pod(t("segments", Dtype::I64, &[k, 5])?);
+        let g_len = file.shape("goal_masks").first().copied().unwrap_or(0);
+        let t = |name: &str, dtype: Dtype, shape: &[usize]| file.read(name, dtype, shape);
+        let episodes: Vec<i64> = pod(&t("episodes", Dtype::I64, &[e, 6])?);
+        let segments: Vec<i64> = pod(&t("segments", Dtype::I64, &[k, 5])?);
+        let frame_bytes = s * s * 3;
+        let frames_at = file.range("frames", Dtype::U8, &[n, s, s, 3])?.0;
         let shard = Shard {
             image_size: s,
-            frames: t("frames", Dtype::U8, &[n, s, s, 3])?.to_vec(),
-            label_buttons: pod(t("label_buttons", Dtype::I32, &[n])?),
-            label_camera: t("label_camera", Dtype::U8, &[n])?.to_vec(),
-            exec_buttons: pod(t("exec_buttons", Dtype::I32, &[n])?),
-            exec_camera: t("exec_camera", Dtype::U8, &[n])?.to_vec(),
-            perturbed: t("perturbed", Dtype::U8, &[n])?.to_vec(),
-            reward: pod(t("reward", Dtype::F32, &[n])?),
-            aux: pod(t("aux", Dtype::F32, &[n, AUX_DIM])?),
+            frames: if with_frames {
+                t("frames", Dtype::U8, &[n, s, s, 3])?
+            } else {
+                Vec::new()
+            },
+            label_buttons: pod(&t("label_buttons", Dtype::I32, &[n])?),
+            label_camera: t("label_camera", Dtype::U8, &[n])?,
+            exec_buttons: pod(&t("exec_buttons", Dtype::I32, &[n])?),
+            exec_camera: t("exec_camera", Dtype::U8, &[n])?,
+            perturbed: t("perturbed", Dtype::U8, &[n])?,
+            reward: pod(&t("reward", Dtype::F32, &[n])?),
+            aux: pod(&t("aux", Dtype::F32, &[n, AUX_DIM])?),
             episodes: episodes
                 .chunks_exact(6)
                 .map(|c| c.try_into().expect("6"))
                 .collect(),
-            goal_images: t("goal_images", Dtype::U8, &[g_len, s, s, 3])?.to_vec(),
-            goal_masks: t("goal_masks", Dtype::U8, &[g_len, s, s])?.to_vec(),
+            goal_images: t("goal_images", Dtype::U8, &[g_len, s, s, 3])?,
+            goal_masks: t("goal_masks", Dtype::U8, &[g_len, s, s])?,
             segments: segments
                 .chunks_exact(5)
                 .map(|c| c.try_into().expect("5"))
@@ -544,7 +532,160 @@ impl DemoSet {
                 });
             }
         }
-        Ok(shard)
+        let frames = FrameFile {
+            path,
+            file: file.file,
+            offset: frames_at,
+            frame_bytes,
+            frames: n,
+        };
+        Ok((shard, frames))
+    }
+}
+
+/// A safetensors file's header, its tensors read by byte range (not the whole file).
+struct SafetensorsFile {
+    path: PathBuf,
+    file: std::fs::File,
+    /// name → (dtype, shape, absolute byte range).
+    tensors: BTreeMap<String, (String, Vec<usize>, (u64, u64))>,
+}
+
+impl SafetensorsFile {
+    fn open(path: &Path) -> Result<Self, DemoError> {
+        use std::os::unix::fs::FileExt;
+        let bad = |message: String| DemoError::Format {
+            path: path.to_path_buf(),
+            message,
+        };
+        let file = std::fs::File::open(path).map_err(io(path))?;
+        let len = file.metadata().map_err(io(path))?.len();
+        let mut h8 = [0u8; 8];
+        file.read_exact_at(&mut h8, 0)
+            .map_err(|_| bad(format!("not a safetensors file: {len} bytes, no header")))?;
+        let hlen = u64::from_le_bytes(h8);
+        if hlen > len.saturating_sub(8) || hlen > 100_000_000 {
+            return Err(bad(format!(
+                "not a safetensors file: a {hlen}-byte header in a {len}-byte file"
+            )));
+        }
+        let mut hb = vec![0u8; hlen as usize];
+        file.read_exact_at(&mut hb, 8).map_err(io(path))?;
+        let header: BTreeMap<String, serde_json::Value> = serde_json::from_slice(&hb)
+            .map_err(|e| bad(format!("not a safetensors file: header: {e}")))?;
+        let data = 8 + hlen;
+        let mut tensors = BTreeMap::new();
+        for (name, v) in header {
+            if name == "__metadata__" {
+                continue;
+            }
+            let dtype = v["dtype"].as_str().unwrap_or("").to_string();
+            let shape: Option<Vec<usize>> = v["shape"]
+                .as_array()
+                .and_then(|a| a.iter().map(|x| x.as_u64().map(|x| x as usize)).collect());
+            let offs: Option<Vec<u64>> = v["data_offsets"]
+                .as_array()
+                .and_then(|a| a.iter().map(|x| x.as_u64()).collect());
+            let (Some(shape), Some([a, b])) =
+                (shape, offs.as_deref().map(|o| [o[0], o[o.len() - 1]]))
+            else {
+                return Err(bad(format!(
+                    "tensor `{name}`: no shape or data_offsets in the header"
+                )));
+            };
+            if a > b || data + b > len {
+                return Err(bad(format!(
+                    "tensor `{name}`: bytes {a}..{b} past the end of the {len}-byte file (truncated?)"
+                )));
+            }
+            tensors.insert(name, (dtype, shape, (data + a, data + b)));
+        }
+        Ok(SafetensorsFile {
+            path: path.to_path_buf(),
+            file,
+            tensors,
+        })
+    }
+
+    fn shape(&self, name: &str) -> Vec<usize> {
+        self.tensors
+            .get(name)
+            .map(|t| t.1.clone())
+            .unwrap_or_default()
+    }
+
+    /// The byte range of `name`, checked against the expected dtype and shape.
+    fn range(&self, name: &str, dtype: Dtype, shape: &[usize]) -> Result<(u64, u64), DemoError> {
+        let bad = |message: String| DemoError::Format {
+            path: self.path.clone(),
+            message,
+        };
+        let Some((d, sh, r)) = self.tensors.get(name) else {
+            return Err(bad(format!("tensor `{name}`: not in the file")));
+        };
+        let want = format!("{dtype:?}");
+        if *d != want || sh != shape {
+            return Err(bad(format!(
+                "tensor `{name}`: {d} {sh:?}, expected {want} {shape:?}"
+            )));
+        }
+        let size = shape.iter().product::<usize>() * dtype.bitsize() / 8;
+        if (r.1 - r.0) as usize != size {
+            return Err(bad(format!(
+                "tensor `{name}`: {} bytes, expected {size} for {want} {shape:?}",
+                r.1 - r.0
+            )));
+        }
+        Ok(*r)
+    }
+
+    fn read(&self, name: &str, dtype: Dtype, shape: &[usize]) -> Result<Vec<u8>, DemoError> {
+        use std::os::unix::fs::FileExt;
+        let (a, b) = self.range(name, dtype, shape)?;
+        let mut v = vec![0u8; (b - a) as usize];
+        self.file.read_exact_at(&mut v, a).map_err(io(&self.path))?;
+        Ok(v)
+    }
+}
+
+/// The frames of one shard on disk, read by range ([`DemoSet::shard_streamed`]).
+#[derive(Debug)]
+pub struct FrameFile {
+    path: PathBuf,
+    file: std::fs::File,
+    offset: u64,
+    frame_bytes: usize,
+    frames: usize,
+}
+
+impl FrameFile {
+    /// Frames `start .. start + out.len() / frame_bytes` into `out`.
+    pub fn read(&self, start: usize, out: &mut [u8]) -> Result<(), DemoError> {
+        use std::os::unix::fs::FileExt;
+        let count = out.len() / self.frame_bytes;
+        if out.len() % self.frame_bytes != 0 || start + count > self.frames {
+            return Err(DemoError::Format {
+                path: self.path.clone(),
+                message: format!(
+                    "frames {start}..{} of a shard of {} ({} bytes a frame, {} asked)",
+                    start + count,
+                    self.frames,
+                    self.frame_bytes,
+                    out.len()
+                ),
+            });
+        }
+        self.file
+            .read_exact_at(out, self.offset + (start * self.frame_bytes) as u64)
+            .map_err(io(&self.path))
+    }
+
+    pub fn len(&self) -> usize {
+        self.frames
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frames == 0
     }
 }
 

@@ -26,19 +26,13 @@ fn args(
         tasks: tasks.to_path_buf(),
         episodes: 4,
         out,
-        size: 64,
-        epsilon: 0.0,
-        burst: 4,
         search: true,
-        search_pixels: 2,
         seed: 3,
         threads,
-        shard_frames: 16384,
-        report: None,
         policy,
         beta,
-        temperature: 1.0,
         quiet: true,
+        ..ExpertArgs::default()
     }
 }
 

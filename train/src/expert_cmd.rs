@@ -19,7 +19,7 @@ use rocket_tasks::demo::{record_episode_with, DemoConfig, DemoWriter, EpisodeRec
 use rocket_tasks::expert::{Expert, ExpertAction, ExpertConfig};
 use rocket_tasks::report::Tally;
 use rocket_tasks::vpt::from_env;
-use rocket_tasks::{GoalRenderer, TaskEnv, TaskStore};
+use rocket_tasks::{GoalRenderer, GoalView, TaskEnv, TaskStore};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -52,25 +52,61 @@ pub struct ExpertArgs {
     pub quiet: bool,
 }
 
+impl Default for ExpertArgs {
+    /// `rocket-train expert`'s defaults (one thread), with no store, output or episodes yet.
+    fn default() -> Self {
+        ExpertArgs {
+            tasks: PathBuf::new(),
+            episodes: 0,
+            out: PathBuf::new(),
+            size: 64,
+            epsilon: 0.0,
+            burst: 4,
+            search: false,
+            search_pixels: rocket_tasks::expert::SEEN_PIXELS,
+            seed: 0,
+            threads: 1,
+            shard_frames: 16384,
+            report: None,
+            policy: None,
+            beta: 0.0,
+            temperature: 1.0,
+            quiet: false,
+        }
+    }
+}
+
 /// The learner of a DAgger episode: an exported model with its episode state, sampling its
 /// actions; with probability `beta` per step the expert's label is executed instead.
 struct Learner<'m> {
     model: &'m runtime::policy::EdgeModel,
-    state: runtime::policy::EpisodeState,
-    goals: GoalRenderer,
+    state: &'m mut runtime::policy::EpisodeState,
     sampler: vpt::Sampler,
     rng: Xoshiro256StarStar,
     beta: f64,
     prev: vpt::EnvAction,
 }
 
-impl Learner<'_> {
-    fn begin(&mut self, task: &rocket_tasks::Task, size: usize) -> Result<()> {
-        let g = self.goals.goal(task, size, size)?;
-        self.model
-            .begin_episode(&mut self.state, &g.rgb, &g.mask, task.obj_id)?;
-        self.prev = vpt::EnvAction::noop();
-        Ok(())
+impl<'m> Learner<'m> {
+    /// A learner for one episode of `task`, its sampling and β draws seeded by the episode
+    /// (so the set does not depend on the threads); `state` is reused across episodes.
+    fn begin(
+        model: &'m runtime::policy::EdgeModel,
+        state: &'m mut runtime::policy::EpisodeState,
+        task: &rocket_tasks::Task,
+        goal: &GoalView,
+        seed: u64,
+        a: &ExpertArgs,
+    ) -> Result<Self> {
+        model.begin_episode(state, &goal.rgb, &goal.mask, task.obj_id)?;
+        Ok(Learner {
+            model,
+            state,
+            sampler: vpt::Sampler::with_temperature(seed ^ 0x5A3F, a.temperature),
+            rng: Xoshiro256StarStar::new(seed ^ 0xBE7A),
+            beta: a.beta,
+            prev: vpt::EnvAction::noop(),
+        })
     }
 
     /// The learner's step in `env`'s current state: `None` when the expert's action runs.
@@ -82,8 +118,8 @@ impl Learner<'_> {
     ) -> Result<Option<voxel_sim::Action>> {
         let (b, c) = (self.prev.binary_values(), self.prev.camera);
         self.state.set_prev_action(&b, c);
-        self.model.vision(&mut self.state, env.obs().rgb)?;
-        let o = self.model.step(&mut self.state)?;
+        self.model.vision(self.state, env.obs().rgb)?;
+        let o = self.model.step(self.state)?;
         let a = self.sampler.sample(o.buttons_logp, o.camera_logp);
         if self.beta > 0.0 && self.rng.next_f64() < self.beta {
             self.prev = agent_to_env(&rocket_tasks::expert::classes(&expert.executed));
@@ -134,7 +170,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
             let m = runtime::policy::EdgeModel::load(dir, 1).with_context(|| {
                 format!("--policy {}: loading the exported model", dir.display())
             })?;
-            let s = export::package::Manifest::load(dir)?.1.image_size();
+            let s = m.cfg.image_size();
             if s != a.size {
                 bail!(
                     "--policy {} takes {s}×{s} frames but --size is {}: pass --size {s}",
@@ -199,16 +235,9 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                     ids: true,
                 });
                 let mut goals = GoalRenderer::new();
+                // The learner's model and episode state, carried from episode to episode.
                 let mut learner = match model.map(|m| m.new_state().map(|st| (m, st))).transpose() {
-                    Ok(l) => l.map(|(model, state)| Learner {
-                        model,
-                        state,
-                        goals: GoalRenderer::new(),
-                        sampler: vpt::Sampler::with_temperature(0, a.temperature),
-                        rng: Xoshiro256StarStar::new(0),
-                        beta: a.beta,
-                        prev: vpt::EnvAction::noop(),
-                    }),
+                    Ok(st) => st,
                     Err(e) => {
                         let _ = tx.send((0, Err(e.into())));
                         return;
@@ -228,32 +257,28 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                         search_pixels: a.search_pixels,
                         seed,
                     });
-                    let rec = match learner.as_mut() {
-                        None => record_episode_with::<anyhow::Error>(
-                            &mut env,
-                            task,
-                            &mut ex,
-                            &mut goals,
-                            config.min_relabel_len,
-                            &mut |_, _| Ok(None),
-                        ),
-                        Some(l) => {
-                            // Seeded by the episode, so the set does not depend on the threads.
-                            l.sampler =
-                                vpt::Sampler::with_temperature(seed ^ 0x5A3F, a.temperature);
-                            l.rng = Xoshiro256StarStar::new(seed ^ 0xBE7A);
-                            l.begin(task, a.size).and_then(|()| {
+                    let rec = (|| -> Result<EpisodeRecord> {
+                        let goal = goals.goal(task, a.size, a.size)?;
+                        let (len, g) = (config.min_relabel_len, &goal);
+                        match learner.as_mut() {
+                            Some((m, st)) => {
+                                let mut l = Learner::begin(m, st, task, g, seed, a)?;
                                 record_episode_with(
                                     &mut env,
                                     task,
                                     &mut ex,
-                                    &mut goals,
-                                    config.min_relabel_len,
+                                    g,
+                                    len,
                                     &mut |env, x| l.act(env, x),
                                 )
-                            })
+                            }
+                            None => {
+                                record_episode_with(&mut env, task, &mut ex, g, len, &mut |_, _| {
+                                    Ok(None)
+                                })
+                            }
                         }
-                    }
+                    })()
                     .with_context(|| format!("task {}", task.id));
                     if tx.send((i, rec)).is_err() {
                         return;
@@ -320,18 +345,10 @@ mod tests {
             episodes: 1,
             out: PathBuf::from("no-such-out"),
             size: 16,
-            epsilon: 0.0,
-            burst: 4,
             search: true,
             search_pixels: 0,
-            seed: 0,
-            threads: 1,
-            shard_frames: 16384,
-            report: None,
-            policy: None,
-            beta: 0.0,
-            temperature: 1.0,
             quiet: true,
+            ..ExpertArgs::default()
         };
         let e = expert(&a).unwrap_err().to_string();
         assert!(e.contains("--search-pixels 0: expected 1 to 256"), "{e}");

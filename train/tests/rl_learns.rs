@@ -77,19 +77,12 @@ fn ppo_from_imitation_raises_toy_success() {
         tasks: demo_tasks,
         episodes: 128,
         out: demos.clone(),
-        size: 64,
         epsilon: 0.03,
-        burst: 4,
         search: true,
-        search_pixels: rocket_tasks::expert::SEEN_PIXELS,
         seed: 3,
         threads: 2,
-        shard_frames: 16384,
-        report: None,
-        policy: None,
-        beta: 0.0,
-        temperature: 1.0,
         quiet: true,
+        ..ExpertArgs::default()
     })
     .unwrap();
     let r = tally.report();

@@ -83,27 +83,26 @@ impl Demos {
     /// Reads several sets (all at one frame size) as one; with `max_frames`, each set only
     /// up to that many frames in whole shards (always at least its first shard).
     pub fn load_sets(dirs: &[std::path::PathBuf], max_frames: Option<usize>) -> Result<Demos> {
-        let mut sets = Vec::new();
-        for dir in dirs {
-            let set = DemoSet::open(dir)?;
-            if let Some((first, s0)) = sets
-                .first()
-                .map(|(d, s): &(&std::path::PathBuf, DemoSet)| (*d, s.manifest.config.image_size))
-            {
-                let s = set.manifest.config.image_size;
-                if s != s0 {
-                    bail!(
-                        "--data {}: frames are {s}×{s} but --data {} has {s0}×{s0}",
-                        dir.display(),
-                        first.display()
-                    );
-                }
-            }
-            sets.push((dir, set));
-        }
-        let Some(s) = sets.first().map(|(_, set)| set.manifest.config.image_size) else {
+        let sets = dirs
+            .iter()
+            .map(|d| DemoSet::open(d).map(|set| (d, set)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let Some((first, s)) = sets
+            .first()
+            .map(|(d, set)| (*d, set.manifest.config.image_size))
+        else {
             bail!("--data: expected at least one demonstration set");
         };
+        for (dir, set) in &sets[1..] {
+            let t = set.manifest.config.image_size;
+            if t != s {
+                bail!(
+                    "--data {}: frames are {t}×{t} but --data {} has {s}×{s}",
+                    dir.display(),
+                    first.display()
+                );
+            }
+        }
         let mut shards = Vec::new();
         let (mut train, mut val) = (Vec::new(), Vec::new());
         let mut frames = 0;
@@ -118,7 +117,6 @@ impl Demos {
                 picks.push((set, k));
             }
         }
-        let dir = dirs[0].as_path();
         for (set, k) in picks {
             let i = shards.len();
             let (shard, frame_file) = set.shard_streamed(k)?;
@@ -164,8 +162,11 @@ impl Demos {
         }
         if train.is_empty() {
             bail!(
-                "{}: no training segments (the set has {} segments, all held out)",
-                dir.display(),
+                "{}: no training segments (the data has {} segments, all held out)",
+                dirs.iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 val.len()
             );
         }

@@ -56,8 +56,8 @@ pub struct IlOptions {
     #[arg(long, required = true)]
     #[serde(deserialize_with = "one_or_many")]
     pub data: Vec<PathBuf>,
-    /// Load at most this many frames of each set: whole shards in order, stopping before the
-    /// shard that would pass the cap (at least one). Frames live in memory (S×S×3 bytes each).
+    /// Use at most this many frames of each set: whole shards in order, stopping before the
+    /// shard that would pass the cap (at least one).
     #[arg(long)]
     #[serde(default)]
     pub max_frames_per_set: Option<usize>,

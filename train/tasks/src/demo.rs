@@ -466,7 +466,7 @@ impl DemoSet {
     /// Shard `i` without its frames in memory: everything else is read and checked as by
     /// [`DemoSet::shard`] (`frames` is left empty), and the frames are read from the file on
     /// demand through the returned [`FrameFile`]. A trainer streams from this: what it holds
-    /// is ~30 bytes a frame (plus the goals) instead of S×S×3, and the page cache keeps what
+    /// is ~45 bytes a frame (plus the goals) instead of S×S×3, and the page cache keeps what
     /// fits.
     pub fn shard_streamed(&self, i: usize) -> Result<(Shard, FrameFile), DemoError> {
         self.load(i, false)
@@ -701,7 +701,9 @@ pub fn record_episode(
     goals: &mut crate::GoalRenderer,
     min_len: usize,
 ) -> Result<EpisodeRecord, crate::TaskError> {
-    record_episode_with::<crate::TaskError>(env, task, expert, goals, min_len, &mut |_, _| Ok(None))
+    let (w, h) = (env.obs().width, env.obs().height);
+    let goal = goals.goal(task, w, h)?;
+    record_episode_with::<crate::TaskError>(env, task, expert, &goal, min_len, &mut |_, _| Ok(None))
 }
 
 /// What a learner executes in place of the expert (DAgger): `Ok(None)` runs the expert's own
@@ -713,12 +715,13 @@ pub type Executor<'a, E> = dyn FnMut(&mut crate::TaskEnv, &crate::expert::Expert
 /// [`record_episode`] with another policy in control (DAgger): every step the expert labels the
 /// state and `exec` decides what is executed; a step it takes over is recorded as perturbed
 /// (executed ≠ the expert's choice). The env is reset here; `exec` sees the episode from its
-/// first frame.
+/// first frame. `goal` is the task's goal view at the env's frame size (rendered once by the
+/// caller, which may also hand it to the learner).
 pub fn record_episode_with<E: From<crate::TaskError>>(
     env: &mut crate::TaskEnv,
     task: &Task,
     expert: &mut crate::expert::Expert,
-    goals: &mut crate::GoalRenderer,
+    goal: &crate::GoalView,
     min_len: usize,
     exec: &mut Executor<'_, E>,
 ) -> Result<EpisodeRecord, E> {
@@ -764,7 +767,6 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
             frames.extend_from_slice(env.obs().rgb);
         }
     }
-    let goal = goals.goal(task, size, size)?;
     Ok(EpisodeRecord {
         task_id: task.id,
         obj_id: task.obj_id,
@@ -772,7 +774,7 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
         success,
         frames,
         steps,
-        goal: (goal.rgb, goal.mask),
+        goal: (goal.rgb.clone(), goal.mask.clone()),
         relabel,
     })
 }

@@ -157,6 +157,9 @@ pub enum EndReason {
     MaxSteps,
     CameraEnded,
     Interrupted,
+    /// With `--camera mock` and `--bridge mock`: the room's success rule held after a step
+    /// (within 0.5 m of the ball, ball in view), so the episode is over, as a task's is.
+    RoomSuccess,
 }
 
 /// How many of the last actions a [`RunSummary`] keeps.
@@ -175,7 +178,8 @@ pub struct RunSummary {
     pub record: Option<PathBuf>,
     pub mean_tick_ms: f64,
     /// With `--camera mock` and `--bridge mock`: the room's success rule (within 0.5 m of the
-    /// ball, ball in view) at the car's final pose.
+    /// ball, ball in view) at the car's final pose. The run ends at the first step after which
+    /// it holds ([`EndReason::RoomSuccess`]; `steps` is then the steps it took).
     pub room_success: Option<bool>,
 }
 
@@ -628,6 +632,11 @@ impl EdgeRun {
         self.steps += 1;
         if interrupted {
             return Ok(Some(EndReason::Interrupted));
+        }
+        if let Some(mock) = &self.mock {
+            if self.source.mock_room_success(mock) == Some(true) {
+                return Ok(Some(EndReason::RoomSuccess));
+            }
         }
         // Hold the rate: wait out the rest of the period.
         if let Some(d) = deadline {

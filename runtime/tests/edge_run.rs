@@ -458,6 +458,52 @@ fn edge_run_closes_the_loop_with_the_mock_room_and_the_mock_car() {
     }
 }
 
+/// `mock:LAYOUT:start=…`: the car starts where the spec says (frame 0 is the room from that
+/// pose), and the run ends at the first step after which the room's success rule holds. Here
+/// the car starts 0.3 m before the ball facing it, pitch masked, so any one step of the
+/// (untrained) policy leaves it within 0.5 m with the ball in view.
+#[test]
+fn edge_run_starts_where_the_spec_says_and_ends_at_the_ball() {
+    let tmp = exported_small_model();
+    let dir = tmp.path();
+    write_inputs(dir, 0);
+    let no_pitch = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/action_maps/robot_car_no_pitch.toml");
+    let rec = dir.join("start.mcap");
+    let extra = ["--max-steps", "20", "--action-map", no_pitch];
+    let out = edge_run(dir, "mock:open:start=1.7,0,0", "mock", &rec, &extra);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("room: success after 1 step "), "{stdout}");
+    assert!(stdout.contains("steps 1 "), "ended after one step of 20: {stdout}");
+    let recording = read_recording(&rec).unwrap();
+    let height = CarConfig::embedded_default().geometry.camera_height_m;
+    let first = |start: voxel_sim::room::CarPose| {
+        let mut cam =
+            runtime::camera::MockCamera::with_layout(640, 360, voxel_sim::room::Layout::Open);
+        cam.room_mut().camera_height = height;
+        cam.set_pose(start.x as f32, start.y as f32, start.yaw as f32, 0.0);
+        let mut rgb = Vec::new();
+        cam.render_into(&mut rgb);
+        rgb
+    };
+    let near = voxel_sim::room::CarPose {
+        x: 1.7,
+        ..Default::default()
+    };
+    assert_eq!(recording.frames[0].rgb, first(near), "frame 0 from the given pose");
+
+    // A trial seed: frame 0 is the room from `trial_start(seed)`, not from the origin.
+    let rec = dir.join("seed.mcap");
+    let extra = ["--max-steps", "1"];
+    let out = edge_run(dir, "mock:open:start=4", "mock", &rec, &extra);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let recording = read_recording(&rec).unwrap();
+    let pose = voxel_sim::room::trial_start(4);
+    assert_ne!(pose, voxel_sim::room::CarPose::default());
+    assert_eq!(recording.frames[0].rgb, first(pose), "frame 0 from trial pose 4");
+    assert_ne!(recording.frames[0].rgb, first(Default::default()));
+}
+
 #[test]
 fn the_run_summary_keeps_only_the_last_actions() {
     // 20 steps on the mock camera and the in-process mock car: the summary holds the last 16

@@ -206,6 +206,41 @@ pub fn save(vs: &nn::VarStore, path: impl AsRef<Path>) -> Result<(), CheckpointE
     std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))
 }
 
+/// Write a state dict with every float tensor as float16 (integer and bool tensors as they
+/// are), same names, temp file + rename: the shipped policy's format (half the bytes; `export`
+/// and [`StateDict::read`] widen it back to float32). A value beyond f16's range is an error
+/// naming the key, not an infinity in the file.
+pub fn write_half(sd: &StateDict, path: impl AsRef<Path>) -> Result<(), CheckpointError> {
+    let path = path.as_ref();
+    let werr = |message: String| CheckpointError::Write {
+        path: path.into(),
+        message,
+    };
+    let mut vars = Vec::with_capacity(sd.tensors.len());
+    for (k, t) in &sd.tensors {
+        let t = if t.kind() == Kind::Float {
+            let max = t.abs().max().double_value(&[]);
+            if !max.is_finite() || max > 65504.0 {
+                return Err(werr(format!(
+                    "{k}: largest magnitude {max} does not fit float16 (65504)"
+                )));
+            }
+            t.to_kind(Kind::Half).contiguous()
+        } else {
+            t.shallow_clone()
+        };
+        vars.push((k.clone(), t));
+    }
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| werr("not a file path".into()))?
+        .to_string_lossy()
+        .into_owned();
+    let tmp = path.with_file_name(format!(".{file_name}.tmp"));
+    Tensor::write_safetensors(&vars, &tmp).map_err(|e| werr(e.to_string()))?;
+    std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))
+}
+
 /// Fill every variable with the fixtures' deterministic rule `r2fix-v1`.
 pub fn fill_r2fix(vs: &nn::VarStore) {
     tch::no_grad(|| {

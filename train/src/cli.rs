@@ -241,3 +241,29 @@ mod tests {
         assert!(e.contains("--difficulty: unknown level `insane`"), "{e}");
     }
 }
+
+/// `rocket-train ship`: the checkpoint `weights` (a file or a run directory), checked against
+/// the model `config`, written as float16 safetensors to `out` (the shipped policy's format).
+/// Returns the bytes written.
+pub fn ship(weights: &Path, config: &str, out: &Path) -> Result<u64> {
+    use crate::checkpoint::{load_into, write_half, StateDict};
+    let file = if weights.is_dir() {
+        weights.join("checkpoint.safetensors")
+    } else {
+        weights.to_path_buf()
+    };
+    let sd = StateDict::read(&file).with_context(|| format!("--weights {}", file.display()))?;
+    let cfg = export::model_config::ModelConfig::preset_or_file(config)
+        .with_context(|| format!("--config {config}"))?;
+    let mut vs = tch::nn::VarStore::new(tch::Device::Cpu);
+    let _model = crate::model::Rocket2::new(&vs, &cfg);
+    load_into(&mut vs, &sd)
+        .with_context(|| format!("--weights {}: not a {config} checkpoint", file.display()))?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    write_half(&sd, out)?;
+    Ok(std::fs::metadata(out)
+        .with_context(|| format!("reading back {}", out.display()))?
+        .len())
+}

@@ -12,6 +12,8 @@
 //! * [`eval`]: `rocket-train eval`, success per family × difficulty for any policy.
 //! * [`il`]: `rocket-train il`, imitation pre-training (BC + aux heads, tBPTT, AdamW).
 //! * [`rl`]: RL post-training building blocks (GAE, PPO terms, fragments, replay).
+//! * [`room`]: the car's room as training episodes, its scripted expert (`rocket-train
+//!   room-demos`), for the room-tuned policy.
 
 pub mod checkpoint;
 pub mod cli;
@@ -20,6 +22,7 @@ pub mod expert_cmd;
 pub mod il;
 pub mod model;
 pub mod rl;
+pub mod room;
 
 pub use tch;
 

@@ -12,9 +12,10 @@ use std::time::Duration;
 #[derive(Parser)]
 #[command(about = "Run the exported ROCKET policy on the car: camera → policy → action map → car")]
 struct Cli {
-    /// v4l2:/dev/videoN, dir:PATH (image sequence), mcap:FILE (replay), or mock[:LAYOUT][:N]
-    /// (the simulator's car room, LAYOUT easy, hard or open; with --bridge mock it follows the
-    /// mock car)
+    /// v4l2:/dev/videoN, dir:PATH (image sequence), mcap:FILE (replay), or
+    /// mock[:LAYOUT][:N][:start=SEED|X,Y,YAW] (the simulator's car room, LAYOUT easy, hard or
+    /// open, the car starting at trial pose SEED or at X,Y metres facing YAW degrees; with
+    /// --bridge mock it follows the mock car and the run ends when the car reaches the ball)
     #[arg(long)]
     camera: String,
     /// Goal view image (PNG/JPEG)
@@ -126,15 +127,17 @@ fn run() -> Result<()> {
             a.camera
         );
     }
+    // Scripts read this line (scripts/room_trials.sh).
     if let Some(ok) = summary.room_success {
-        println!(
-            "room: {}",
-            if ok {
-                "success (within 0.5 m of the ball, ball in view)"
-            } else {
-                "not at the ball"
-            }
-        );
+        if ok {
+            println!(
+                "room: success after {} step{} (within 0.5 m of the ball, ball in view)",
+                summary.steps,
+                if summary.steps == 1 { "" } else { "s" }
+            );
+        } else {
+            println!("room: not at the ball");
+        }
     }
     if let Some(p) = summary.record {
         println!("recorded {}", p.display());

@@ -43,6 +43,8 @@ pub struct MockCamera {
     renderer: Renderer,
     ids: Vec<u32>,
     pose: Pose,
+    /// Where the car's odometry origin is in the room (see [`MockCamera::set_start`]).
+    start: CarPose,
     seq: u64,
     /// End the stream after this many frames (`mock:N`).
     pub frame_limit: Option<u64>,
@@ -63,6 +65,7 @@ impl MockCamera {
             renderer: Renderer::new(car_camera(width as usize, height as usize)),
             ids: vec![0; width as usize * height as usize],
             pose: Pose::default(),
+            start: CarPose::default(),
             seq: 0,
             frame_limit: None,
             clock: clock::system(),
@@ -86,6 +89,17 @@ impl MockCamera {
 
     pub fn pose(&self) -> Pose {
         self.pose
+    }
+
+    /// Where the car starts in the room: [`follow_mock_car`] places the camera at this pose
+    /// composed with the car's odometry (which starts at zero), so a trial can start anywhere
+    /// (`mock:LAYOUT:start=SEED` uses [`voxel_sim::room::trial_start`]). Default: the origin.
+    pub fn set_start(&mut self, start: CarPose) {
+        self.start = start;
+    }
+
+    pub fn start(&self) -> CarPose {
+        self.start
     }
 
     pub fn room(&self) -> &Room {
@@ -174,10 +188,17 @@ impl From<MockLayout> for Layout {
 pub fn follow_mock_car(cam: &mut MockCamera, mock: &MockCarServer) {
     let car = mock.car();
     let p = car.pose();
+    let odom = CarPose {
+        x: p.x,
+        y: p.y,
+        yaw: p.yaw,
+        pitch: 0.0,
+    };
+    let room = cam.start.compose(&odom);
     cam.set_pose(
-        p.x as f32,
-        p.y as f32,
-        p.yaw as f32,
+        room.x as f32,
+        room.y as f32,
+        room.yaw as f32,
         (car.camera_pitch_deg() as f32).to_radians(),
     );
 }

@@ -212,15 +212,48 @@ impl FromStr for MockLayout {
     }
 }
 
+/// Where the mock car starts in the room (`mock:…:start=…`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MockStart {
+    /// `start=SEED`: the trial start pose `voxel_sim::room::trial_start(SEED)`.
+    Seed(u64),
+    /// `start=X,Y,YAW`: metres in the room frame and degrees (counter-clockwise from +x).
+    Pose { x: f64, y: f64, yaw_deg: f64 },
+}
+
+impl FromStr for MockStart {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if let Ok(seed) = s.parse::<u64>() {
+            return Ok(Self::Seed(seed));
+        }
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+            .collect::<Option<_>>()
+            .unwrap_or_default();
+        match v[..] {
+            [x, y, yaw_deg] => Ok(Self::Pose { x, y, yaw_deg }),
+            _ => Err(format!(
+                "start={s:?} is neither a trial seed (an integer >= 0) nor X,Y,YAW \
+                 (metres, metres, degrees)"
+            )),
+        }
+    }
+}
+
 /// A parsed camera spec.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum SourceSpec {
     Dir(PathBuf),
     Mcap(PathBuf),
-    /// `mock` (endless, easy layout), `mock:N` (N frames), `mock:hard`, `mock:hard:N`…
+    /// `mock` (endless, easy layout), `mock:N` (N frames), `mock:hard`, `mock:hard:N`,
+    /// `mock:hard:start=S` (trial start pose `S`, see `voxel_sim::room::trial_start`),
+    /// `mock:open:start=1.7,0,0` (a start pose)…
     Mock {
         layout: MockLayout,
         frames: Option<u64>,
+        start: Option<MockStart>,
     },
     V4l2(PathBuf),
 }
@@ -237,6 +270,7 @@ impl FromStr for SourceSpec {
             return Ok(Self::Mock {
                 layout: MockLayout::Easy,
                 frames: None,
+                start: None,
             });
         }
         let Some((kind, rest)) = spec.split_once(':') else {
@@ -256,9 +290,16 @@ impl FromStr for SourceSpec {
             "mcap" => Ok(Self::Mcap(path()?)),
             "v4l2" => Ok(Self::V4l2(path()?)),
             "mock" => {
-                let (mut layout, mut frames) = (None, None);
+                let (mut layout, mut frames, mut start) = (None, None, None);
                 for part in rest.split(':') {
-                    if let Ok(n) = part.parse::<u64>() {
+                    if let Some(text) = part.strip_prefix("start=") {
+                        let st = text
+                            .parse::<MockStart>()
+                            .map_err(|e| bad(&format!("mock:{rest}: {e}")))?;
+                        if start.replace(st).is_some() {
+                            return Err(bad("mock takes one start="));
+                        }
+                    } else if let Ok(n) = part.parse::<u64>() {
                         if frames.replace(n).is_some() {
                             return Err(bad("mock takes one frame count"));
                         }
@@ -268,14 +309,16 @@ impl FromStr for SourceSpec {
                         }
                     } else {
                         return Err(bad(&format!(
-                            "mock:{rest}: {part:?} is neither a frame count nor a layout \
-                             (easy, hard, open); expected mock[:LAYOUT][:N]"
+                            "mock:{rest}: {part:?} is neither a frame count, a layout \
+                             (easy, hard, open) nor start=SEED; expected \
+                             mock[:LAYOUT][:N][:start=SEED]"
                         )));
                     }
                 }
                 Ok(Self::Mock {
                     layout: layout.unwrap_or(MockLayout::Easy),
                     frames,
+                    start,
                 })
             }
             _ => Err(bad("unknown kind; expected dir, mcap, mock or v4l2")),
@@ -394,10 +437,26 @@ pub fn open_source(spec: &str, opts: &SourceOptions) -> Result<AnySource, Camera
             McapSource::open(&file, opts.replay_realtime)?.with_clock(opts.clock.clone()),
         )),
         #[cfg(feature = "mock-camera")]
-        SourceSpec::Mock { layout, frames } => {
+        SourceSpec::Mock {
+            layout,
+            frames,
+            start,
+        } => {
             let mut m = MockCamera::with_layout(opts.width, opts.height, layout.into())
                 .with_clock(opts.clock.clone());
             m.frame_limit = frames;
+            match start {
+                Some(MockStart::Seed(seed)) => m.set_start(voxel_sim::room::trial_start(seed)),
+                Some(MockStart::Pose { x, y, yaw_deg }) => {
+                    m.set_start(voxel_sim::room::CarPose {
+                        x,
+                        y,
+                        yaw: yaw_deg.to_radians(),
+                        pitch: 0.0,
+                    })
+                }
+                None => {}
+            }
             AnySource::Mock(Box::new(m))
         }
         #[cfg(not(feature = "mock-camera"))]
@@ -467,13 +526,45 @@ mod tests {
             "mcap:run.mcap".parse::<SourceSpec>().unwrap(),
             SourceSpec::Mcap("run.mcap".into())
         );
-        let mock = |layout, frames| SourceSpec::Mock { layout, frames };
+        let mock = |layout, frames| SourceSpec::Mock {
+            layout,
+            frames,
+            start: None,
+        };
         for (spec, want) in [
             ("mock", mock(MockLayout::Easy, None)),
             ("mock:5", mock(MockLayout::Easy, Some(5))),
             ("mock:hard", mock(MockLayout::Hard, None)),
             ("mock:open:7", mock(MockLayout::Open, Some(7))),
             ("mock:7:hard", mock(MockLayout::Hard, Some(7))),
+            (
+                "mock:hard:start=3",
+                SourceSpec::Mock {
+                    layout: MockLayout::Hard,
+                    frames: None,
+                    start: Some(MockStart::Seed(3)),
+                },
+            ),
+            (
+                "mock:start=0:9",
+                SourceSpec::Mock {
+                    layout: MockLayout::Easy,
+                    frames: Some(9),
+                    start: Some(MockStart::Seed(0)),
+                },
+            ),
+            (
+                "mock:open:start=1.5,-0.25,90",
+                SourceSpec::Mock {
+                    layout: MockLayout::Open,
+                    frames: None,
+                    start: Some(MockStart::Pose {
+                        x: 1.5,
+                        y: -0.25,
+                        yaw_deg: 90.0,
+                    }),
+                },
+            ),
         ] {
             assert_eq!(spec.parse::<SourceSpec>().unwrap(), want, "{spec}");
         }
@@ -490,6 +581,12 @@ mod tests {
             "mock:hard:easy",
             "mock:3:4",
             "mock:",
+            "mock:start=",
+            "mock:start=-1",
+            "mock:start=1:start=2",
+            "mock:start=1,2",
+            "mock:start=1,2,x",
+            "mock:start=1,2,inf",
         ] {
             assert!(
                 matches!(bad.parse::<SourceSpec>(), Err(CameraError::BadSpec { .. })),

@@ -73,6 +73,48 @@ pub struct CarPose {
     pub pitch: f64,
 }
 
+impl CarPose {
+    /// The pose `local` (given in the frame of `self`) in the frame `self` is given in: the
+    /// room pose of a car whose odometry reads `local` after starting at `self`. The pitch is
+    /// `local`'s (the camera servo is not part of the start).
+    pub fn compose(&self, local: &CarPose) -> CarPose {
+        let (s, c) = self.yaw.sin_cos();
+        CarPose {
+            x: self.x + c * local.x - s * local.y,
+            y: self.y + s * local.x + c * local.y,
+            yaw: self.yaw + local.yaw,
+            pitch: local.pitch,
+        }
+    }
+}
+
+/// The start pose of room trial `seed` (the "start poses varied by seed"): seed 0 is
+/// the layout's own start (the origin, facing `+x`); any other seed draws `x` and `y`
+/// uniformly in ±[`TRIAL_START_OFFSET_M`] and the yaw in ±[`TRIAL_START_YAW_DEG`], so every
+/// trial keeps its layout's character (easy: the ball outside the view to the right; hard:
+/// behind the box). A pure function of the seed.
+pub fn trial_start(seed: u64) -> CarPose {
+    if seed == 0 {
+        return CarPose::default();
+    }
+    let mut h = crate::rng::splitmix64(seed ^ 0x7A11_5EED_0000_0000);
+    let mut u = || {
+        h = crate::rng::splitmix64(h);
+        2.0 * crate::rng::unit_f64(h) - 1.0
+    };
+    CarPose {
+        x: TRIAL_START_OFFSET_M * u(),
+        y: TRIAL_START_OFFSET_M * u(),
+        yaw: (TRIAL_START_YAW_DEG * u()).to_radians(),
+        pitch: 0.0,
+    }
+}
+
+/// Largest start offset of a room trial along `x` and `y`, metres ([`trial_start`]).
+pub const TRIAL_START_OFFSET_M: f64 = 0.3;
+/// Largest start yaw of a room trial either way, degrees ([`trial_start`]).
+pub const TRIAL_START_YAW_DEG: f64 = 20.0;
+
 /// Which of the shipped scenes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Layout {
@@ -349,6 +391,55 @@ impl Room {
     /// Where the car starts: the origin, facing `+x`, camera level.
     pub fn start(&self) -> CarPose {
         CarPose::default()
+    }
+
+    /// Moves the cardboard box (and its tape) by `(dx, dy)` metres on the floor.
+    pub fn move_box(&mut self, dx: f64, dy: f64) {
+        for o in self.objects.iter_mut().filter(|o| o.role == Role::CardboardBox) {
+            if let Shape::Box { min, max } = &mut o.shape {
+                min[0] += dx;
+                max[0] += dx;
+                min[1] += dy;
+                max[1] += dy;
+            }
+        }
+    }
+
+    /// The cardboard box's footprint `[x0, y0, x1, y1]` (the box itself, not its tape).
+    pub fn box_footprint(&self) -> [f64; 4] {
+        self.objects
+            .iter()
+            .find_map(|o| match (o.role, o.shape) {
+                (Role::CardboardBox, Shape::Box { min, max }) => {
+                    Some([min[0], min[1], max[0], max[1]])
+                }
+                _ => None,
+            })
+            .expect("every layout has a cardboard box")
+    }
+
+    /// A car of footprint `radius` fits at `(x, y)`: inside the walls, touching nothing.
+    pub fn is_free(&self, x: f64, y: f64, radius: f64) -> bool {
+        x - radius >= self.min[0]
+            && x + radius <= self.max[0]
+            && y - radius >= self.min[1]
+            && y + radius <= self.max[1]
+            && self.collision(x, y, radius).is_none()
+    }
+
+    /// Where a goal photo of the ball is taken from, as the paper's goal views are (the car
+    /// held up in the air looking down at the target): `back` metres behind the ball along
+    /// `azimuth` (radians, room frame: the direction the photographer looks), `height` metres
+    /// up, looking down `down_deg`. Returns the pose and the camera height to render it at.
+    pub fn goal_photo_pose(&self, azimuth: f64, back: f64, height: f64, down_deg: f64) -> (CarPose, f64) {
+        let b = self.ball();
+        let pose = CarPose {
+            x: b[0] - back * azimuth.cos(),
+            y: b[1] - back * azimuth.sin(),
+            yaw: azimuth,
+            pitch: -down_deg.to_radians(),
+        };
+        (pose, height)
     }
 
     /// The camera position of a car pose, room frame.

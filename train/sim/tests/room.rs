@@ -241,3 +241,84 @@ fn collisions_name_the_obstacle() {
     // The rug is flat: driving over it is fine.
     assert!(room.collision(2.0, -0.5, 0.15).is_none());
 }
+
+#[test]
+fn trial_starts_are_pure_bounded_and_varied() {
+    use voxel_sim::room::{trial_start, TRIAL_START_OFFSET_M, TRIAL_START_YAW_DEG};
+    assert_eq!(trial_start(0), CarPose::default(), "seed 0 is the layout's own start");
+    let poses: Vec<CarPose> = (1..=12).map(trial_start).collect();
+    for (i, p) in poses.iter().enumerate() {
+        assert_eq!(*p, trial_start(i as u64 + 1), "pure");
+        assert!(p.x.abs() <= TRIAL_START_OFFSET_M && p.y.abs() <= TRIAL_START_OFFSET_M, "{p:?}");
+        assert!(p.yaw.to_degrees().abs() <= TRIAL_START_YAW_DEG && p.pitch == 0.0, "{p:?}");
+        for q in &poses[..i] {
+            assert_ne!(p, q, "every seed its own pose");
+        }
+    }
+    // They spread over the range, not bunched at one corner.
+    let (lo, hi) = poses
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.x), h.max(p.x)));
+    assert!(hi - lo > TRIAL_START_OFFSET_M, "{lo}..{hi}");
+}
+
+#[test]
+fn composing_a_start_with_odometry_moves_in_the_start_frame() {
+    let start = CarPose {
+        x: 1.0,
+        y: -0.5,
+        yaw: PI / 2.0,
+        pitch: 0.0,
+    };
+    // 1 m forward and 0.5 m left in the car's odometry, turned 10° left, camera 5° up.
+    let odom = CarPose {
+        x: 1.0,
+        y: 0.5,
+        yaw: 10f64.to_radians(),
+        pitch: 5f64.to_radians(),
+    };
+    let p = start.compose(&odom);
+    // Facing +y at the start: forward is +y, left is −x.
+    assert!((p.x - 0.5).abs() < 1e-12 && (p.y - 0.5).abs() < 1e-12, "{p:?}");
+    assert!((p.yaw - (PI / 2.0 + 10f64.to_radians())).abs() < 1e-12);
+    assert_eq!(p.pitch, odom.pitch);
+    assert_eq!(CarPose::default().compose(&odom), odom);
+}
+
+#[test]
+fn the_box_moves_with_its_tape_and_is_in_the_way_where_it_lands() {
+    let mut room = Room::new(Layout::Hard);
+    let f = room.box_footprint();
+    assert!(room.collision(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1).is_some());
+    room.move_box(-1.0, 1.0);
+    let g = room.box_footprint();
+    assert_eq!(g, [f[0] - 1.0, f[1] + 1.0, f[2] - 1.0, f[3] + 1.0]);
+    let (cx, cy) = (0.5 * (g[0] + g[2]), 0.5 * (g[1] + g[3]));
+    assert_eq!(room.collision(cx, cy, 0.1).map(|o| o.role), Some(Role::CardboardBox));
+    assert!(room.is_free(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1), "where it was");
+    // Every box part moved: nothing of it is left at the old place.
+    assert!(room
+        .objects
+        .iter()
+        .filter(|o| o.role == Role::CardboardBox)
+        .all(|o| match o.shape {
+            voxel_sim::room::Shape::Box { min, .. } => min[0] < f[0],
+            _ => false,
+        }));
+    assert!(!room.is_free(room.min[0] + 0.05, 0.0, 0.1), "a wall is not free");
+}
+
+#[test]
+fn the_goal_photo_looks_at_the_ball_from_above() {
+    let mut room = Room::new(Layout::Easy);
+    let b = room.ball();
+    let (pose, height) = room.goal_photo_pose(0.3, 0.7, 1.2, 55.0);
+    assert!(((b[0] - pose.x).hypot(b[1] - pose.y) - 0.7).abs() < 1e-12);
+    assert!((pose.yaw - 0.3).abs() < 1e-12 && (pose.pitch + 55f64.to_radians()).abs() < 1e-12);
+    room.camera_height = height;
+    let mut r = Renderer::new(car_camera(W, H));
+    let f = render(&mut r, &room, pose);
+    let (cx, _cy, n) = ball_centroid(&room, &f).expect("the ball is in the photo");
+    assert!(n > 100, "{n} pixels");
+    assert!((cx - W as f64 / 2.0).abs() < 0.1 * W as f64, "centred: {cx}");
+}

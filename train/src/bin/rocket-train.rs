@@ -192,6 +192,52 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The scripted expert in the car's room (the scene `edge-run --camera mock` shows):
+    /// demonstrations for the room-tuned policy, in the format `il` reads.
+    RoomDemos {
+        /// Episodes.
+        #[arg(long)]
+        episodes: usize,
+        /// Output directory (must not hold a set already).
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame size, pixels (the policy's input size).
+        #[arg(long, default_value_t = 96)]
+        size: usize,
+        /// Room kinds and their weights: easy and hard are the shipped layouts from start
+        /// poses wider than the trials', random moves the box and the ball anywhere.
+        #[arg(long, default_value = "easy=1,hard=1,random=2")]
+        mix: String,
+        /// Probability per step of a burst of random actions (labels stay the expert's).
+        #[arg(long, default_value_t = 0.1)]
+        epsilon: f64,
+        /// Steps per perturbation burst.
+        #[arg(long, default_value_t = 3)]
+        burst: u32,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Frames per shard.
+        #[arg(long, default_value_t = 16384)]
+        shard_frames: usize,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// A checkpoint as the shipped policy: float16 safetensors, the reference names,
+    /// checked against the model config first (export and edge-run take it as any checkpoint).
+    Ship {
+        /// Checkpoint file or run directory.
+        #[arg(long)]
+        weights: PathBuf,
+        /// Model preset or TOML file the weights must fit.
+        #[arg(long)]
+        config: String,
+        /// Output .safetensors file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// PPO post-training from an imitation checkpoint, KL-anchored to it (one machine).
     Rl {
         #[command(flatten)]
@@ -535,6 +581,39 @@ fn run(cli: Cli) -> Result<()> {
             println!("report: {} (+ .md)", args.report.display());
             Ok(())
         }
+        Command::Ship {
+            weights,
+            config,
+            out,
+        } => {
+            let n = train::cli::ship(&weights, &config, &out)?;
+            println!("shipped {} as float16: {} ({n} bytes)", weights.display(), out.display());
+            Ok(())
+        }
+        Command::RoomDemos {
+            episodes,
+            out,
+            size,
+            mix,
+            epsilon,
+            burst,
+            seed,
+            threads,
+            shard_frames,
+            quiet,
+        } => train::room::room_demos(&train::room::RoomDemoArgs {
+            episodes,
+            out,
+            size,
+            mix: train::room::parse_kind_mix(&mix)?,
+            epsilon,
+            burst,
+            seed,
+            threads: threads.unwrap_or_else(all_cores),
+            shard_frames,
+            quiet,
+        })
+        .map(|_| ()),
         Command::Expert {
             tasks,
             episodes,

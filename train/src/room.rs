@@ -32,6 +32,7 @@ use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::demo::{DemoConfig, DemoWriter, EpisodeRecord, StepRecord};
 use rocket_tasks::scene::mask_stats;
 use runtime::action_map::{ActionMap, CarActionMap, CarCommand};
+use runtime::policy::{EdgeModel, EpisodeState};
 use runtime::preprocess::{resize_bilinear, Preprocessor};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BinaryHeap};
@@ -631,6 +632,10 @@ pub struct RoomDemoArgs {
     pub seed: u64,
     pub threads: usize,
     pub shard_frames: usize,
+    /// DAgger: this exported model drives (sampled, seeded per episode), the expert labels.
+    pub policy: Option<PathBuf>,
+    /// DAgger: probability per step that the expert's action runs instead.
+    pub beta: f64,
     pub quiet: bool,
 }
 
@@ -646,6 +651,8 @@ impl Default for RoomDemoArgs {
             seed: 0,
             threads: 1,
             shard_frames: 16384,
+            policy: None,
+            beta: 0.0,
             quiet: false,
         }
     }
@@ -665,8 +672,64 @@ pub fn episode_task(a: &RoomDemoArgs, i: usize) -> (RoomKind, u64) {
     (a.mix.last().expect("a mix is never empty").0, seed)
 }
 
-/// Records one expert episode (with perturbations) of `task`.
+/// An exported policy driving a room episode (`edge-run`'s graphs and decoding, in process).
+pub struct RoomPolicy<'m> {
+    model: &'m EdgeModel,
+    state: &'m mut EpisodeState,
+    sampler: Option<vpt::Sampler>,
+    prev: EnvAction,
+}
+
+impl<'m> RoomPolicy<'m> {
+    /// Starts an episode on the goal `(rgb, mask)` at the model's size; sampled with `seed`
+    /// (seeded Gumbel-max at `temperature`, as `edge-run --seed`) or greedy.
+    pub fn begin(
+        model: &'m EdgeModel,
+        state: &'m mut EpisodeState,
+        goal: &(Vec<u8>, Vec<u8>),
+        sample: Option<(u64, f32)>,
+    ) -> Result<Self> {
+        model.begin_episode(state, &goal.0, &goal.1, APPROACH_OBJ_ID)?;
+        Ok(RoomPolicy {
+            model,
+            state,
+            sampler: sample.map(|(seed, t)| vpt::Sampler::with_temperature(seed, t)),
+            prev: EnvAction::noop(),
+        })
+    }
+
+    /// The policy's action on `frame` (S×S×3); the executed action becomes the previous one.
+    pub fn act(&mut self, frame: &[u8]) -> Result<AgentAction> {
+        let (b, c) = (self.prev.binary_values(), self.prev.camera);
+        self.state.set_prev_action(&b, c);
+        self.model.vision(self.state, frame)?;
+        let o = self.model.step(self.state)?;
+        Ok(match self.sampler.as_mut() {
+            Some(s) => s.sample(o.buttons_logp, o.camera_logp),
+            None => vpt::greedy(o.buttons_logp, o.camera_logp),
+        })
+    }
+
+    /// Tells the policy which action actually ran (the expert's, in a DAgger step).
+    pub fn executed(&mut self, a: &AgentAction) {
+        self.prev = vpt::agent_to_env(a);
+    }
+}
+
+/// Records one expert episode (with perturbations) of `task`. With `learner` (DAgger), the
+/// learner's action runs except with probability `beta` per step, when the expert's does; the
+/// labels are the expert's either way and the learner's steps are marked perturbed.
 pub fn record_room_episode(task: RoomTask, a: &RoomDemoArgs) -> Result<EpisodeRecord> {
+    record_room_episode_with(task, a, None, 0.0)
+}
+
+/// [`record_room_episode`] with an optional DAgger learner (see there).
+pub fn record_room_episode_with(
+    task: RoomTask,
+    a: &RoomDemoArgs,
+    mut learner: Option<&mut RoomPolicy<'_>>,
+    beta: f64,
+) -> Result<EpisodeRecord> {
     let s = a.size;
     let goal = task.goal(s)?;
     let expert = RoomExpert::new(&task.room);
@@ -686,14 +749,24 @@ pub fn record_room_episode(task: RoomTask, a: &RoomDemoArgs) -> Result<EpisodeRe
         let aux = env.observe(&mut frame)?;
         rec.frames.extend_from_slice(&frame);
         let label = expert.act(&env.task.room, &env.pose);
-        if burst_left == 0 && a.epsilon > 0.0 && rng.next_f64() < a.epsilon {
-            burst_left = a.burst.max(1);
-        }
-        let (executed, perturbed) = if burst_left > 0 {
-            burst_left -= 1;
-            (random_action(&mut rng), true)
-        } else {
-            (label, false)
+        let (executed, perturbed) = match learner.as_mut() {
+            Some(l) => {
+                let mine = l.act(&frame)?;
+                let run = if rng.next_f64() < beta { label } else { mine };
+                l.executed(&run);
+                (run, run != label)
+            }
+            None => {
+                if burst_left == 0 && a.epsilon > 0.0 && rng.next_f64() < a.epsilon {
+                    burst_left = a.burst.max(1);
+                }
+                if burst_left > 0 {
+                    burst_left -= 1;
+                    (random_action(&mut rng), true)
+                } else {
+                    (label, false)
+                }
+            }
         };
         let done = env.step(&vpt::agent_to_env(&executed));
         rec.steps.push(StepRecord {
@@ -717,6 +790,129 @@ pub fn record_room_episode(task: RoomTask, a: &RoomDemoArgs) -> Result<EpisodeRe
     Ok(rec)
 }
 
+/// Loads an exported policy for room episodes at `size` pixels (one ORT thread: the callers
+/// run one per worker thread).
+pub fn load_policy(dir: &std::path::Path, size: usize) -> Result<EdgeModel> {
+    let m = EdgeModel::load(dir, 1)
+        .with_context(|| format!("--policy {}: loading the exported model", dir.display()))?;
+    let s = m.cfg.image_size();
+    if s != size {
+        bail!(
+            "--policy {} takes {s}×{s} frames but --size is {size}: pass --size {s}",
+            dir.display()
+        );
+    }
+    Ok(m)
+}
+
+/// What `rocket-train room-eval` runs.
+#[derive(Clone, Debug)]
+pub struct RoomEvalArgs {
+    pub policy: PathBuf,
+    pub kind: RoomKind,
+    pub episodes: usize,
+    /// Task seeds start here (training sets draw theirs from `splitmix64`, so a small range
+    /// is never among them); with `trial_starts` these are trial seeds from 1.
+    pub first_seed: u64,
+    /// The layout from `voxel_sim::room::trial_start(1..=episodes)` and the demo's goal
+    /// photo: the poses `scripts/room_trials.sh` uses, without the wire (a quick proxy).
+    pub trial_starts: bool,
+    /// Sampled decoding with this seed (per episode: seed ^ task seed); greedy if `None`.
+    pub sample: Option<u64>,
+    pub threads: usize,
+}
+
+/// One evaluated room episode.
+#[derive(Clone, Debug, Serialize)]
+pub struct RoomEpisode {
+    pub seed: u64,
+    pub success: bool,
+    pub steps: usize,
+    pub blocked: usize,
+    pub final_distance_m: f64,
+}
+
+/// The task of room-eval episode `i`.
+fn eval_task(a: &RoomEvalArgs, i: usize) -> Result<RoomTask> {
+    if a.trial_starts {
+        let layout = match a.kind {
+            RoomKind::Easy => Layout::Easy,
+            RoomKind::Hard => Layout::Hard,
+            RoomKind::Random => bail!("--trial-starts needs --kind easy or hard"),
+        };
+        let room = Room::new(layout);
+        let seed = i as u64 + 1;
+        let photo = demo_photo(&room);
+        Ok(RoomTask {
+            seed,
+            kind: a.kind,
+            room,
+            start: voxel_sim::room::trial_start(seed),
+            photo,
+        })
+    } else {
+        RoomTask::sample(a.kind, a.first_seed + i as u64)
+    }
+}
+
+/// Runs an exported policy on room episodes in process (the robot-car map, exact moves);
+/// returns every episode.
+pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
+    if a.episodes == 0 || a.threads == 0 {
+        bail!("--episodes and --threads must be at least 1");
+    }
+    let probe = EdgeModel::load(&a.policy, 1)
+        .with_context(|| format!("--policy {}", a.policy.display()))?;
+    let size = probe.cfg.image_size();
+    drop(probe);
+    let next = AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| -> Result<()> {
+        let mut handles = Vec::new();
+        for _ in 0..a.threads {
+            let (next, results) = (&next, &results);
+            handles.push(s.spawn(move || -> Result<()> {
+                let model = load_policy(&a.policy, size)?;
+                let mut state = model.new_state()?;
+                let mut frame = vec![0; size * size * 3];
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= a.episodes {
+                        return Ok(());
+                    }
+                    let task = eval_task(a, i)?;
+                    let (seed, goal) = (task.seed, task.goal(size)?);
+                    let sample = a.sample.map(|s| (s ^ seed, 1.0));
+                    let mut p = RoomPolicy::begin(&model, &mut state, &goal, sample)?;
+                    let mut env = RoomEnv::new(task, size);
+                    let mut success = false;
+                    while env.steps < MAX_STEPS && !success {
+                        env.observe(&mut frame)?;
+                        let act = p.act(&frame)?;
+                        p.executed(&act);
+                        success = env.step(&vpt::agent_to_env(&act));
+                    }
+                    let ep = RoomEpisode {
+                        seed,
+                        success,
+                        steps: env.steps,
+                        blocked: env.blocked,
+                        final_distance_m: env.task.room.ball_distance(&env.pose),
+                    };
+                    results.lock().expect("no panics hold it").push((i, ep));
+                }
+            }));
+        }
+        for h in handles {
+            h.join().expect("room-eval worker panicked")?;
+        }
+        Ok(())
+    })?;
+    let mut r = results.into_inner().expect("no panics hold it");
+    r.sort_by_key(|&(i, _)| i);
+    Ok(r.into_iter().map(|(_, e)| e).collect())
+}
+
 /// Per kind: (episodes, successes, steps summed over successes).
 pub type RoomTally = BTreeMap<&'static str, (usize, usize, usize)>;
 
@@ -734,7 +930,18 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
     if a.threads == 0 {
         bail!("--threads must be at least 1");
     }
+    if !(0.0..=1.0).contains(&a.beta) {
+        bail!("--beta {}: expected a probability in [0, 1]", a.beta);
+    }
+    if a.policy.is_none() && a.beta != 0.0 {
+        bail!("--beta steers the DAgger learner: add --policy ONNX_DIR");
+    }
+    let model = a.policy.as_deref().map(|p| load_policy(p, a.size)).transpose()?;
     let mut source = BTreeMap::new();
+    if let Some(p) = &a.policy {
+        source.insert("dagger_policy".into(), p.display().to_string());
+        source.insert("dagger_beta".into(), a.beta.to_string());
+    }
     source.insert("room".into(), "voxel_sim::room via train::room".into());
     source.insert("mix".into(), format!("{:?}", a.mix));
     source.insert("epsilon".into(), a.epsilon.to_string());
@@ -766,18 +973,37 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
     let mut frames = 0usize;
     std::thread::scope(|s| -> Result<()> {
         for _ in 0..a.threads {
-            let (tx, next) = (tx.clone(), &next);
-            s.spawn(move || loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                if i >= a.episodes {
-                    return;
-                }
-                let (kind, seed) = episode_task(a, i);
-                let rec = RoomTask::sample(kind, seed)
-                    .and_then(|t| record_room_episode(t, a))
+            let (tx, next, model) = (tx.clone(), &next, model.as_ref());
+            s.spawn(move || {
+                let mut state = match model.map(|m| m.new_state()).transpose() {
+                    Ok(st) => st,
+                    Err(e) => {
+                        let _ = tx.send((0, Err(e.into())));
+                        return;
+                    }
+                };
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= a.episodes {
+                        return;
+                    }
+                    let (kind, seed) = episode_task(a, i);
+                    let rec = (|| -> Result<EpisodeRecord> {
+                        let task = RoomTask::sample(kind, seed)?;
+                        match (model, state.as_mut()) {
+                            (Some(m), Some(st)) => {
+                                let goal = task.goal(a.size)?;
+                                let mut l =
+                                    RoomPolicy::begin(m, st, &goal, Some((seed ^ 0x5A3F, 1.0)))?;
+                                record_room_episode_with(task, a, Some(&mut l), a.beta)
+                            }
+                            _ => record_room_episode(task, a),
+                        }
+                    })()
                     .with_context(|| format!("room episode {i} ({} seed {seed})", kind.name()));
-                if tx.send((i, rec)).is_err() {
-                    return;
+                    if tx.send((i, rec)).is_err() {
+                        return;
+                    }
                 }
             });
         }

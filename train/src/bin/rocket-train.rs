@@ -222,8 +222,41 @@ enum Command {
         /// Frames per shard.
         #[arg(long, default_value_t = 16384)]
         shard_frames: usize,
+        /// DAgger: an exported model directory drives (sampled) and the expert labels.
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// DAgger: probability per step that the expert's own action runs instead.
+        #[arg(long, default_value_t = 0.0)]
+        beta: f64,
         #[arg(long)]
         quiet: bool,
+    },
+    /// An exported policy in the car's room, in process (the robot-car action map, exact
+    /// moves): success and steps per episode, a quick proxy for scripts/room_trials.sh.
+    RoomEval {
+        /// Exported model directory.
+        #[arg(long)]
+        policy: PathBuf,
+        /// easy, hard or random.
+        #[arg(long, default_value = "easy")]
+        kind: String,
+        #[arg(long, default_value_t = 50)]
+        episodes: usize,
+        /// First task seed (held out from training sets, which draw theirs by hashing).
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// The layout from the trial start poses 1..=N and the demo goal photo.
+        #[arg(long)]
+        trial_starts: bool,
+        /// Sample actions with this seed instead of greedy decoding.
+        #[arg(long)]
+        sample: Option<u64>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Write every episode here (JSON).
+        #[arg(long)]
+        report: Option<PathBuf>,
     },
     /// A checkpoint as the shipped policy: float16 safetensors, the reference names,
     /// checked against the model config first (export and edge-run take it as any checkpoint).
@@ -600,6 +633,8 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             threads,
             shard_frames,
+            policy,
+            beta,
             quiet,
         } => train::room::room_demos(&train::room::RoomDemoArgs {
             episodes,
@@ -611,9 +646,51 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             threads: threads.unwrap_or_else(all_cores),
             shard_frames,
+            policy,
+            beta,
             quiet,
         })
         .map(|_| ()),
+        Command::RoomEval {
+            policy,
+            kind,
+            episodes,
+            first_seed,
+            trial_starts,
+            sample,
+            threads,
+            report,
+        } => {
+            let a = train::room::RoomEvalArgs {
+                policy,
+                kind: kind.parse().map_err(|e: String| anyhow::anyhow!("--kind: {e}"))?,
+                episodes,
+                first_seed,
+                trial_starts,
+                sample,
+                threads: threads.unwrap_or_else(all_cores),
+            };
+            let eps = train::room::room_eval(&a)?;
+            let ok: Vec<_> = eps.iter().filter(|e| e.success).collect();
+            let mean = ok.iter().map(|e| e.steps).sum::<usize>() as f64 / ok.len().max(1) as f64;
+            println!(
+                "room-eval {} {}: {}/{} successes ({:.1}%), mean steps to success {:.1}, mean final distance {:.2} m",
+                a.kind.name(),
+                if a.trial_starts { "trial starts" } else { "tasks" },
+                ok.len(),
+                eps.len(),
+                100.0 * ok.len() as f64 / eps.len() as f64,
+                mean,
+                eps.iter().map(|e| e.final_distance_m).sum::<f64>() / eps.len() as f64
+            );
+            if let Some(p) = report {
+                let tmp = p.with_extension("json.tmp");
+                std::fs::write(&tmp, serde_json::to_string_pretty(&eps)? + "\n")
+                    .with_context(|| format!("writing {}", tmp.display()))?;
+                std::fs::rename(&tmp, &p).with_context(|| format!("writing {}", p.display()))?;
+            }
+            Ok(())
+        }
         Command::Expert {
             tasks,
             episodes,

@@ -1,19 +1,32 @@
 #!/usr/bin/env bash
-# The project's main job on the default embedded configuration (README "Run it"):
-# `edge-run` with the small CPU preset exported from the fixtures' deterministic weights
-# (no trained policy ships yet), the mock camera (the mock car's room, seen from the mock
-# car's odometry pose: a closed loop) and the mock car. Records the run to
-# target/demo/run.mcap (open it in Foxglove). Extra arguments go to edge-run.
+# The project's main job on the default embedded configuration (README "Run it"): the shipped
+# policy (deploy/policy/, the room-tuned rocket2-tiny-96, float16) exported to ONNX, `edge-run`
+# with the mock camera (the mock car's room, easy layout, seen from the mock car's odometry
+# pose: a closed loop) and the mock car over the real protocol, until the car is at the ball
+# or 100 steps. Prints `room: success after N steps` or `room: not at the ball`. Records the
+# run to target/demo/run.mcap (open it in Foxglove). Extra arguments go to edge-run (e.g.
+# `--camera mock:hard --goal configs/demo/hard/goal.png --goal-mask configs/demo/hard/goal_mask.png`).
+# DEMO_POLICY=fixture runs the untrained small CPU preset with the fixtures' weights instead.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/setup.sh
 cargo build --release --locked -p export --bin export -p runtime --bin edge-run
-model=target/demo/rocket2-cpu-small
-if [[ ! -f "$model/manifest.json" ]]; then
-  target/release/export --config rocket2-cpu-small --weights r2fix --out "$model"
+policy=deploy/policy/rocket2-tiny-96-room.safetensors
+if [[ ${DEMO_POLICY:-shipped} == fixture ]]; then
+  model=target/demo/rocket2-cpu-small
+  [[ -f $model/manifest.json ]] ||
+    target/release/export --config rocket2-cpu-small --weights r2fix --out "$model"
+  decode=()
+else
+  model=target/demo/room-policy
+  if [[ ! -f $model/manifest.json || $policy -nt $model/manifest.json ]]; then
+    target/release/export --config rocket2-tiny-96 --weights "$policy" --out "$model"
+  fi
+  # The decoding the shipped policy was evaluated with (deploy/policy/README.md).
+  decode=(--seed 1)
 fi
 rm -f target/demo/run.mcap
 exec target/release/edge-run --camera mock --bridge mock \
   --goal configs/demo/goal.png --goal-mask configs/demo/goal_mask.png \
-  --interaction approach --model "$model" --max-steps 20 --hz 2 \
-  --record target/demo/run.mcap "$@"
+  --interaction approach --model "$model" --max-steps 100 --hz 2 \
+  "${decode[@]}" --record target/demo/run.mcap "$@"

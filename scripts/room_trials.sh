@@ -4,12 +4,15 @@
 # mock car over the real protocol, the mock camera showing the car's room from start pose
 # `voxel_sim::room::trial_start(seed)` (±0.3 m, ±20°; the room is never a training task of the
 # zero-shot policy, and the room-tuned one never trained on these poses). A trial ends at the
-# room's success rule (within 0.5 m of the ball, ball in view) or after --max-steps.
+# room's success rule (within 0.5 m of the ball, ball in view), at a collision (the car's
+# footprint touching a wall, furniture or the box: a failure; the mock car would drive through)
+# or after --max-steps.
 #
 #   scripts/room_trials.sh MODEL_DIR OUT.json [--trials N] [--max-steps N] [--greedy] [--label L]
 #
 # Writes OUT.json ({"policy", "label", "decoding", "max_steps", "layouts": {"easy": {"trials",
-# "successes", "steps": [N or null per trial]}, "hard": …}}) and OUT.md, and prints the table.
+# "successes", "steps": [N or null per trial], "outcomes": ["success" | "hit the …" | "not at
+# the ball"]}, "hard": …}}) and OUT.md, and prints the table.
 # Decoding: sampled with the trial seed (as the IL evaluation), or --greedy. The mock car runs
 # the default car config in real time (a step of a turn and a 0.1 m move takes about 1.3 s, the
 # controllers' settling to 0.5 mm and 0.1°), so 24 trials of 80 steps take up to ~40 min;
@@ -42,7 +45,7 @@ declare -A goal=([easy]=configs/demo [hard]=configs/demo/hard)
 json_layouts=()
 md="| layout | trials | successes | steps to success |\n|---|---|---|---|\n"
 for layout in easy hard; do
-  steps=() ok=0
+  steps=() outcomes=() ok=0
   for ((s = 1; s <= trials; s++)); do
     dec=(--seed "$s")
     [[ $greedy == 1 ]] && dec=()
@@ -59,17 +62,23 @@ for layout in easy hard; do
     rm -f "$log" "$log.err"
     if [[ $line =~ ^room:\ success\ after\ ([0-9]+)\ steps? ]]; then
       steps+=("${BASH_REMATCH[1]}")
+      outcomes+=('"success"')
       ok=$((ok + 1))
       echo "$layout trial $s: success after ${BASH_REMATCH[1]} steps"
+    elif [[ $line =~ ^room:\ hit\ the\ (.*)\ after\ ([0-9]+)\ steps? ]]; then
+      steps+=(null)
+      outcomes+=("\"hit the ${BASH_REMATCH[1]}\"")
+      echo "$layout trial $s: hit the ${BASH_REMATCH[1]} after ${BASH_REMATCH[2]} steps"
     elif [[ $line == "room: not at the ball" ]]; then
       steps+=(null)
+      outcomes+=('"not at the ball"')
       echo "$layout trial $s: not at the ball ($max_steps steps)"
     else
       echo "$0: $layout trial $s: no room line in edge-run's output" >&2
       exit 1
     fi
   done
-  json_layouts+=("\"$layout\": {\"trials\": $trials, \"successes\": $ok, \"steps\": [$(IFS=,; echo "${steps[*]}")]}")
+  json_layouts+=("\"$layout\": {\"trials\": $trials, \"successes\": $ok, \"steps\": [$(IFS=,; echo "${steps[*]}")], \"outcomes\": [$(IFS=,; echo "${outcomes[*]}")]}")
   won=$(printf '%s\n' "${steps[@]}" | grep -v null | paste -sd, - || true)
   md+="| $layout | $trials | $ok/$trials | ${won:-—} |\n"
 done

@@ -15,7 +15,7 @@
 
 use crate::action_map::ActionMapError;
 use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
-use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, SourceOptions};
+use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, RoomCheck, SourceOptions};
 use crate::clock::Clock;
 use crate::policy::{EdgeModel, EpisodeState, PolicyError};
 use crate::preprocess::{self, GoalError, Preprocessor, ResizeError};
@@ -160,6 +160,10 @@ pub enum EndReason {
     /// With `--camera mock` and `--bridge mock`: the room's success rule held after a step
     /// (within 0.5 m of the ball, ball in view), so the episode is over, as a task's is.
     RoomSuccess,
+    /// With `--camera mock` and `--bridge mock`: after a step the car's footprint touched this
+    /// obstacle (the mock car drives through anything; a real one would have hit it), so
+    /// the episode is over, failed.
+    RoomCollision(&'static str),
 }
 
 /// How many of the last actions a [`RunSummary`] keeps.
@@ -634,8 +638,13 @@ impl EdgeRun {
             return Ok(Some(EndReason::Interrupted));
         }
         if let Some(mock) = &self.mock {
-            if self.source.mock_room_success(mock) == Some(true) {
-                return Ok(Some(EndReason::RoomSuccess));
+            match self.source.mock_room_check(mock) {
+                Some(c) if c.success => return Ok(Some(EndReason::RoomSuccess)),
+                Some(RoomCheck {
+                    collision: Some(what),
+                    ..
+                }) => return Ok(Some(EndReason::RoomCollision(what))),
+                _ => {}
             }
         }
         // Hold the rate: wait out the rest of the period.

@@ -492,6 +492,15 @@ fn edge_run_starts_where_the_spec_says_and_ends_at_the_ball() {
     };
     assert_eq!(recording.frames[0].rgb, first(near), "frame 0 from the given pose");
 
+    // Starting inside the cardboard box (open layout: x 2.8–3.2, y 0.6–1.2): after one step
+    // (at most ~0.14 m of moves) the car still touches it, and the run ends as a collision.
+    let rec = dir.join("box.mcap");
+    let out = edge_run(dir, "mock:open:start=3,0.9,0", "mock", &rec, &extra);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("room: hit the cardboard box after 1 step "), "{stdout}");
+    assert!(!stdout.contains("not at the ball"), "{stdout}");
+
     // A trial seed: frame 0 is the room from `trial_start(seed)`, not from the origin.
     let rec = dir.join("seed.mcap");
     let extra = ["--max-steps", "1"];

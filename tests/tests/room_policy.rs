@@ -101,6 +101,7 @@ fn room_eval_runs_the_exported_policy_seeded_and_bounded() {
         trial_starts: true,
         sample: Some(4),
         threads: 2,
+        strips: true,
     };
     let eps = room_eval(&a).unwrap();
     assert_eq!(eps.iter().map(|e| e.seed).collect::<Vec<_>>(), vec![1, 2, 3]);
@@ -115,6 +116,17 @@ fn room_eval_runs_the_exported_policy_seeded_and_bounded() {
         v.iter().map(|e| (e.steps, e.final_distance_m.to_bits())).collect::<Vec<_>>()
     };
     assert_eq!(key(&eps), key(&again));
+    // Strips: the goal, then every 4th frame; the sheet is a PNG with a row per episode.
+    for e in &eps {
+        assert_eq!(e.strip.len(), 1 + e.steps.div_ceil(4), "seed {}", e.seed);
+        assert!(e.strip.iter().all(|f| f.len() == 64 * 64 * 3));
+    }
+    let png = dir.path().join("strips.png");
+    train::room::write_room_strips(&png, &eps, 64).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert_eq!(height, 3 * (64 + 4 + 14), "a row per episode");
     let e = room_eval(&RoomEvalArgs { kind: RoomKind::Random, ..a }).unwrap_err();
     assert!(e.to_string().contains("--trial-starts needs --kind easy or hard"), "{e}");
 }

@@ -10,9 +10,9 @@
 //! goal image and mask by [`resize_bilinear`] as `edge-run` loads them; an action goes through
 //! the runtime's robot-car action map ([`CarActionMap::car_commands`], the embedded
 //! `configs/action_maps/robot_car.toml`) and its commands move the car exactly (a discrete move
-//! of the mock car ends within 0.5 mm and 0.1° of its target). One difference, on purpose: a
-//! translation into a wall, furniture, the box or the ball is refused (the car stays), as a real
-//! car would be stopped; the mock car, which knows nothing of the room, drives through.
+//! of the mock car ends within 0.5 mm and 0.1° of its target). One difference: a translation
+//! into a wall, furniture, the box or the ball is refused (the car stays), as a real car would
+//! be stopped, where the mock room ends the run as a collision (`room: hit …`).
 //!
 //! [`RoomExpert`]: privileged, ML-free. A distance field over a 5 cm grid of the floor (cells a
 //! car of radius [`CAR_RADIUS`] fits in, 8-connected) to the cells near the ball; each step it
@@ -45,9 +45,8 @@ use voxel_sim::room::{car_camera, CarPose, Layout, Room};
 /// The mock camera's frame, as `edge-run` captures it (`--camera mock`).
 pub const FRAME_W: usize = 640;
 pub const FRAME_H: usize = 360;
-/// The car's footprint radius for collisions and planning, metres (the kit is about
-/// 0.25 × 0.22 m).
-pub const CAR_RADIUS: f64 = 0.15;
+/// The car's footprint radius for collisions and planning, metres (the mock room's).
+pub const CAR_RADIUS: f64 = voxel_sim::room::CAR_RADIUS_M;
 /// Step cap of a room episode.
 pub const MAX_STEPS: usize = 100;
 /// ROCKET-2's `obj_id` of approach (`edge-run --interaction approach`).
@@ -812,14 +811,17 @@ pub struct RoomEvalArgs {
     pub kind: RoomKind,
     pub episodes: usize,
     /// Task seeds start here (training sets draw theirs from `splitmix64`, so a small range
-    /// is never among them); with `trial_starts` these are trial seeds from 1.
+    /// is never among them); with `trial_starts` these are the trial seeds (0 is the
+    /// layout's own start, where `scripts/demo.sh` starts).
     pub first_seed: u64,
-    /// The layout from `voxel_sim::room::trial_start(1..=episodes)` and the demo's goal
+    /// The layout from `voxel_sim::room::trial_start(first_seed..)` and the demo's goal
     /// photo: the poses `scripts/room_trials.sh` uses, without the wire (a quick proxy).
     pub trial_starts: bool,
     /// Sampled decoding with this seed (per episode: seed ^ task seed); greedy if `None`.
     pub sample: Option<u64>,
     pub threads: usize,
+    /// Keep episode strips (for [`write_room_strips`]).
+    pub strips: bool,
 }
 
 /// One evaluated room episode.
@@ -830,6 +832,9 @@ pub struct RoomEpisode {
     pub steps: usize,
     pub blocked: usize,
     pub final_distance_m: f64,
+    /// With [`RoomEvalArgs::strips`]: the goal (mask tinted) and every 4th frame, S×S×3.
+    #[serde(skip)]
+    pub strip: Vec<Vec<u8>>,
 }
 
 /// The task of room-eval episode `i`.
@@ -841,7 +846,7 @@ fn eval_task(a: &RoomEvalArgs, i: usize) -> Result<RoomTask> {
             RoomKind::Random => bail!("--trial-starts needs --kind easy or hard"),
         };
         let room = Room::new(layout);
-        let seed = i as u64 + 1;
+        let seed = a.first_seed + i as u64;
         let photo = demo_photo(&room);
         Ok(RoomTask {
             seed,
@@ -886,8 +891,21 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                     let mut p = RoomPolicy::begin(&model, &mut state, &goal, sample)?;
                     let mut env = RoomEnv::new(task, size);
                     let mut success = false;
+                    let mut strip = Vec::new();
+                    if a.strips {
+                        let mut g = goal.0.clone();
+                        for (p, &m) in g.chunks_exact_mut(3).zip(&goal.1) {
+                            if m > 0 {
+                                p[0] = p[0] / 2 + 127;
+                            }
+                        }
+                        strip.push(g);
+                    }
                     while env.steps < MAX_STEPS && !success {
                         env.observe(&mut frame)?;
+                        if a.strips && env.steps % 4 == 0 {
+                            strip.push(frame.clone());
+                        }
                         let act = p.act(&frame)?;
                         p.executed(&act);
                         success = env.step(&vpt::agent_to_env(&act));
@@ -898,6 +916,7 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                         steps: env.steps,
                         blocked: env.blocked,
                         final_distance_m: env.task.room.ball_distance(&env.pose),
+                        strip,
                     };
                     results.lock().expect("no panics hold it").push((i, ep));
                 }
@@ -911,6 +930,48 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
     let mut r = results.into_inner().expect("no panics hold it");
     r.sort_by_key(|&(i, _)| i);
     Ok(r.into_iter().map(|(_, e)| e).collect())
+}
+
+/// A contact sheet of room episodes, one row each (the goal with its mask tinted, then every
+/// 4th frame), labelled with the seed, outcome and steps; PNG, temp + rename.
+pub fn write_room_strips(path: &std::path::Path, eps: &[RoomEpisode], size: usize) -> Result<()> {
+    let rows: Vec<&RoomEpisode> = eps.iter().filter(|e| !e.strip.is_empty()).collect();
+    if rows.is_empty() {
+        bail!("no episode kept a strip");
+    }
+    let cols = rows.iter().map(|e| e.strip.len()).max().unwrap_or(1);
+    let (cell, label) = (size as u32 + 4, 14u32);
+    let mut img = image::RgbImage::from_pixel(
+        cols as u32 * cell,
+        rows.len() as u32 * (cell + label),
+        image::Rgb([30, 30, 30]),
+    );
+    for (r, e) in rows.iter().enumerate() {
+        let y0 = r as u32 * (cell + label);
+        let text = format!(
+            "SEED {} {} {} STEPS",
+            e.seed,
+            if e.success { "SUCCESS" } else { "FAILURE" },
+            e.steps
+        );
+        rocket_tasks::font::draw_text(&mut img, 2, y0 as i64 + 3, &text, 1, [255, 255, 255]);
+        for (c, f) in e.strip.iter().enumerate() {
+            for y in 0..size {
+                for x in 0..size {
+                    let i = (y * size + x) * 3;
+                    img.put_pixel(
+                        c as u32 * cell + 2 + x as u32,
+                        y0 + label + 2 + y as u32,
+                        image::Rgb([f[i], f[i + 1], f[i + 2]]),
+                    );
+                }
+            }
+        }
+    }
+    let tmp = path.with_extension("png.tmp");
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
 }
 
 /// Per kind: (episodes, successes, steps summed over successes).

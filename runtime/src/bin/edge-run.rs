@@ -128,7 +128,13 @@ fn run() -> Result<()> {
         );
     }
     // Scripts read this line (scripts/room_trials.sh).
-    if let Some(ok) = summary.room_success {
+    if let runtime::edge::EndReason::RoomCollision(what) = summary.end {
+        println!(
+            "room: hit the {what} after {} step{} (the car's footprint touched it)",
+            summary.steps,
+            if summary.steps == 1 { "" } else { "s" }
+        );
+    } else if let Some(ok) = summary.room_success {
         if ok {
             println!(
                 "room: success after {} step{} (within 0.5 m of the ball, ball in view)",

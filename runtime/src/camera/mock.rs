@@ -145,6 +145,15 @@ impl MockCamera {
         self.room.success(&self.renderer.camera, &self.pose.car())
     }
 
+    /// What the car touches at the current pose (its footprint,
+    /// [`voxel_sim::room::CAR_RADIUS_M`]): a wall, furniture, the box or the ball, by name.
+    pub fn collision(&self) -> Option<&'static str> {
+        let p = self.pose.car();
+        self.room
+            .collision(p.x, p.y, voxel_sim::room::CAR_RADIUS_M)
+            .map(|o| o.name)
+    }
+
     /// Render the current pose into `rgb` (`height × width × 3`, resized as needed).
     pub fn render_into(&mut self, rgb: &mut Vec<u8>) {
         let (w, h) = (self.width as usize, self.height as usize);

@@ -212,6 +212,15 @@ impl FromStr for MockLayout {
     }
 }
 
+/// The mock room at the mock car's pose ([`AnySource::mock_room_check`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RoomCheck {
+    /// Within 0.5 m of the ball, ball in view.
+    pub success: bool,
+    /// The obstacle the car's footprint touches, by name.
+    pub collision: Option<&'static str>,
+}
+
 /// Where the mock car starts in the room (`mock:…:start=…`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MockStart {
@@ -405,11 +414,20 @@ impl AnySource {
     }
 
     /// With the mock camera on the mock car: the room's success rule at the car's pose now.
-    pub fn mock_room_success(&mut self, _car: &MockCarServer) -> Option<bool> {
+    pub fn mock_room_success(&mut self, car: &MockCarServer) -> Option<bool> {
+        self.mock_room_check(car).map(|c| c.success)
+    }
+
+    /// With the mock camera on the mock car: the room's success rule and what the car touches
+    /// at its pose now.
+    pub fn mock_room_check(&mut self, _car: &MockCarServer) -> Option<RoomCheck> {
         #[cfg(feature = "mock-camera")]
         if let AnySource::Mock(m) = self {
             follow_mock_car(m, _car);
-            return Some(m.success());
+            return Some(RoomCheck {
+                success: m.success(),
+                collision: m.collision(),
+            });
         }
         None
     }

@@ -39,6 +39,10 @@ use std::str::FromStr;
 pub const CAR_HFOV_DEG: f64 = 110.0;
 /// Camera height above the floor when none is given (the car config's `camera_height_m`).
 pub const DEFAULT_CAMERA_HEIGHT: f64 = 0.25;
+/// The car's footprint radius for collisions, metres (the kit is about 0.25 × 0.22 m): the
+/// mock room ends a run whose car touches an obstacle ([`Room::collision`]), and the room
+/// training env refuses such a move.
+pub const CAR_RADIUS_M: f64 = 0.15;
 /// Success radius around the ball, metres.
 pub const SUCCESS_DISTANCE: f64 = 0.5;
 /// The ball's radius, metres (a toy ball, 20 cm across).

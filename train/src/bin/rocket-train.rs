@@ -245,7 +245,7 @@ enum Command {
         /// First task seed (held out from training sets, which draw theirs by hashing).
         #[arg(long, default_value_t = 1)]
         first_seed: u64,
-        /// The layout from the trial start poses 1..=N and the demo goal photo.
+        /// The layout from the trial start poses FIRST_SEED.. and the demo goal photo.
         #[arg(long)]
         trial_starts: bool,
         /// Sample actions with this seed instead of greedy decoding.
@@ -257,6 +257,9 @@ enum Command {
         /// Write every episode here (JSON).
         #[arg(long)]
         report: Option<PathBuf>,
+        /// Write a contact sheet of the episodes here (PNG; the goal, then every 4th frame).
+        #[arg(long)]
+        strips: Option<PathBuf>,
     },
     /// A checkpoint as the shipped policy: float16 safetensors, the reference names,
     /// checked against the model config first (export and edge-run take it as any checkpoint).
@@ -660,6 +663,7 @@ fn run(cli: Cli) -> Result<()> {
             sample,
             threads,
             report,
+            strips,
         } => {
             let a = train::room::RoomEvalArgs {
                 policy,
@@ -669,8 +673,16 @@ fn run(cli: Cli) -> Result<()> {
                 trial_starts,
                 sample,
                 threads: threads.unwrap_or_else(all_cores),
+                strips: strips.is_some(),
             };
             let eps = train::room::room_eval(&a)?;
+            if let Some(p) = &strips {
+                let size = eps.first().and_then(|e| e.strip.first()).map_or(0, |f| {
+                    ((f.len() / 3) as f64).sqrt().round() as usize
+                });
+                train::room::write_room_strips(p, &eps, size)?;
+                println!("strips: {}", p.display());
+            }
             let ok: Vec<_> = eps.iter().filter(|e| e.success).collect();
             let mean = ok.iter().map(|e| e.steps).sum::<usize>() as f64 / ok.len().max(1) as f64;
             println!(

@@ -4,9 +4,10 @@
 # with the mock camera (the mock car's room, easy layout, seen from the mock car's odometry
 # pose: a closed loop) and the mock car over the real protocol, until the car is at the ball
 # or 100 steps. Prints `room: success after N steps` or `room: not at the ball`. Records the
-# run to target/demo/run.mcap (open it in Foxglove). Extra arguments go to edge-run (e.g.
-# `--camera mock:hard --goal configs/demo/hard/goal.png --goal-mask configs/demo/hard/goal_mask.png`).
-# DEMO_POLICY=fixture runs the untrained small CPU preset with the fixtures' weights instead.
+# run to target/demo/run.mcap (open it in Foxglove). Extra arguments go to edge-run (any flag
+# the script does not set, e.g. `--temperature 0.8`). DEMO_SEED=N samples with seed N (default
+# 1); DEMO_LAYOUT=hard runs the hard layout (the ball behind the box) with its goal photo;
+# DEMO_POLICY=fixture runs the untrained small CPU preset with the fixtures' weights.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 scripts/setup.sh
@@ -22,11 +23,17 @@ else
   if [[ ! -f $model/manifest.json || $policy -nt $model/manifest.json ]]; then
     target/release/export --config rocket2-tiny-96 --weights "$policy" --out "$model"
   fi
-  # The decoding the shipped policy was evaluated with (deploy/policy/README.md).
-  decode=(--seed 1)
+  # The decoding the shipped policy was evaluated with (deploy/policy/README.md); a later
+  # --seed among the extra arguments is refused by edge-run, so pass DEMO_SEED instead.
+  decode=(--seed "${DEMO_SEED:-1}")
 fi
+case ${DEMO_LAYOUT:-easy} in
+  easy) goal=configs/demo ;;
+  hard) goal=configs/demo/hard ;;
+  *) echo "$0: DEMO_LAYOUT=${DEMO_LAYOUT}: expected easy or hard" >&2; exit 2 ;;
+esac
 rm -f target/demo/run.mcap
-exec target/release/edge-run --camera mock --bridge mock \
-  --goal configs/demo/goal.png --goal-mask configs/demo/goal_mask.png \
+exec target/release/edge-run --camera "mock:${DEMO_LAYOUT:-easy}" --bridge mock \
+  --goal "$goal/goal.png" --goal-mask "$goal/goal_mask.png" \
   --interaction approach --model "$model" --max-steps 100 --hz 2 \
   "${decode[@]}" --record target/demo/run.mcap "$@"

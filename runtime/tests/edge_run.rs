@@ -467,14 +467,24 @@ fn edge_run_starts_where_the_spec_says_and_ends_at_the_ball() {
     let tmp = exported_small_model();
     let dir = tmp.path();
     write_inputs(dir, 0);
-    let no_pitch = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/action_maps/robot_car_no_pitch.toml");
+    let no_pitch = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/action_maps/robot_car_no_pitch.toml"
+    );
     let rec = dir.join("start.mcap");
     let extra = ["--max-steps", "20", "--action-map", no_pitch];
     let out = edge_run(dir, "mock:open:start=1.7,0,0", "mock", &rec, &extra);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("room: success after 1 step "), "{stdout}");
-    assert!(stdout.contains("steps 1 "), "ended after one step of 20: {stdout}");
+    assert!(
+        stdout.contains("steps 1 "),
+        "ended after one step of 20: {stdout}"
+    );
     let recording = read_recording(&rec).unwrap();
     let height = CarConfig::embedded_default().geometry.camera_height_m;
     let first = |start: voxel_sim::room::CarPose| {
@@ -490,26 +500,45 @@ fn edge_run_starts_where_the_spec_says_and_ends_at_the_ball() {
         x: 1.7,
         ..Default::default()
     };
-    assert_eq!(recording.frames[0].rgb, first(near), "frame 0 from the given pose");
+    assert_eq!(
+        recording.frames[0].rgb,
+        first(near),
+        "frame 0 from the given pose"
+    );
 
     // Starting inside the cardboard box (open layout: x 2.8–3.2, y 0.6–1.2): after one step
     // (at most ~0.14 m of moves) the car still touches it, and the run ends as a collision.
     let rec = dir.join("box.mcap");
     let out = edge_run(dir, "mock:open:start=3,0.9,0", "mock", &rec, &extra);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("room: hit the cardboard box after 1 step "), "{stdout}");
+    assert!(
+        stdout.contains("room: hit the cardboard box after 1 step "),
+        "{stdout}"
+    );
     assert!(!stdout.contains("not at the ball"), "{stdout}");
 
     // A trial seed: frame 0 is the room from `trial_start(seed)`, not from the origin.
     let rec = dir.join("seed.mcap");
     let extra = ["--max-steps", "1"];
     let out = edge_run(dir, "mock:open:start=4", "mock", &rec, &extra);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let recording = read_recording(&rec).unwrap();
     let pose = voxel_sim::room::trial_start(4);
     assert_ne!(pose, voxel_sim::room::CarPose::default());
-    assert_eq!(recording.frames[0].rgb, first(pose), "frame 0 from trial pose 4");
+    assert_eq!(
+        recording.frames[0].rgb,
+        first(pose),
+        "frame 0 from trial pose 4"
+    );
     assert_ne!(recording.frames[0].rgb, first(Default::default()));
 }
 

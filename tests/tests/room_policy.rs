@@ -27,8 +27,14 @@ fn fresh_policy(dir: &Path) -> PathBuf {
     let ckpt = dir.join("checkpoint.safetensors");
     train::checkpoint::save(&vs, &ckpt).unwrap();
     let onnx = dir.join("onnx");
-    export_policy(&cfg, &Weights::from_safetensors(&ckpt).unwrap(), Precision::F32, &onnx, "test")
-        .unwrap();
+    export_policy(
+        &cfg,
+        &Weights::from_safetensors(&ckpt).unwrap(),
+        Precision::F32,
+        &onnx,
+        "test",
+    )
+    .unwrap();
     onnx
 }
 
@@ -69,12 +75,16 @@ fn room_dagger_records_the_learner_with_expert_labels() {
     let sh = &b0[0];
     let mut learner_steps = 0;
     for i in 0..sh.len() {
-        let differs = (sh.exec_buttons[i], sh.exec_camera[i])
-            != (sh.label_buttons[i], sh.label_camera[i]);
+        let differs =
+            (sh.exec_buttons[i], sh.exec_camera[i]) != (sh.label_buttons[i], sh.label_camera[i]);
         assert_eq!(sh.perturbed[i] == 1, differs, "step {i}");
         learner_steps += usize::from(differs);
     }
-    assert!(learner_steps * 2 > sh.len(), "{learner_steps} of {}", sh.len());
+    assert!(
+        learner_steps * 2 > sh.len(),
+        "{learner_steps} of {}",
+        sh.len()
+    );
     assert_ne!(sh.frames, plain[0].frames, "the learner went elsewhere");
     // Independent of the threads.
     room_demos(&args(d.join("b0-1"), Some(onnx.clone()), 0.0, 1)).unwrap();
@@ -85,7 +95,9 @@ fn room_dagger_records_the_learner_with_expert_labels() {
     bad.size = 96;
     let e = room_demos(&bad).unwrap_err().to_string();
     assert!(e.contains("takes 64×64 frames but --size is 96"), "{e}");
-    let e = room_demos(&args(d.join("bad2"), None, 0.5, 1)).unwrap_err().to_string();
+    let e = room_demos(&args(d.join("bad2"), None, 0.5, 1))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--beta") && e.contains("--policy"), "{e}");
 }
 
@@ -104,16 +116,30 @@ fn room_eval_runs_the_exported_policy_seeded_and_bounded() {
         strips: true,
     };
     let eps = room_eval(&a).unwrap();
-    assert_eq!(eps.iter().map(|e| e.seed).collect::<Vec<_>>(), vec![1, 2, 3]);
+    assert_eq!(
+        eps.iter().map(|e| e.seed).collect::<Vec<_>>(),
+        vec![1, 2, 3]
+    );
     for e in &eps {
         assert!(e.steps >= 1 && e.steps <= MAX_STEPS, "{e:?}");
-        assert!(e.success || e.steps == MAX_STEPS, "a failure runs to the cap: {e:?}");
+        assert!(
+            e.success || e.collided || e.steps == MAX_STEPS,
+            "a failure hit something or ran to the cap: seed {}",
+            e.seed
+        );
+        assert!(!(e.success && e.collided));
         assert!(e.final_distance_m.is_finite() && e.final_distance_m > 0.0);
     }
     // Seeded: the same episodes on one thread.
-    let again = room_eval(&RoomEvalArgs { threads: 1, ..a.clone() }).unwrap();
+    let again = room_eval(&RoomEvalArgs {
+        threads: 1,
+        ..a.clone()
+    })
+    .unwrap();
     let key = |v: &[train::room::RoomEpisode]| {
-        v.iter().map(|e| (e.steps, e.final_distance_m.to_bits())).collect::<Vec<_>>()
+        v.iter()
+            .map(|e| (e.steps, e.final_distance_m.to_bits()))
+            .collect::<Vec<_>>()
     };
     assert_eq!(key(&eps), key(&again));
     // Strips: the goal, then every 4th frame; the sheet is a PNG with a row per episode.
@@ -127,6 +153,63 @@ fn room_eval_runs_the_exported_policy_seeded_and_bounded() {
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let height = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
     assert_eq!(height, 3 * (64 + 4 + 14), "a row per episode");
-    let e = room_eval(&RoomEvalArgs { kind: RoomKind::Random, ..a }).unwrap_err();
-    assert!(e.to_string().contains("--trial-starts needs --kind easy or hard"), "{e}");
+    let e = room_eval(&RoomEvalArgs {
+        kind: RoomKind::Random,
+        ..a
+    })
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("--trial-starts needs --kind easy or hard"),
+        "{e}"
+    );
+}
+
+/// The policy the repository ships (`deploy/policy/`, docs/TRAINING.md §7): float16, small,
+/// exports like any checkpoint, and drives to the ball in the easy room in process (the
+/// deployed-path trials are `scripts/room_trials.sh`).
+#[test]
+fn the_shipped_policy_is_small_exports_and_reaches_the_ball_in_the_easy_room() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let file = root.join("deploy/policy/rocket2-tiny-96-room.safetensors");
+    let bytes = std::fs::read(&file).unwrap();
+    assert!(bytes.len() <= 20 << 20, "{} bytes", bytes.len());
+    // Every float tensor is stored as F16 (the safetensors header).
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header = std::str::from_utf8(&bytes[8..8 + n]).unwrap();
+    assert!(
+        header.contains("\"F16\"") && !header.contains("\"F32\""),
+        "{header:.200}"
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = ModelConfig::preset("rocket2-tiny-96").unwrap();
+    let onnx = dir.path().join("onnx");
+    export_policy(
+        &cfg,
+        &Weights::from_safetensors(&file).unwrap(),
+        Precision::F32,
+        &onnx,
+        "test",
+    )
+    .unwrap();
+    let eps = room_eval(&RoomEvalArgs {
+        policy: onnx,
+        kind: RoomKind::Easy,
+        episodes: 4,
+        first_seed: 0,
+        trial_starts: true,
+        sample: Some(1),
+        threads: 2,
+        strips: false,
+    })
+    .unwrap();
+    let ok = eps.iter().filter(|e| e.success).count();
+    assert!(
+        ok >= 3,
+        "{ok}/4 easy trial starts reached the ball: {:?}",
+        eps.iter()
+            .map(|e| (e.seed, e.success, e.steps))
+            .collect::<Vec<_>>()
+    );
 }

@@ -95,7 +95,10 @@ pub fn parse_kind_mix(text: &str) -> Result<Vec<(RoomKind, f64)>> {
         let Some((k, w)) = part.split_once('=') else {
             bail!("--mix {text:?}: {part:?} is not KIND=WEIGHT (e.g. easy=1,hard=1,random=2)");
         };
-        let kind: RoomKind = k.trim().parse().map_err(|e: String| anyhow::anyhow!("--mix: {e}"))?;
+        let kind: RoomKind = k
+            .trim()
+            .parse()
+            .map_err(|e: String| anyhow::anyhow!("--mix: {e}"))?;
         let w: f64 = w
             .trim()
             .parse()
@@ -199,8 +202,12 @@ impl RoomTask {
                     RoomKind::Random => u(-180.0, 180.0),
                     _ => u(-60.0, 30.0),
                 };
-                let (pose, height) =
-                    room.goal_photo_pose(centre.to_radians(), u(0.45, 0.85), u(0.9, 1.4), u(48.0, 62.0));
+                let (pose, height) = room.goal_photo_pose(
+                    centre.to_radians(),
+                    u(0.45, 0.85),
+                    u(0.9, 1.4),
+                    u(48.0, 62.0),
+                );
                 GoalPhoto { pose, height }
             };
             let eye = [photo.pose.x, photo.pose.y, photo.height];
@@ -220,12 +227,18 @@ impl RoomTask {
             if task.goal_full().1.iter().filter(|&&m| m != 0).count() < 50 {
                 continue;
             }
-            if Planner::new(&task.room).distance(start.x, start.y).is_none() {
+            if Planner::new(&task.room)
+                .distance(start.x, start.y)
+                .is_none()
+            {
                 continue;
             }
             return Ok(task);
         }
-        bail!("room task {} seed {seed}: no valid setting in 200 draws", kind.name())
+        bail!(
+            "room task {} seed {seed}: no valid setting in 200 draws",
+            kind.name()
+        )
     }
 
     /// The goal photo at 640×360: RGB and the ball's 0/1 mask (exact, from the id buffer).
@@ -248,7 +261,10 @@ impl RoomTask {
         resize_bilinear(&rgb, FRAME_W, FRAME_H, 3, &mut g, size, size)?;
         resize_bilinear(&mask, FRAME_W, FRAME_H, 1, &mut m, size, size)?;
         if m.iter().all(|&v| v == 0) {
-            bail!("room task seed {}: the ball vanishes from the goal mask at {size}×{size}", self.seed);
+            bail!(
+                "room task seed {}: the ball vanishes from the goal mask at {size}×{size}",
+                self.seed
+            );
         }
         Ok((g, m))
     }
@@ -424,7 +440,16 @@ impl Planner {
                 continue;
             }
             let (i, j) = ((k % nx) as i64, (k / nx) as i64);
-            for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)] {
+            for (di, dj) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (-1, 1),
+                (1, -1),
+                (1, 1),
+            ] {
                 let (a, c) = (i + di, j + dj);
                 if a < 0 || c < 0 || a >= nx as i64 || c >= ny as i64 {
                     continue;
@@ -439,7 +464,11 @@ impl Planner {
                 {
                     continue;
                 }
-                let nd = d + if di != 0 && dj != 0 { std::f32::consts::SQRT_2 } else { 1.0 };
+                let nd = d + if di != 0 && dj != 0 {
+                    std::f32::consts::SQRT_2
+                } else {
+                    1.0
+                };
                 if nd < dist[n] {
                     dist[n] = nd;
                     heap.push(Node(nd, n));
@@ -529,7 +558,16 @@ impl Planner {
             }
             let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
             let mut next = k;
-            for (di, dj) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)] {
+            for (di, dj) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (-1, 1),
+                (1, -1),
+                (1, 1),
+            ] {
                 let (a, c) = (i + di, j + dj);
                 if a < 0 || c < 0 || a >= self.nx as i64 || c >= self.ny as i64 {
                     continue;
@@ -644,7 +682,11 @@ impl Default for RoomDemoArgs {
             episodes: 0,
             out: PathBuf::new(),
             size: 96,
-            mix: vec![(RoomKind::Easy, 1.0), (RoomKind::Hard, 1.0), (RoomKind::Random, 2.0)],
+            mix: vec![
+                (RoomKind::Easy, 1.0),
+                (RoomKind::Hard, 1.0),
+                (RoomKind::Random, 2.0),
+            ],
             epsilon: 0.1,
             burst: 3,
             seed: 0,
@@ -830,7 +872,8 @@ pub struct RoomEpisode {
     pub seed: u64,
     pub success: bool,
     pub steps: usize,
-    pub blocked: usize,
+    /// The episode ended at a move into an obstacle (the trials' collision rule).
+    pub collided: bool,
     pub final_distance_m: f64,
     /// With [`RoomEvalArgs::strips`]: the goal (mask tinted) and every 4th frame, S×S×3.
     #[serde(skip)]
@@ -861,7 +904,8 @@ fn eval_task(a: &RoomEvalArgs, i: usize) -> Result<RoomTask> {
 }
 
 /// Runs an exported policy on room episodes in process (the robot-car map, exact moves);
-/// returns every episode.
+/// returns every episode. As in the trials, an episode ends at success, at the first move into
+/// an obstacle (a collision, failed) or at [`MAX_STEPS`].
 pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
     if a.episodes == 0 || a.threads == 0 {
         bail!("--episodes and --threads must be at least 1");
@@ -901,7 +945,8 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                         }
                         strip.push(g);
                     }
-                    while env.steps < MAX_STEPS && !success {
+                    // A refused move is where the mock room ends a trial as a collision.
+                    while env.steps < MAX_STEPS && !success && env.blocked == 0 {
                         env.observe(&mut frame)?;
                         if a.strips && env.steps % 4 == 0 {
                             strip.push(frame.clone());
@@ -914,7 +959,7 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                         seed,
                         success,
                         steps: env.steps,
-                        blocked: env.blocked,
+                        collided: env.blocked > 0,
                         final_distance_m: env.task.room.ball_distance(&env.pose),
                         strip,
                     };
@@ -997,7 +1042,11 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
     if a.policy.is_none() && a.beta != 0.0 {
         bail!("--beta steers the DAgger learner: add --policy ONNX_DIR");
     }
-    let model = a.policy.as_deref().map(|p| load_policy(p, a.size)).transpose()?;
+    let model = a
+        .policy
+        .as_deref()
+        .map(|p| load_policy(p, a.size))
+        .transpose()?;
     let mut source = BTreeMap::new();
     if let Some(p) = &a.policy {
         source.insert("dagger_policy".into(), p.display().to_string());
@@ -1008,7 +1057,10 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
     source.insert("epsilon".into(), a.epsilon.to_string());
     source.insert("burst".into(), a.burst.to_string());
     source.insert("seed".into(), a.seed.to_string());
-    source.insert("argv".into(), std::env::args().collect::<Vec<_>>().join(" "));
+    source.insert(
+        "argv".into(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
     let config = DemoConfig {
         image_size: a.size,
         shard_frames: a.shard_frames,
@@ -1110,7 +1162,11 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
         println!(
             "| {k} | {n} | {:.1}% | {:.1} |",
             100.0 * *ok as f64 / *n as f64,
-            if *ok > 0 { *steps as f64 / *ok as f64 } else { 0.0 }
+            if *ok > 0 {
+                *steps as f64 / *ok as f64
+            } else {
+                0.0
+            }
         );
     }
     Ok(tally)
@@ -1126,7 +1182,10 @@ mod tests {
             for seed in 0..6 {
                 let t = RoomTask::sample(kind, seed).unwrap();
                 let u = RoomTask::sample(kind, seed).unwrap();
-                assert_eq!((t.start, t.photo, t.room.ball()), (u.start, u.photo, u.room.ball()));
+                assert_eq!(
+                    (t.start, t.photo, t.room.ball()),
+                    (u.start, u.photo, u.room.ball())
+                );
                 assert!(t.room.is_free(t.start.x, t.start.y, CAR_RADIUS));
                 assert!(t.room.ball_distance(&t.start) >= 1.0);
                 let (g, m) = t.goal(96).unwrap();
@@ -1134,8 +1193,10 @@ mod tests {
                 assert!(m.iter().any(|&v| v == 1) && m.iter().all(|&v| v <= 1));
             }
         }
-        assert!(RoomTask::sample(RoomKind::Random, 1).unwrap().room.ball()
-            != RoomTask::sample(RoomKind::Random, 2).unwrap().room.ball());
+        assert!(
+            RoomTask::sample(RoomKind::Random, 1).unwrap().room.ball()
+                != RoomTask::sample(RoomKind::Random, 2).unwrap().room.ball()
+        );
     }
 
     #[test]
@@ -1158,7 +1219,11 @@ mod tests {
         for _ in 0..5 {
             env.step(&p);
         }
-        assert!((env.pose.pitch.to_degrees() + 30.0).abs() < 1e-9, "{:?}", env.pose);
+        assert!(
+            (env.pose.pitch.to_degrees() + 30.0).abs() < 1e-9,
+            "{:?}",
+            env.pose
+        );
     }
 
     #[test]
@@ -1189,8 +1254,8 @@ mod tests {
         for kind in RoomKind::ALL {
             let mut ok = 0;
             for seed in 0..8 {
-                let rec = record_room_episode(RoomTask::sample(kind, 100 + seed).unwrap(), &a)
-                    .unwrap();
+                let rec =
+                    record_room_episode(RoomTask::sample(kind, 100 + seed).unwrap(), &a).unwrap();
                 ok += usize::from(rec.success);
                 // Labels are exact classes: what the env ran reads back as the same classes.
                 for st in &rec.steps {

@@ -30,27 +30,56 @@ fn room_demos_write_a_set_of_expert_episodes_independent_of_threads() {
     let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
     for (dir, threads) in [(&a, "2"), (&b, "1")] {
         let out = rocket_train(&[
-            "room-demos", "--episodes", "6", "--size", "32", "--threads", threads, "--quiet",
-            "--out", dir.to_str().unwrap(),
+            "room-demos",
+            "--episodes",
+            "6",
+            "--size",
+            "32",
+            "--threads",
+            threads,
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
         ]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     let set = DemoSet::open(&a).unwrap();
     let m = &set.manifest;
     assert_eq!(m.episodes, 6);
-    assert!(m.successes >= 5, "expert success {}/6 with perturbations", m.successes);
-    assert!(m.frames >= 6 * 5 && m.frames <= 6 * 100, "{} frames", m.frames);
+    assert!(
+        m.successes >= 5,
+        "expert success {}/6 with perturbations",
+        m.successes
+    );
+    assert!(
+        m.frames >= 6 * 5 && m.frames <= 6 * 100,
+        "{} frames",
+        m.frames
+    );
     let sh = set.shard(0).unwrap();
     assert_eq!(sh.frames.len(), sh.label_camera.len() * 32 * 32 * 3);
     // Approach, in the room's obj_id; some perturbed steps; the aux target sees the ball.
     assert!(sh.episodes.iter().all(|e| e[3] == 6 && e[5] == 0));
     assert!(sh.perturbed.iter().any(|&p| p == 1) && sh.perturbed.iter().any(|&p| p == 0));
     assert!(sh.aux.chunks(7).any(|a| a[0] == 1.0) && sh.aux.chunks(7).any(|a| a[0] == 0.0));
-    assert_eq!(shard_bytes(&a), shard_bytes(&b), "1 and 2 threads write the same set");
+    assert_eq!(
+        shard_bytes(&a),
+        shard_bytes(&b),
+        "1 and 2 threads write the same set"
+    );
 
     // Bad flags are named.
     let out = rocket_train(&[
-        "room-demos", "--episodes", "1", "--mix", "easy=1,lobby=2", "--out",
+        "room-demos",
+        "--episodes",
+        "1",
+        "--mix",
+        "easy=1,lobby=2",
+        "--out",
         tmp.path().join("c").to_str().unwrap(),
     ]);
     assert!(!out.status.success());
@@ -69,16 +98,28 @@ fn ship_writes_float16_that_reads_back_within_half_precision() {
     save(&vs, &full).unwrap();
     let half = tmp.path().join("policy/half.safetensors");
     let out = rocket_train(&[
-        "ship", "--weights", full.to_str().unwrap(), "--config", "rocket2-tiny", "--out",
+        "ship",
+        "--weights",
+        full.to_str().unwrap(),
+        "--config",
+        "rocket2-tiny",
+        "--out",
         half.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let (a, b) = (
         std::fs::metadata(&full).unwrap().len(),
         std::fs::metadata(&half).unwrap().len(),
     );
     assert!(b < a * 6 / 10, "{b} bytes against {a}");
-    let (f, h) = (StateDict::read(&full).unwrap(), StateDict::read(&half).unwrap());
+    let (f, h) = (
+        StateDict::read(&full).unwrap(),
+        StateDict::read(&half).unwrap(),
+    );
     assert_eq!(
         f.tensors.keys().collect::<Vec<_>>(),
         h.tensors.keys().collect::<Vec<_>>()
@@ -92,7 +133,12 @@ fn ship_writes_float16_that_reads_back_within_half_precision() {
     }
     // The wrong model: an error naming the flag and the preset.
     let out = rocket_train(&[
-        "ship", "--weights", full.to_str().unwrap(), "--config", "rocket2-tiny-96", "--out",
+        "ship",
+        "--weights",
+        full.to_str().unwrap(),
+        "--config",
+        "rocket2-tiny-96",
+        "--out",
         tmp.path().join("x.safetensors").to_str().unwrap(),
     ]);
     assert!(!out.status.success());

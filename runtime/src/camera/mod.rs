@@ -465,14 +465,12 @@ pub fn open_source(spec: &str, opts: &SourceOptions) -> Result<AnySource, Camera
             m.frame_limit = frames;
             match start {
                 Some(MockStart::Seed(seed)) => m.set_start(voxel_sim::room::trial_start(seed)),
-                Some(MockStart::Pose { x, y, yaw_deg }) => {
-                    m.set_start(voxel_sim::room::CarPose {
-                        x,
-                        y,
-                        yaw: yaw_deg.to_radians(),
-                        pitch: 0.0,
-                    })
-                }
+                Some(MockStart::Pose { x, y, yaw_deg }) => m.set_start(voxel_sim::room::CarPose {
+                    x,
+                    y,
+                    yaw: yaw_deg.to_radians(),
+                    pitch: 0.0,
+                }),
                 None => {}
             }
             AnySource::Mock(Box::new(m))

@@ -399,7 +399,11 @@ impl Room {
 
     /// Moves the cardboard box (and its tape) by `(dx, dy)` metres on the floor.
     pub fn move_box(&mut self, dx: f64, dy: f64) {
-        for o in self.objects.iter_mut().filter(|o| o.role == Role::CardboardBox) {
+        for o in self
+            .objects
+            .iter_mut()
+            .filter(|o| o.role == Role::CardboardBox)
+        {
             if let Shape::Box { min, max } = &mut o.shape {
                 min[0] += dx;
                 max[0] += dx;
@@ -435,7 +439,13 @@ impl Room {
     /// held up in the air looking down at the target): `back` metres behind the ball along
     /// `azimuth` (radians, room frame: the direction the photographer looks), `height` metres
     /// up, looking down `down_deg`. Returns the pose and the camera height to render it at.
-    pub fn goal_photo_pose(&self, azimuth: f64, back: f64, height: f64, down_deg: f64) -> (CarPose, f64) {
+    pub fn goal_photo_pose(
+        &self,
+        azimuth: f64,
+        back: f64,
+        height: f64,
+        down_deg: f64,
+    ) -> (CarPose, f64) {
         let b = self.ball();
         let pose = CarPose {
             x: b[0] - back * azimuth.cos(),

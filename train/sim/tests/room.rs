@@ -245,12 +245,22 @@ fn collisions_name_the_obstacle() {
 #[test]
 fn trial_starts_are_pure_bounded_and_varied() {
     use voxel_sim::room::{trial_start, TRIAL_START_OFFSET_M, TRIAL_START_YAW_DEG};
-    assert_eq!(trial_start(0), CarPose::default(), "seed 0 is the layout's own start");
+    assert_eq!(
+        trial_start(0),
+        CarPose::default(),
+        "seed 0 is the layout's own start"
+    );
     let poses: Vec<CarPose> = (1..=12).map(trial_start).collect();
     for (i, p) in poses.iter().enumerate() {
         assert_eq!(*p, trial_start(i as u64 + 1), "pure");
-        assert!(p.x.abs() <= TRIAL_START_OFFSET_M && p.y.abs() <= TRIAL_START_OFFSET_M, "{p:?}");
-        assert!(p.yaw.to_degrees().abs() <= TRIAL_START_YAW_DEG && p.pitch == 0.0, "{p:?}");
+        assert!(
+            p.x.abs() <= TRIAL_START_OFFSET_M && p.y.abs() <= TRIAL_START_OFFSET_M,
+            "{p:?}"
+        );
+        assert!(
+            p.yaw.to_degrees().abs() <= TRIAL_START_YAW_DEG && p.pitch == 0.0,
+            "{p:?}"
+        );
         for q in &poses[..i] {
             assert_ne!(p, q, "every seed its own pose");
         }
@@ -279,7 +289,10 @@ fn composing_a_start_with_odometry_moves_in_the_start_frame() {
     };
     let p = start.compose(&odom);
     // Facing +y at the start: forward is +y, left is −x.
-    assert!((p.x - 0.5).abs() < 1e-12 && (p.y - 0.5).abs() < 1e-12, "{p:?}");
+    assert!(
+        (p.x - 0.5).abs() < 1e-12 && (p.y - 0.5).abs() < 1e-12,
+        "{p:?}"
+    );
     assert!((p.yaw - (PI / 2.0 + 10f64.to_radians())).abs() < 1e-12);
     assert_eq!(p.pitch, odom.pitch);
     assert_eq!(CarPose::default().compose(&odom), odom);
@@ -289,13 +302,21 @@ fn composing_a_start_with_odometry_moves_in_the_start_frame() {
 fn the_box_moves_with_its_tape_and_is_in_the_way_where_it_lands() {
     let mut room = Room::new(Layout::Hard);
     let f = room.box_footprint();
-    assert!(room.collision(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1).is_some());
+    assert!(room
+        .collision(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1)
+        .is_some());
     room.move_box(-1.0, 1.0);
     let g = room.box_footprint();
     assert_eq!(g, [f[0] - 1.0, f[1] + 1.0, f[2] - 1.0, f[3] + 1.0]);
     let (cx, cy) = (0.5 * (g[0] + g[2]), 0.5 * (g[1] + g[3]));
-    assert_eq!(room.collision(cx, cy, 0.1).map(|o| o.role), Some(Role::CardboardBox));
-    assert!(room.is_free(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1), "where it was");
+    assert_eq!(
+        room.collision(cx, cy, 0.1).map(|o| o.role),
+        Some(Role::CardboardBox)
+    );
+    assert!(
+        room.is_free(0.5 * (f[0] + f[2]), 0.5 * (f[1] + f[3]), 0.1),
+        "where it was"
+    );
     // Every box part moved: nothing of it is left at the old place.
     assert!(room
         .objects
@@ -305,7 +326,10 @@ fn the_box_moves_with_its_tape_and_is_in_the_way_where_it_lands() {
             voxel_sim::room::Shape::Box { min, .. } => min[0] < f[0],
             _ => false,
         }));
-    assert!(!room.is_free(room.min[0] + 0.05, 0.0, 0.1), "a wall is not free");
+    assert!(
+        !room.is_free(room.min[0] + 0.05, 0.0, 0.1),
+        "a wall is not free"
+    );
 }
 
 #[test]
@@ -320,5 +344,8 @@ fn the_goal_photo_looks_at_the_ball_from_above() {
     let f = render(&mut r, &room, pose);
     let (cx, _cy, n) = ball_centroid(&room, &f).expect("the ball is in the photo");
     assert!(n > 100, "{n} pixels");
-    assert!((cx - W as f64 / 2.0).abs() < 0.1 * W as f64, "centred: {cx}");
+    assert!(
+        (cx - W as f64 / 2.0).abs() < 0.1 * W as f64,
+        "centred: {cx}"
+    );
 }

@@ -232,7 +232,8 @@ enum Command {
         quiet: bool,
     },
     /// An exported policy in the car's room, in process (the robot-car action map, exact
-    /// moves): success and steps per episode, a quick proxy for scripts/room_trials.sh.
+    /// moves; a move into an obstacle ends the episode, as a collision ends a trial): success
+    /// and steps per episode, a quick proxy for scripts/room_trials.sh.
     RoomEval {
         /// Exported model directory.
         #[arg(long)]
@@ -623,7 +624,11 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let n = train::cli::ship(&weights, &config, &out)?;
-            println!("shipped {} as float16: {} ({n} bytes)", weights.display(), out.display());
+            println!(
+                "shipped {} as float16: {} ({n} bytes)",
+                weights.display(),
+                out.display()
+            );
             Ok(())
         }
         Command::RoomDemos {
@@ -667,7 +672,9 @@ fn run(cli: Cli) -> Result<()> {
         } => {
             let a = train::room::RoomEvalArgs {
                 policy,
-                kind: kind.parse().map_err(|e: String| anyhow::anyhow!("--kind: {e}"))?,
+                kind: kind
+                    .parse()
+                    .map_err(|e: String| anyhow::anyhow!("--kind: {e}"))?,
                 episodes,
                 first_seed,
                 trial_starts,
@@ -677,21 +684,23 @@ fn run(cli: Cli) -> Result<()> {
             };
             let eps = train::room::room_eval(&a)?;
             if let Some(p) = &strips {
-                let size = eps.first().and_then(|e| e.strip.first()).map_or(0, |f| {
-                    ((f.len() / 3) as f64).sqrt().round() as usize
-                });
+                let size = eps
+                    .first()
+                    .and_then(|e| e.strip.first())
+                    .map_or(0, |f| ((f.len() / 3) as f64).sqrt().round() as usize);
                 train::room::write_room_strips(p, &eps, size)?;
                 println!("strips: {}", p.display());
             }
             let ok: Vec<_> = eps.iter().filter(|e| e.success).collect();
             let mean = ok.iter().map(|e| e.steps).sum::<usize>() as f64 / ok.len().max(1) as f64;
             println!(
-                "room-eval {} {}: {}/{} successes ({:.1}%), mean steps to success {:.1}, mean final distance {:.2} m",
+                "room-eval {} {}: {}/{} successes ({:.1}%), {} collisions, mean steps to success {:.1}, mean final distance {:.2} m",
                 a.kind.name(),
                 if a.trial_starts { "trial starts" } else { "tasks" },
                 ok.len(),
                 eps.len(),
                 100.0 * ok.len() as f64 / eps.len() as f64,
+                eps.iter().filter(|e| e.collided).count(),
                 mean,
                 eps.iter().map(|e| e.final_distance_m).sum::<f64>() / eps.len() as f64
             );

@@ -186,23 +186,28 @@ pub fn load_into(vs: &mut nn::VarStore, sd: &StateDict) -> Result<(), Checkpoint
 /// Write every variable as float32 safetensors with its reference name (temp file + rename).
 pub fn save(vs: &nn::VarStore, path: impl AsRef<Path>) -> Result<(), CheckpointError> {
     let path = path.as_ref();
-    let werr = |message: String| CheckpointError::Write {
-        path: path.into(),
-        message,
-    };
     let mut vars: Vec<(String, Tensor)> = vs
         .variables()
         .into_iter()
         .map(|(k, t)| (k, t.to_kind(Kind::Float).contiguous()))
         .collect();
     vars.sort_by(|a, b| a.0.cmp(&b.0));
+    write_tensors(&vars, path)
+}
+
+/// Writes named tensors as safetensors to `path` through a hidden temp file and a rename.
+fn write_tensors(vars: &[(String, Tensor)], path: &Path) -> Result<(), CheckpointError> {
+    let werr = |message: String| CheckpointError::Write {
+        path: path.into(),
+        message,
+    };
     let file_name = path
         .file_name()
         .ok_or_else(|| werr("not a file path".into()))?
         .to_string_lossy()
         .into_owned();
     let tmp = path.with_file_name(format!(".{file_name}.tmp"));
-    Tensor::write_safetensors(&vars, &tmp).map_err(|e| werr(e.to_string()))?;
+    Tensor::write_safetensors(vars, &tmp).map_err(|e| werr(e.to_string()))?;
     std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))
 }
 
@@ -231,14 +236,7 @@ pub fn write_half(sd: &StateDict, path: impl AsRef<Path>) -> Result<(), Checkpoi
         };
         vars.push((k.clone(), t));
     }
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| werr("not a file path".into()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = path.with_file_name(format!(".{file_name}.tmp"));
-    Tensor::write_safetensors(&vars, &tmp).map_err(|e| werr(e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))
+    write_tensors(&vars, path)
 }
 
 /// Fill every variable with the fixtures' deterministic rule `r2fix-v1`.

@@ -640,16 +640,13 @@ fn write_strips(
             }
             frames.extend(o.strip.iter().cloned());
             for (c, f) in frames.iter().enumerate() {
-                for y in 0..size {
-                    for x in 0..size {
-                        let i = (y * size + x) * 3;
-                        img.put_pixel(
-                            c as u32 * cell + 2 + x as u32,
-                            y0 + label + 2 + y as u32,
-                            image::Rgb([f[i], f[i + 1], f[i + 2]]),
-                        );
-                    }
-                }
+                rocket_tasks::gallery::blit_frame(
+                    &mut img,
+                    f,
+                    size,
+                    c as u32 * cell + 2,
+                    y0 + label + 2,
+                );
             }
         }
         let path = dir.join(format!("{name}.png"));

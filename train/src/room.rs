@@ -29,7 +29,7 @@ use anyhow::{bail, Context, Result};
 use export::vpt::{self, AgentAction, EnvAction};
 use indicatif::{ProgressBar, ProgressStyle};
 use rocket_rng::Xoshiro256StarStar;
-use rocket_tasks::demo::{DemoConfig, DemoWriter, EpisodeRecord, StepRecord};
+use rocket_tasks::demo::{aux_of_mask, DemoConfig, DemoWriter, EpisodeRecord, StepRecord};
 use rocket_tasks::scene::mask_stats;
 use runtime::action_map::{ActionMap, CarActionMap, CarCommand};
 use runtime::policy::{EdgeModel, EpisodeState};
@@ -318,21 +318,11 @@ impl RoomEnv {
         self.pre
             .run(&self.rgb, FRAME_W as u32, FRAME_H as u32, out)?;
         let id = entity_id(self.task.room.ball_index());
-        Ok(match mask_stats(&self.ids, FRAME_W, id) {
-            Some(s) if s.pixels > 0 => {
-                let (c, b) = s.normalised(FRAME_W, FRAME_H);
-                [
-                    1.0,
-                    c[1] as f32,
-                    c[0] as f32,
-                    b[0] as f32,
-                    b[1] as f32,
-                    b[2] as f32,
-                    b[3] as f32,
-                ]
-            }
-            _ => [0.0; 7],
-        })
+        Ok(aux_of_mask(
+            mask_stats(&self.ids, FRAME_W, id),
+            FRAME_W,
+            FRAME_H,
+        ))
     }
 
     /// The ball's 0/1 mask in the last rendered frame, resized to S×S like a goal mask.
@@ -382,6 +372,26 @@ impl RoomEnv {
         self.steps += 1;
         self.success()
     }
+}
+
+/// The in-grid 8-neighbours of cell `k` of an `nx × ny` grid, with whether each is diagonal.
+fn neighbours(nx: usize, ny: usize, k: usize) -> impl Iterator<Item = (usize, bool)> {
+    const STEPS: [(i64, i64); 8] = [
+        (-1, 0),
+        (1, 0),
+        (0, -1),
+        (0, 1),
+        (-1, -1),
+        (-1, 1),
+        (1, -1),
+        (1, 1),
+    ];
+    let (i, j) = ((k % nx) as i64, (k / nx) as i64);
+    STEPS.into_iter().filter_map(move |(di, dj)| {
+        let (a, c) = (i + di, j + dj);
+        (a >= 0 && c >= 0 && a < nx as i64 && c < ny as i64)
+            .then(|| (c as usize * nx + a as usize, di != 0 && dj != 0))
+    })
 }
 
 /// The distance field over the floor grid to the cells near the ball.
@@ -439,32 +449,13 @@ impl Planner {
             if d > dist[k] {
                 continue;
             }
-            let (i, j) = ((k % nx) as i64, (k / nx) as i64);
-            for (di, dj) in [
-                (-1, 0),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (-1, 1),
-                (1, -1),
-                (1, 1),
-            ] {
-                let (a, c) = (i + di, j + dj);
-                if a < 0 || c < 0 || a >= nx as i64 || c >= ny as i64 {
-                    continue;
-                }
-                let n = c as usize * nx + a as usize;
+            for (n, diagonal) in neighbours(nx, ny, k) {
                 // Diagonals only where both side cells are free (no corner cutting).
-                if !free[n]
-                    || (di != 0
-                        && dj != 0
-                        && (!free[j as usize * nx + a as usize]
-                            || !free[c as usize * nx + i as usize]))
-                {
+                let (i, j, a, c) = (k % nx, k / nx, n % nx, n / nx);
+                if !free[n] || (diagonal && (!free[j * nx + a] || !free[c * nx + i])) {
                     continue;
                 }
-                let nd = d + if di != 0 && dj != 0 {
+                let nd = d + if diagonal {
                     std::f32::consts::SQRT_2
                 } else {
                     1.0
@@ -556,23 +547,8 @@ impl Planner {
             if self.dist[k] == 0.0 {
                 break;
             }
-            let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
             let mut next = k;
-            for (di, dj) in [
-                (-1, 0),
-                (1, 0),
-                (0, -1),
-                (0, 1),
-                (-1, -1),
-                (-1, 1),
-                (1, -1),
-                (1, 1),
-            ] {
-                let (a, c) = (i + di, j + dj);
-                if a < 0 || c < 0 || a >= self.nx as i64 || c >= self.ny as i64 {
-                    continue;
-                }
-                let n = c as usize * self.nx + a as usize;
+            for (n, _) in neighbours(self.nx, self.ny, k) {
                 if self.free[n] && self.dist[n] < self.dist[next] {
                     next = n;
                 }
@@ -1001,16 +977,13 @@ pub fn write_room_strips(path: &std::path::Path, eps: &[RoomEpisode], size: usiz
         );
         rocket_tasks::font::draw_text(&mut img, 2, y0 as i64 + 3, &text, 1, [255, 255, 255]);
         for (c, f) in e.strip.iter().enumerate() {
-            for y in 0..size {
-                for x in 0..size {
-                    let i = (y * size + x) * 3;
-                    img.put_pixel(
-                        c as u32 * cell + 2 + x as u32,
-                        y0 + label + 2 + y as u32,
-                        image::Rgb([f[i], f[i + 1], f[i + 2]]),
-                    );
-                }
-            }
+            rocket_tasks::gallery::blit_frame(
+                &mut img,
+                f,
+                size,
+                c as u32 * cell + 2,
+                y0 + label + 2,
+            );
         }
     }
     let tmp = path.with_extension("png.tmp");

@@ -145,10 +145,15 @@ pub fn aux_target(
     let Some(id) = target_pixel_id(&task.target, mobs) else {
         return [0.0; AUX_DIM];
     };
-    match mask_stats(ids, size, id) {
+    aux_of_mask(mask_stats(ids, size, id), size, size)
+}
+
+/// The aux target of a mask's statistics in a `width × height` frame, in ROCKET-2's layout:
+/// exist, point (y, x), box (x0, y0, x1, y1), all in [0, 1]; zeros when the mask is empty.
+pub fn aux_of_mask(stats: Option<crate::MaskStats>, width: usize, height: usize) -> [f32; AUX_DIM] {
+    match stats {
         Some(s) if s.pixels > 0 => {
-            let (c, b) = s.normalised(size, size);
-            // ROCKET-2's layout: exist, point (y, x), box (x0, y0, x1, y1), all in [0, 1].
+            let (c, b) = s.normalised(width, height);
             [
                 1.0,
                 c[1] as f32,

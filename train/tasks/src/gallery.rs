@@ -42,6 +42,17 @@ pub enum GalleryError {
     },
 }
 
+/// Draws a packed `size × size` RGB frame (HWC, u8) into `dst` with its top-left at `(x, y)`.
+pub fn blit_frame(dst: &mut RgbImage, rgb: &[u8], size: usize, x: u32, y: u32) {
+    for (k, p) in rgb.chunks_exact(3).take(size * size).enumerate() {
+        dst.put_pixel(
+            x + (k % size) as u32,
+            y + (k / size) as u32,
+            image::Rgb([p[0], p[1], p[2]]),
+        );
+    }
+}
+
 fn blit(dst: &mut RgbImage, src: &RgbImage, x: u32, y: u32) {
     for (sx, sy, p) in src.enumerate_pixels() {
         if x + sx < dst.width() && y + sy < dst.height() {

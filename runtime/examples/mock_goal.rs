@@ -20,11 +20,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (w, h) = (640, 360);
     let mut cam = MockCamera::with_layout(w, h, layout);
     // Held 1.2 m up, 0.6 m behind and 0.2 m left of the ball, looking down 55° at it.
-    cam.room_mut().camera_height = 1.2;
-    let b = cam.room().ball();
-    let (gx, gy) = (b[0] - 0.6, b[1] + 0.2);
-    let yaw = (b[1] - gy).atan2(b[0] - gx);
-    cam.set_pose(gx as f32, gy as f32, yaw as f32, (-55f32).to_radians());
+    let (pose, height) = cam.room().demo_goal_photo();
+    cam.room_mut().camera_height = height;
+    cam.set_pose(
+        pose.x as f32,
+        pose.y as f32,
+        pose.yaw as f32,
+        pose.pitch as f32,
+    );
     let mut rgb = Vec::new();
     cam.render_into(&mut rgb);
     let ball = voxel_sim::render::entity_id(cam.room().ball_index());

@@ -15,6 +15,7 @@
 //! successes and failures.
 
 use crate::checkpoint;
+use crate::edge_policy::EdgePolicy;
 use crate::model::{PolicyInput, PolicyState, Rocket2};
 use anyhow::{bail, Context, Result};
 use export::model_config::ModelConfig;
@@ -160,36 +161,22 @@ impl StepPolicy for RandomPolicy {
     }
 }
 
-/// The deployed artefact: `EdgeModel` graphs, `vpt::greedy` decoding, the previous action fed
-/// back, as `edge-run` does.
+/// The deployed artefact: `EdgeModel` graphs, greedy or seeded sampled decoding, the previous
+/// action fed back, as `edge-run` does ([`EdgePolicy`]).
 struct OnnxPolicy<'m> {
-    model: &'m runtime::policy::EdgeModel,
-    state: runtime::policy::EpisodeState,
-    prev: vpt::EnvAction,
+    driver: EdgePolicy<'m>,
     goals: GoalRenderer,
     size: usize,
-    sampler: Option<vpt::Sampler>,
 }
 
 impl StepPolicy for OnnxPolicy<'_> {
     fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
         let g = self.goals.goal(task, self.size, self.size)?;
-        self.model
-            .begin_episode(&mut self.state, &g.rgb, &g.mask, task.obj_id)?;
-        self.prev = vpt::EnvAction::noop();
+        self.driver.begin(&g.rgb, &g.mask, task.obj_id)?;
         Ok(())
     }
     fn act(&mut self, env: &mut TaskEnv) -> Result<Action> {
-        let (b, c) = (self.prev.binary_values(), self.prev.camera);
-        self.state.set_prev_action(&b, c);
-        self.model.vision(&mut self.state, env.obs().rgb)?;
-        let o = self.model.step(&mut self.state)?;
-        let a = match self.sampler.as_mut() {
-            Some(s) => s.sample(o.buttons_logp, o.camera_logp),
-            None => vpt::greedy(o.buttons_logp, o.camera_logp),
-        };
-        self.prev = agent_to_env(&a);
-        Ok(from_env(&self.prev))
+        Ok(from_env(&self.driver.act(env.obs().rgb)?))
     }
 }
 
@@ -543,15 +530,13 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
             run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
+                let sampler = args
+                    .sample
+                    .map(|s| vpt::Sampler::with_temperature(s ^ (w as u64 + 1), args.temperature));
                 Ok(Box::new(OnnxPolicy {
-                    model,
-                    state: model.new_state()?,
-                    prev: vpt::EnvAction::noop(),
+                    driver: EdgePolicy::new(model, sampler)?,
                     goals: GoalRenderer::new(),
                     size,
-                    sampler: args.sample.map(|s| {
-                        vpt::Sampler::with_temperature(s ^ (w as u64 + 1), args.temperature)
-                    }),
                 }))
             })?
         }

@@ -11,11 +11,14 @@
 //! facing the ground, walking off, a trunk in the way. The report is then the success of the
 //! mixture that drove.
 
+use crate::edge_policy::EdgePolicy;
 use anyhow::{bail, Context, Result};
-use export::vpt::{self, agent_to_env};
+use export::vpt;
 use indicatif::{ProgressBar, ProgressStyle};
 use rocket_rng::Xoshiro256StarStar;
-use rocket_tasks::demo::{record_episode_with, DemoConfig, DemoWriter, EpisodeRecord};
+use rocket_tasks::demo::{
+    record_episode_with, DemoConfig, DemoManifest, DemoWriter, EpisodeRecord,
+};
 use rocket_tasks::expert::{Expert, ExpertAction, ExpertConfig};
 use rocket_tasks::report::Tally;
 use rocket_tasks::vpt::from_env;
@@ -76,36 +79,33 @@ impl Default for ExpertArgs {
     }
 }
 
-/// The learner of a DAgger episode: an exported model with its episode state, sampling its
-/// actions; with probability `beta` per step the expert's label is executed instead.
-struct Learner<'m> {
-    model: &'m runtime::policy::EdgeModel,
-    state: &'m mut runtime::policy::EpisodeState,
-    sampler: vpt::Sampler,
+/// The learner of a DAgger episode: the exported policy's driver, sampling its actions; with
+/// probability `beta` per step the expert's label is executed instead.
+struct Learner<'a, 'm> {
+    driver: &'a mut EdgePolicy<'m>,
     rng: Xoshiro256StarStar,
     beta: f64,
-    prev: vpt::EnvAction,
 }
 
-impl<'m> Learner<'m> {
+impl<'a, 'm> Learner<'a, 'm> {
     /// A learner for one episode of `task`, its sampling and β draws seeded by the episode
-    /// (so the set does not depend on the threads); `state` is reused across episodes.
+    /// (so the set does not depend on the threads); the driver is reused across episodes.
     fn begin(
-        model: &'m runtime::policy::EdgeModel,
-        state: &'m mut runtime::policy::EpisodeState,
+        driver: &'a mut EdgePolicy<'m>,
         task: &rocket_tasks::Task,
         goal: &GoalView,
         seed: u64,
         a: &ExpertArgs,
     ) -> Result<Self> {
-        model.begin_episode(state, &goal.rgb, &goal.mask, task.obj_id)?;
+        driver.set_sampler(Some(vpt::Sampler::with_temperature(
+            seed ^ 0x5A3F,
+            a.temperature,
+        )));
+        driver.begin(&goal.rgb, &goal.mask, task.obj_id)?;
         Ok(Learner {
-            model,
-            state,
-            sampler: vpt::Sampler::with_temperature(seed ^ 0x5A3F, a.temperature),
+            driver,
             rng: Xoshiro256StarStar::new(seed ^ 0xBE7A),
             beta: a.beta,
-            prev: vpt::EnvAction::noop(),
         })
     }
 
@@ -116,34 +116,127 @@ impl<'m> Learner<'m> {
         env: &mut TaskEnv,
         expert: &ExpertAction,
     ) -> Result<Option<voxel_sim::Action>> {
-        let (b, c) = (self.prev.binary_values(), self.prev.camera);
-        self.state.set_prev_action(&b, c);
-        self.model.vision(self.state, env.obs().rgb)?;
-        let o = self.model.step(self.state)?;
-        let a = self.sampler.sample(o.buttons_logp, o.camera_logp);
+        let a = self.driver.decide(env.obs().rgb)?;
         if self.beta > 0.0 && self.rng.next_f64() < self.beta {
-            self.prev = agent_to_env(&rocket_tasks::expert::classes(&expert.executed));
+            self.driver
+                .executed(&rocket_tasks::expert::classes(&expert.executed));
             return Ok(None);
         }
-        self.prev = agent_to_env(&a);
-        Ok(Some(from_env(&self.prev)))
+        Ok(Some(from_env(&self.driver.executed(&a))))
     }
+}
+
+/// The flags every demonstration recorder checks first, in this order.
+pub(crate) fn check_recording(
+    episodes: usize,
+    size: usize,
+    epsilon: f64,
+    threads: usize,
+) -> Result<()> {
+    if episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    if !(16..=512).contains(&size) {
+        bail!("--size {size}: expected 16 to 512 pixels");
+    }
+    if !(0.0..=1.0).contains(&epsilon) {
+        bail!("--epsilon {epsilon}: expected a probability in [0, 1]");
+    }
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    Ok(())
+}
+
+/// Records episodes `0..episodes` on `threads` threads and adds them to `writer` in episode
+/// order, whatever order the threads finish in, so a set does not depend on the thread count.
+/// Each thread builds its own recorder with `recorder` (its env, renderer, learner…) and calls
+/// it with the episode index; `seen` sees every episode just before it is written. A progress
+/// bar (`label`, hidden when `quiet`) counts episodes and frames. Finishes the set, prints its
+/// size and rate, and returns its manifest.
+pub(crate) fn record_in_order<R>(
+    label: &str,
+    quiet: bool,
+    threads: usize,
+    episodes: usize,
+    mut writer: DemoWriter,
+    recorder: &(dyn Fn() -> Result<R> + Sync),
+    mut seen: impl FnMut(usize, &EpisodeRecord),
+) -> Result<DemoManifest>
+where
+    R: FnMut(usize) -> Result<EpisodeRecord>,
+{
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(episodes as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {label} [{{bar:40}}] {{pos}}/{{len}} episodes  {{per_sec}}  eta {{eta}}  {{msg}}"
+        ))
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let next = AtomicUsize::new(0);
+    let t0 = Instant::now();
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<EpisodeRecord>)>(2 * threads);
+    let mut frames = 0usize;
+    std::thread::scope(|s| -> Result<()> {
+        for _ in 0..threads {
+            let (tx, next) = (tx.clone(), &next);
+            s.spawn(move || {
+                let mut record = match recorder() {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let _ = tx.send((0, Err(e)));
+                        return;
+                    }
+                };
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= episodes || tx.send((i, record(i))).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        let mut pending = BTreeMap::new();
+        let mut want = 0;
+        for (i, rec) in rx {
+            pending.insert(i, rec?);
+            while let Some(rec) = pending.remove(&want) {
+                seen(want, &rec);
+                frames += rec.steps.len();
+                writer.add(&rec)?;
+                want += 1;
+                bar.inc(1);
+                bar.set_message(format!("{frames} frames"));
+            }
+        }
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    let dir = writer.dir().to_path_buf();
+    let m = writer.finish()?;
+    let dt = t0.elapsed().as_secs_f64();
+    println!(
+        "{} episodes, {} frames, {} segments in {:.1} s ({:.0} frames/s on {} threads) -> {}",
+        m.episodes,
+        m.frames,
+        m.segments,
+        dt,
+        m.frames as f64 / dt,
+        threads,
+        dir.display()
+    );
+    Ok(m)
 }
 
 /// Runs the expert and writes the set; returns the tally.
 pub fn expert(a: &ExpertArgs) -> Result<Tally> {
-    if a.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
-    if !(16..=512).contains(&a.size) {
-        bail!("--size {}: expected 16 to 512 pixels", a.size);
-    }
-    if !(0.0..=1.0).contains(&a.epsilon) {
-        bail!("--epsilon {}: expected a probability in [0, 1]", a.epsilon);
-    }
-    if a.threads == 0 {
-        bail!("--threads must be at least 1");
-    }
+    check_recording(a.episodes, a.size, a.epsilon, a.threads)?;
     if a.search_pixels == 0 || a.search_pixels > a.size * a.size {
         bail!(
             "--search-pixels {}: expected 1 to {} (the pixels of a {}×{} frame)",
@@ -207,123 +300,67 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
         shard_frames: a.shard_frames,
         ..DemoConfig::default()
     };
-    let mut writer = DemoWriter::create(&a.out, config.clone(), source)?;
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(a.episodes as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} expert [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    let next = AtomicUsize::new(0);
-    let t0 = Instant::now();
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<EpisodeRecord>)>(2 * a.threads);
+    let writer = DemoWriter::create(&a.out, config.clone(), source)?;
     let mut tally = Tally::default();
-    let mut frames = 0usize;
-    std::thread::scope(|s| -> Result<()> {
-        for _ in 0..a.threads {
-            let (tx, next, store, model) = (tx.clone(), &next, &store, model.as_ref());
-            s.spawn(move || {
-                let mut env = TaskEnv::new(ObsConfig {
-                    width: a.size,
-                    height: a.size,
-                    ids: true,
-                });
-                let mut goals = GoalRenderer::new();
-                // The learner's model and episode state, carried from episode to episode.
-                let mut learner = match model.map(|m| m.new_state().map(|st| (m, st))).transpose() {
-                    Ok(st) => st,
-                    Err(e) => {
-                        let _ = tx.send((0, Err(e.into())));
-                        return;
+    let (store, config) = (&store, &config);
+    let recorder = || -> Result<_> {
+        let mut env = TaskEnv::new(ObsConfig {
+            width: a.size,
+            height: a.size,
+            ids: true,
+        });
+        let mut goals = GoalRenderer::new();
+        // The learner's driver (model and episode state), carried across episodes.
+        let mut learner = model
+            .as_ref()
+            .map(|m| EdgePolicy::new(m, None))
+            .transpose()?;
+        Ok(move |i: usize| -> Result<EpisodeRecord> {
+            let task = &store.tasks[i % store.tasks.len()];
+            let seed = rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37));
+            let mut ex = Expert::new(ExpertConfig {
+                epsilon: a.epsilon,
+                burst: a.burst,
+                search: a.search,
+                search_pixels: a.search_pixels,
+                seed,
+            });
+            (|| -> Result<EpisodeRecord> {
+                let goal = goals.goal(task, a.size, a.size)?;
+                let (len, g) = (config.min_relabel_len, &goal);
+                match learner.as_mut() {
+                    Some(driver) => {
+                        let mut l = Learner::begin(driver, task, g, seed, a)?;
+                        record_episode_with(&mut env, task, &mut ex, g, len, &mut |env, x| {
+                            l.act(env, x)
+                        })
                     }
-                };
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= a.episodes {
-                        return;
-                    }
-                    let task = &store.tasks[i % store.tasks.len()];
-                    let seed = rocket_rng::splitmix64(a.seed ^ (i as u64).wrapping_mul(0x9E37));
-                    let mut ex = Expert::new(ExpertConfig {
-                        epsilon: a.epsilon,
-                        burst: a.burst,
-                        search: a.search,
-                        search_pixels: a.search_pixels,
-                        seed,
-                    });
-                    let rec = (|| -> Result<EpisodeRecord> {
-                        let goal = goals.goal(task, a.size, a.size)?;
-                        let (len, g) = (config.min_relabel_len, &goal);
-                        match learner.as_mut() {
-                            Some((m, st)) => {
-                                let mut l = Learner::begin(m, st, task, g, seed, a)?;
-                                record_episode_with(
-                                    &mut env,
-                                    task,
-                                    &mut ex,
-                                    g,
-                                    len,
-                                    &mut |env, x| l.act(env, x),
-                                )
-                            }
-                            None => {
-                                record_episode_with(&mut env, task, &mut ex, g, len, &mut |_, _| {
-                                    Ok(None)
-                                })
-                            }
-                        }
-                    })()
-                    .with_context(|| format!("task {}", task.id));
-                    if tx.send((i, rec)).is_err() {
-                        return;
+                    None => {
+                        record_episode_with(&mut env, task, &mut ex, g, len, &mut |_, _| Ok(None))
                     }
                 }
-            });
-        }
-        drop(tx);
-        // Write in episode order whatever order the workers finish in: the set does not
-        // depend on the thread count.
-        let mut pending = BTreeMap::new();
-        let mut want = 0;
-        for (i, rec) in rx {
-            pending.insert(i, rec?);
-            while let Some(rec) = pending.remove(&want) {
-                let task = &store.tasks[want % store.tasks.len()];
-                tally.add(
-                    task.family,
-                    task.difficulty,
-                    rec.success,
-                    rec.steps.len() as u32,
-                );
-                frames += rec.steps.len();
-                writer.add(&rec)?;
-                want += 1;
-                bar.inc(1);
-                bar.set_message(format!("{frames} frames"));
-            }
-        }
-        Ok(())
-    })?;
-    bar.finish_and_clear();
-    let m = writer.finish()?;
-    let report = tally.report();
-    let dt = t0.elapsed().as_secs_f64();
-    println!(
-        "{} episodes, {} frames, {} segments in {:.1} s ({:.0} frames/s on {} threads) -> {}",
-        m.episodes,
-        m.frames,
-        m.segments,
-        dt,
-        m.frames as f64 / dt,
+            })()
+            .with_context(|| format!("task {}", task.id))
+        })
+    };
+    record_in_order(
+        "expert",
+        a.quiet,
         a.threads,
-        a.out.display()
-    );
+        a.episodes,
+        writer,
+        &recorder,
+        |i, rec| {
+            let task = &store.tasks[i % store.tasks.len()];
+            tally.add(
+                task.family,
+                task.difficulty,
+                rec.success,
+                rec.steps.len() as u32,
+            );
+        },
+    )?;
+    let report = tally.report();
     print!("{}", report.to_markdown());
     if let Some(p) = &a.report {
         report

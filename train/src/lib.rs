@@ -9,6 +9,8 @@
 //! * [`cli`]: the `rocket-train` subcommands (task synthesis and its gallery, from
 //!   `rocket-tasks`).
 //! * [`expert_cmd`]: `rocket-train expert`, the scripted expert's demonstrations.
+//! * [`edge_policy`]: an exported policy driven step by step as `edge-run` does (eval,
+//!   DAgger, room).
 //! * [`eval`]: `rocket-train eval`, success per family × difficulty for any policy.
 //! * [`il`]: `rocket-train il`, imitation pre-training (BC + aux heads, tBPTT, AdamW).
 //! * [`rl`]: RL post-training building blocks (GAE, PPO terms, fragments, replay).
@@ -17,6 +19,7 @@
 
 pub mod checkpoint;
 pub mod cli;
+pub mod edge_policy;
 pub mod eval;
 pub mod expert_cmd;
 pub mod il;

@@ -25,20 +25,19 @@
 //! [`RoomKind::Random`] moves the box and the ball anywhere free and starts anywhere, facing
 //! anywhere.
 
+use crate::edge_policy::EdgePolicy;
 use anyhow::{bail, Context, Result};
 use export::vpt::{self, AgentAction, EnvAction};
-use indicatif::{ProgressBar, ProgressStyle};
 use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::demo::{aux_of_mask, DemoConfig, DemoWriter, EpisodeRecord, StepRecord};
 use rocket_tasks::scene::mask_stats;
 use runtime::action_map::{ActionMap, CarActionMap, CarCommand};
-use runtime::policy::{EdgeModel, EpisodeState};
+use runtime::policy::EdgeModel;
 use runtime::preprocess::{resize_bilinear, Preprocessor};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BinaryHeap};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 use voxel_sim::render::{entity_id, Renderer};
 use voxel_sim::room::{car_camera, CarPose, Layout, Room};
 
@@ -51,8 +50,6 @@ pub const CAR_RADIUS: f64 = voxel_sim::room::CAR_RADIUS_M;
 pub const MAX_STEPS: usize = 100;
 /// ROCKET-2's `obj_id` of approach (`edge-run --interaction approach`).
 pub const APPROACH_OBJ_ID: i64 = 6;
-/// The car camera's pitch range, degrees (`configs/car/default.toml` `[limits]`).
-const PITCH_RANGE_DEG: (f64, f64) = (-30.0, 30.0);
 /// Planning grid, metres a cell.
 const CELL: f64 = 0.05;
 /// Cells this close to the ball's centre are the planner's goal.
@@ -133,12 +130,9 @@ pub struct RoomTask {
     pub photo: GoalPhoto,
 }
 
-/// The demo goal's photo (`runtime/examples/mock_goal.rs`, `configs/demo/goal.png`): 1.2 m up,
-/// 0.6 m behind and 0.2 m left of the ball, looking down 55°.
+/// The demo goal's photo ([`Room::demo_goal_photo`], `configs/demo/goal.png`).
 pub fn demo_photo(room: &Room) -> GoalPhoto {
-    let (back_x, left_y) = (0.6f64, 0.2f64);
-    let azimuth = (-left_y).atan2(back_x);
-    let (pose, height) = room.goal_photo_pose(azimuth, back_x.hypot(left_y), 1.2, 55.0);
+    let (pose, height) = room.demo_goal_photo();
     GoalPhoto { pose, height }
 }
 
@@ -290,6 +284,9 @@ pub struct RoomEnv {
     renderer: Renderer,
     pre: Preprocessor,
     map: CarActionMap,
+    /// The camera pitch range, degrees (the embedded car config's `[limits]`, as the car
+    /// clamps a pitch command).
+    pitch_range: (f64, f64),
     rgb: Vec<u8>,
     ids: Vec<u32>,
 }
@@ -305,6 +302,10 @@ impl RoomEnv {
             renderer: Renderer::new(car_camera(FRAME_W, FRAME_H)),
             pre: Preprocessor::new(size as u32),
             map: ActionMap::robot_car_default(),
+            pitch_range: {
+                let l = firmware_bridge::CarConfig::embedded_default().limits;
+                (l.camera_pitch_min_deg, l.camera_pitch_max_deg)
+            },
             rgb: vec![0; FRAME_W * FRAME_H * 3],
             ids: vec![0; FRAME_W * FRAME_H],
         }
@@ -348,7 +349,7 @@ impl RoomEnv {
                     self.pose.yaw = wrap_rad(self.pose.yaw + deg.to_radians())
                 }
                 CarCommand::CameraPitch { abs_deg } => {
-                    let p = abs_deg.clamp(PITCH_RANGE_DEG.0, PITCH_RANGE_DEG.1);
+                    let p = abs_deg.clamp(self.pitch_range.0, self.pitch_range.1);
                     self.pose.pitch = p.to_radians();
                 }
                 CarCommand::Translate { dx_m, dy_m } => {
@@ -689,66 +690,24 @@ pub fn episode_task(a: &RoomDemoArgs, i: usize) -> (RoomKind, u64) {
     (a.mix.last().expect("a mix is never empty").0, seed)
 }
 
-/// An exported policy driving a room episode (`edge-run`'s graphs and decoding, in process).
-pub struct RoomPolicy<'m> {
-    model: &'m EdgeModel,
-    state: &'m mut EpisodeState,
-    sampler: Option<vpt::Sampler>,
-    prev: EnvAction,
-}
-
-impl<'m> RoomPolicy<'m> {
-    /// Starts an episode on the goal `(rgb, mask)` at the model's size; sampled with `seed`
-    /// (seeded Gumbel-max at `temperature`, as `edge-run --seed`) or greedy.
-    pub fn begin(
-        model: &'m EdgeModel,
-        state: &'m mut EpisodeState,
-        goal: &(Vec<u8>, Vec<u8>),
-        sample: Option<(u64, f32)>,
-    ) -> Result<Self> {
-        model.begin_episode(state, &goal.0, &goal.1, APPROACH_OBJ_ID)?;
-        Ok(RoomPolicy {
-            model,
-            state,
-            sampler: sample.map(|(seed, t)| vpt::Sampler::with_temperature(seed, t)),
-            prev: EnvAction::noop(),
-        })
-    }
-
-    /// The policy's action on `frame` (S×S×3); the executed action becomes the previous one.
-    pub fn act(&mut self, frame: &[u8]) -> Result<AgentAction> {
-        let (b, c) = (self.prev.binary_values(), self.prev.camera);
-        self.state.set_prev_action(&b, c);
-        self.model.vision(self.state, frame)?;
-        let o = self.model.step(self.state)?;
-        Ok(match self.sampler.as_mut() {
-            Some(s) => s.sample(o.buttons_logp, o.camera_logp),
-            None => vpt::greedy(o.buttons_logp, o.camera_logp),
-        })
-    }
-
-    /// Tells the policy which action actually ran (the expert's, in a DAgger step).
-    pub fn executed(&mut self, a: &AgentAction) {
-        self.prev = vpt::agent_to_env(a);
-    }
-}
-
 /// Records one expert episode (with perturbations) of `task`. With `learner` (DAgger), the
 /// learner's action runs except with probability `beta` per step, when the expert's does; the
 /// labels are the expert's either way and the learner's steps are marked perturbed.
 pub fn record_room_episode(task: RoomTask, a: &RoomDemoArgs) -> Result<EpisodeRecord> {
-    record_room_episode_with(task, a, None, 0.0)
+    let goal = task.goal(a.size)?;
+    record_room_episode_with(task, goal, a, None, 0.0)
 }
 
-/// [`record_room_episode`] with an optional DAgger learner (see there).
+/// [`record_room_episode`] with the task's goal at `a.size` (rendered once by the caller, who
+/// also began the learner's episode on it) and an optional DAgger learner (see there).
 pub fn record_room_episode_with(
     task: RoomTask,
+    goal: (Vec<u8>, Vec<u8>),
     a: &RoomDemoArgs,
-    mut learner: Option<&mut RoomPolicy<'_>>,
+    mut learner: Option<&mut EdgePolicy<'_>>,
     beta: f64,
 ) -> Result<EpisodeRecord> {
     let s = a.size;
-    let goal = task.goal(s)?;
     let expert = RoomExpert::new(&task.room);
     let mut rng = Xoshiro256StarStar::new(task.seed ^ 0xE95);
     let seed = task.seed;
@@ -768,7 +727,7 @@ pub fn record_room_episode_with(
         let label = expert.act(&env.task.room, &env.pose);
         let (executed, perturbed) = match learner.as_mut() {
             Some(l) => {
-                let mine = l.act(&frame)?;
+                let mine = l.decide(&frame)?;
                 let run = if rng.next_f64() < beta { label } else { mine };
                 l.executed(&run);
                 (run, run != label)
@@ -898,7 +857,7 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
             let (next, results) = (&next, &results);
             handles.push(s.spawn(move || -> Result<()> {
                 let model = load_policy(&a.policy, size)?;
-                let mut state = model.new_state()?;
+                let mut p = EdgePolicy::new(&model, None)?;
                 let mut frame = vec![0; size * size * 3];
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
@@ -907,8 +866,11 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                     }
                     let task = eval_task(a, i)?;
                     let (seed, goal) = (task.seed, task.goal(size)?);
-                    let sample = a.sample.map(|s| (s ^ seed, 1.0));
-                    let mut p = RoomPolicy::begin(&model, &mut state, &goal, sample)?;
+                    p.set_sampler(
+                        a.sample
+                            .map(|s| vpt::Sampler::with_temperature(s ^ seed, 1.0)),
+                    );
+                    p.begin(&goal.0, &goal.1, APPROACH_OBJ_ID)?;
                     let mut env = RoomEnv::new(task, size);
                     let mut success = false;
                     let mut strip = Vec::new();
@@ -927,9 +889,7 @@ pub fn room_eval(a: &RoomEvalArgs) -> Result<Vec<RoomEpisode>> {
                         if a.strips && env.steps % 4 == 0 {
                             strip.push(frame.clone());
                         }
-                        let act = p.act(&frame)?;
-                        p.executed(&act);
-                        success = env.step(&vpt::agent_to_env(&act));
+                        success = env.step(&p.act(&frame)?);
                     }
                     let ep = RoomEpisode {
                         seed,
@@ -997,18 +957,7 @@ pub type RoomTally = BTreeMap<&'static str, (usize, usize, usize)>;
 
 /// Writes a set of expert room episodes; returns the tally per kind.
 pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
-    if a.episodes == 0 {
-        bail!("--episodes must be at least 1");
-    }
-    if !(16..=512).contains(&a.size) {
-        bail!("--size {}: expected 16 to 512 pixels", a.size);
-    }
-    if !(0.0..=1.0).contains(&a.epsilon) {
-        bail!("--epsilon {}: expected a probability in [0, 1]", a.epsilon);
-    }
-    if a.threads == 0 {
-        bail!("--threads must be at least 1");
-    }
+    crate::expert_cmd::check_recording(a.episodes, a.size, a.epsilon, a.threads)?;
     if !(0.0..=1.0).contains(&a.beta) {
         bail!("--beta {}: expected a probability in [0, 1]", a.beta);
     }
@@ -1039,96 +988,46 @@ pub fn room_demos(a: &RoomDemoArgs) -> Result<RoomTally> {
         shard_frames: a.shard_frames,
         ..DemoConfig::default()
     };
-    let mut writer = DemoWriter::create(&a.out, config, source)?;
-    let bar = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(a.episodes as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} room expert [{bar:40}] {pos}/{len} episodes  {per_sec}  eta {eta}  {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    let next = AtomicUsize::new(0);
-    let t0 = Instant::now();
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Result<EpisodeRecord>)>(2 * a.threads);
+    let writer = DemoWriter::create(&a.out, config, source)?;
     let mut tally = RoomTally::new();
-    let mut frames = 0usize;
-    std::thread::scope(|s| -> Result<()> {
-        for _ in 0..a.threads {
-            let (tx, next, model) = (tx.clone(), &next, model.as_ref());
-            s.spawn(move || {
-                let mut state = match model.map(|m| m.new_state()).transpose() {
-                    Ok(st) => st,
-                    Err(e) => {
-                        let _ = tx.send((0, Err(e.into())));
-                        return;
+    let recorder = || -> Result<_> {
+        let mut learner = model
+            .as_ref()
+            .map(|m| EdgePolicy::new(m, None))
+            .transpose()?;
+        Ok(move |i: usize| -> Result<EpisodeRecord> {
+            let (kind, seed) = episode_task(a, i);
+            (|| -> Result<EpisodeRecord> {
+                let task = RoomTask::sample(kind, seed)?;
+                match learner.as_mut() {
+                    Some(l) => {
+                        let goal = task.goal(a.size)?;
+                        l.set_sampler(Some(vpt::Sampler::with_temperature(seed ^ 0x5A3F, 1.0)));
+                        l.begin(&goal.0, &goal.1, APPROACH_OBJ_ID)?;
+                        record_room_episode_with(task, goal, a, Some(l), a.beta)
                     }
-                };
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= a.episodes {
-                        return;
-                    }
-                    let (kind, seed) = episode_task(a, i);
-                    let rec = (|| -> Result<EpisodeRecord> {
-                        let task = RoomTask::sample(kind, seed)?;
-                        match (model, state.as_mut()) {
-                            (Some(m), Some(st)) => {
-                                let goal = task.goal(a.size)?;
-                                let mut l =
-                                    RoomPolicy::begin(m, st, &goal, Some((seed ^ 0x5A3F, 1.0)))?;
-                                record_room_episode_with(task, a, Some(&mut l), a.beta)
-                            }
-                            _ => record_room_episode(task, a),
-                        }
-                    })()
-                    .with_context(|| format!("room episode {i} ({} seed {seed})", kind.name()));
-                    if tx.send((i, rec)).is_err() {
-                        return;
-                    }
+                    None => record_room_episode(task, a),
                 }
-            });
-        }
-        drop(tx);
-        // In episode order whatever the threads do: the set does not depend on them.
-        let mut pending = BTreeMap::new();
-        let mut want = 0;
-        for (i, rec) in rx {
-            pending.insert(i, rec?);
-            while let Some(rec) = pending.remove(&want) {
-                let kind = episode_task(a, want).0;
-                let t = tally.entry(kind.name()).or_default();
-                t.0 += 1;
-                if rec.success {
-                    t.1 += 1;
-                    t.2 += rec.steps.len();
-                }
-                frames += rec.steps.len();
-                writer.add(&rec)?;
-                want += 1;
-                bar.inc(1);
-                bar.set_message(format!("{frames} frames"));
-            }
-        }
-        Ok(())
-    })?;
-    bar.finish_and_clear();
-    let m = writer.finish()?;
-    let dt = t0.elapsed().as_secs_f64();
-    println!(
-        "{} episodes, {} frames, {} segments in {:.1} s ({:.0} frames/s on {} threads) -> {}",
-        m.episodes,
-        m.frames,
-        m.segments,
-        dt,
-        m.frames as f64 / dt,
+            })()
+            .with_context(|| format!("room episode {i} ({} seed {seed})", kind.name()))
+        })
+    };
+    crate::expert_cmd::record_in_order(
+        "room expert",
+        a.quiet,
         a.threads,
-        a.out.display()
-    );
+        a.episodes,
+        writer,
+        &recorder,
+        |i, rec| {
+            let t = tally.entry(episode_task(a, i).0.name()).or_default();
+            t.0 += 1;
+            if rec.success {
+                t.1 += 1;
+                t.2 += rec.steps.len();
+            }
+        },
+    )?;
     println!("| kind | episodes | expert success | mean steps to success |");
     println!("|---|---|---|---|");
     for (k, (n, ok, steps)) in &tally {

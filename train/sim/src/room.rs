@@ -435,6 +435,14 @@ impl Room {
             && self.collision(x, y, radius).is_none()
     }
 
+    /// The demo goal's photo (`configs/demo/goal.png`, `runtime/examples/mock_goal.rs`): the
+    /// camera 1.2 m up, 0.6 m behind (−x) and 0.2 m left (+y) of the ball, looking at it from
+    /// there and down 55°. Returns the pose and the camera height, as [`Room::goal_photo_pose`].
+    pub fn demo_goal_photo(&self) -> (CarPose, f64) {
+        let (back_x, left_y) = (0.6f64, 0.2f64);
+        self.goal_photo_pose((-left_y).atan2(back_x), back_x.hypot(left_y), 1.2, 55.0)
+    }
+
     /// Where a goal photo of the ball is taken from, as the paper's goal views are (the car
     /// held up in the air looking down at the target): `back` metres behind the ball along
     /// `azimuth` (radians, room frame: the direction the photographer looks), `height` metres

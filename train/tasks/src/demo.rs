@@ -246,6 +246,11 @@ impl DemoWriter {
         })
     }
 
+    /// The set's directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     pub fn manifest(&self) -> &DemoManifest {
         &self.manifest
     }

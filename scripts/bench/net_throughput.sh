@@ -27,7 +27,7 @@ envs = 4
 fragment_len = 32
 fragments_per_update = 8
 checkpoint_every = 100
-reset_deadline_ms = 20
+batch_deadline_ms = 20
 seed = 1
 [ppo]
 lr = 1e-4

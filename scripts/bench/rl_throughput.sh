@@ -11,8 +11,8 @@ TASKS=${2:?usage: rl_throughput.sh IL_CHECKPOINT TASK_STORE}
 for v in lockstep async workers2; do
   case $v in
     lockstep) extra="envs = 8"; ;;
-    async) extra=$'envs = 8\nreset_deadline_ms = 20'; ;;
-    workers2) extra=$'envs = 4\nworkers = 2\nreset_deadline_ms = 20'; ;;
+    async) extra=$'envs = 8\nbatch_deadline_ms = 20'; ;;
+    workers2) extra=$'envs = 4\nworkers = 2\nbatch_deadline_ms = 20'; ;;
   esac
   cat > $O/$v.toml <<EOT
 model = "rocket2-tiny"

@@ -72,7 +72,7 @@ fn main() -> Res<()> {
             envs: 16,
             fragment_len: 32,
             seed: 6,
-            reset_deadline: None,
+            deadline: None,
         },
         &cfg,
         Device::Cpu,

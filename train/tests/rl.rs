@@ -98,12 +98,16 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
     for (i, t) in tasks.iter_mut().enumerate() {
         t.time_limit = 5 + 3 * i as u32;
     }
-    // Lockstep with and without the previous-action input, and asynchronous resets with a
-    // zero deadline (ticks run on whichever envs are ready).
-    for (prev, deadline) in [
-        (false, None),
-        (true, None),
-        (false, Some(std::time::Duration::ZERO)),
+    // Lockstep with and without the previous-action input; the asynchronous queue with a
+    // zero deadline (ticks run on whichever envs are ready); and the queue with a deadline
+    // of 5 ms and one env whose steps now and then take 60 ms longer (ticks run without
+    // it while its step is still running).
+    let ms = std::time::Duration::from_millis;
+    for (prev, deadline, slow) in [
+        (false, None, false),
+        (true, None, false),
+        (false, Some(std::time::Duration::ZERO), false),
+        (false, Some(ms(5)), true),
     ] {
         let cfg = config(prev);
         tch::manual_seed(3);
@@ -134,32 +138,44 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
                 envs: 3,
                 fragment_len: len,
                 seed: 4,
-                reset_deadline: deadline,
+                deadline: deadline,
             },
             &cfg,
             Device::Cpu,
         )
         .unwrap();
         let mut frags: Vec<Fragment> = Vec::new();
-        let (mut episodes, mut ticks, mut partial) = (0, 0, 0);
+        let (mut episodes, mut ticks, mut partial, mut waited) = (0, 0, 0, 0);
         while ticks < 48 || (deadline.is_some() && (frags.len() < 9 || episodes < 6)) {
             assert!(
                 ticks < 4000,
                 "{} fragments, {episodes} episodes",
                 frags.len()
             );
+            if slow && ticks % 10 == 3 {
+                roll.inject_delay(1, ms(60));
+            }
             let out = roll.tick(&model, None, 7, &mut sampler, &norm).unwrap();
             episodes += out.episodes.len();
             partial += usize::from(out.acted < 3);
+            waited += usize::from(out.waiting_steps > 0);
+            assert!(out.acted + out.waiting_steps + out.waiting_resets <= 3);
             frags.extend(out.fragments);
             ticks += 1;
         }
         if deadline.is_none() {
             assert_eq!(partial, 0, "lockstep: every tick runs every env");
+            assert_eq!(waited, 0, "lockstep: no tick runs before every step is in");
         } else {
             assert!(
                 partial > 0,
-                "with a zero deadline some tick runs without a resetting env"
+                "with a deadline some tick runs without a resetting or stepping env"
+            );
+        }
+        if slow {
+            assert!(
+                waited > 0,
+                "some tick runs while the slow env's step is still running"
             );
         }
         assert!(frags.len() >= 9, "{} fragments", frags.len());
@@ -201,8 +217,9 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
         let _g = tch::no_grad_guard();
         let worst = replay_worst(&model, &refs, &mut bank, &norm, len, 4);
         println!(
-            "prev-action {prev}, deadline {deadline:?}: {} fragments replayed ({partial} of \
-             {ticks} ticks without every env), worst |Δ| {worst:.2e}",
+            "prev-action {prev}, deadline {deadline:?}, slow env {slow}: {} fragments replayed \
+             ({partial} of {ticks} ticks without every env, {waited} while a step ran), \
+             worst |Δ| {worst:.2e}",
             refs.len()
         );
         // The replay is not trivially equal: dropping the stored memory changes the result.
@@ -274,7 +291,7 @@ fn a_ppo_update_follows_the_advantages() {
             envs: 4,
             fragment_len: 16,
             seed: 6,
-            reset_deadline: None,
+            deadline: None,
         },
         &cfg,
         Device::Cpu,
@@ -383,7 +400,7 @@ fn an_env_panic_loses_no_other_envs_data() {
             envs: 3,
             fragment_len: len,
             seed: 2,
-            reset_deadline: None,
+            deadline: None,
         },
         &cfg,
         Device::Cpu,

@@ -161,6 +161,33 @@ fn a_killed_run_resumes_from_its_checkpoint() {
     train::checkpoint::load_into(&mut vs2, &sd).unwrap();
 }
 
+/// Every config under configs/train loads and validates, and a config written with the
+/// queue deadline's old name (`reset_deadline_ms`) still reads.
+#[test]
+fn shipped_rl_configs_load() {
+    use train::rl::run::RlConfig;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/train");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = RlConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            c.validate().unwrap();
+            assert!(c.batch_deadline_ms.is_some(), "{}", p.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 4, "{n} configs");
+    let tmp = tempfile::tempdir().unwrap();
+    let p = tmp.path().join("old.toml");
+    std::fs::write(
+        &p,
+        "model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\nreset_deadline_ms = 7\n",
+    )
+    .unwrap();
+    assert_eq!(RlConfig::load(&p).unwrap().batch_deadline_ms, Some(7));
+}
+
 #[test]
 fn bad_rl_configs_name_the_key() {
     let tmp = tempfile::tempdir().unwrap();

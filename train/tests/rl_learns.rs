@@ -41,7 +41,7 @@ checkpoint_every = 20
 seed = 2
 # Resets (a world each) run on a thread per env; a tick waits at most this long for them.
 # Lockstep resets would make the run reproducible but 5× slower with 20-step episodes.
-reset_deadline_ms = 20
+batch_deadline_ms = 20
 
 [ppo]
 # lr 1e-4 with a KL anchor of 0.05 rises steadily; lr 3e-4 without the anchor rose faster in

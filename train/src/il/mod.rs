@@ -12,6 +12,9 @@
 //!   logits on visibility, and squared error on the centroid (y, x) and the box (x0, y0, x1,
 //!   y1), both in [0, 1] and counted only on frames where the target is visible. Each is
 //!   summed over time and averaged over the batch.
+//! * `--aux-scale K` multiplies the three aux weights by K (BC's stays): with the tiny
+//!   presets' from-scratch view ViT the BC gradient dominates and the visibility loss stays
+//!   near its prior (docs/TRAINING.md §3).
 //!
 //! **tBPTT:** a batch is B windows of `seq_len` steps, cut into chunks of the model's
 //! `timesteps`. The memory is carried from chunk to chunk and detached in between. Gradients
@@ -45,6 +48,39 @@ pub const BC_WEIGHT: f64 = 0.01;
 pub const EXIST_WEIGHT: f64 = 0.01;
 pub const POINT_WEIGHT: f64 = 0.1;
 pub const BBOX_WEIGHT: f64 = 0.1;
+/// The weights of the four loss terms: ROCKET-2's by default ([`LossWeights::default`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossWeights {
+    pub bc: f64,
+    pub exist: f64,
+    pub point: f64,
+    pub bbox: f64,
+}
+
+impl Default for LossWeights {
+    fn default() -> Self {
+        LossWeights {
+            bc: BC_WEIGHT,
+            exist: EXIST_WEIGHT,
+            point: POINT_WEIGHT,
+            bbox: BBOX_WEIGHT,
+        }
+    }
+}
+
+impl LossWeights {
+    /// ROCKET-2's weights with the three aux terms multiplied by `scale` (`--aux-scale`).
+    pub fn with_aux_scale(scale: f64) -> Self {
+        let d = Self::default();
+        LossWeights {
+            exist: d.exist * scale,
+            point: d.point * scale,
+            bbox: d.bbox * scale,
+            ..d
+        }
+    }
+}
+
 /// The camera class of "no camera move".
 pub const NULL_CAMERA: i64 = export::vpt::NULL_CAMERA_CLASS as i64;
 
@@ -91,6 +127,11 @@ pub struct IlOptions {
     /// Global gradient-norm clip.
     #[arg(long, default_value_t = 1.0)]
     pub clip: f64,
+    /// Multiplies ROCKET-2's weights of the three aux losses (visibility, centroid, box),
+    /// leaving BC's: above 1 makes the perception targets a larger share of the gradient.
+    #[arg(long, default_value_t = 1.0)]
+    #[serde(default = "one")]
+    pub aux_scale: f64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Log metrics every N steps.
@@ -126,6 +167,7 @@ impl Default for IlOptions {
             warmup: 200,
             weight_decay: 0.001,
             clip: 1.0,
+            aux_scale: 1.0,
             seed: 0,
             log_every: 10,
             val_every: 200,
@@ -135,6 +177,10 @@ impl Default for IlOptions {
             quiet: false,
         }
     }
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// `data` as a list, or as the one path of the runs written before several sets were allowed.
@@ -191,7 +237,7 @@ pub struct ChunkLoss {
 }
 
 /// The weighted loss of a chunk (see the module docs).
-pub fn chunk_loss(out: &PolicyOutput, b: &Batch) -> ChunkLoss {
+pub fn chunk_loss(out: &PolicyOutput, b: &Batch, w: &LossWeights) -> ChunkLoss {
     let valid = &b.valid;
     let nb = valid.size()[0] as f64;
     let lb = out
@@ -217,8 +263,7 @@ pub fn chunk_loss(out: &PolicyOutput, b: &Batch) -> ChunkLoss {
     };
     let point = sq(1, 2);
     let bbox = sq(3, 4);
-    let total =
-        &bc * BC_WEIGHT + &exist * EXIST_WEIGHT + &point * POINT_WEIGHT + &bbox * BBOX_WEIGHT;
+    let total = &bc * w.bc + &exist * w.exist + &point * w.point + &bbox * w.bbox;
     let acc = |logp: &Tensor, label: &Tensor, mask: &Tensor| -> (f64, f64) {
         let hit = logp.argmax(-1, false).eq_tensor(label).to_kind(Kind::Float) * mask;
         (
@@ -285,6 +330,7 @@ pub fn run_batch(
     b: &Batch,
     device: Device,
     train: bool,
+    w: &LossWeights,
 ) -> Metrics {
     let t_len = b.valid.size()[1];
     let chunk = (cfg.file.timesteps as i64).min(t_len);
@@ -297,7 +343,7 @@ pub fn run_batch(
         let len = chunk.min(t_len - t0);
         let c = b.chunk(t0, len);
         let out = forward_chunk(model, &c, &mut state);
-        let l = chunk_loss(&out, &c);
+        let l = chunk_loss(&out, &c, w);
         if train {
             l.total.backward();
         }
@@ -366,6 +412,13 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     if !(opts.lr.is_finite() && opts.lr > 0.0) {
         bail!("--lr {}: expected a positive learning rate", opts.lr);
     }
+    if !(opts.aux_scale.is_finite() && opts.aux_scale >= 0.0) {
+        bail!(
+            "--aux-scale {}: expected a finite scale of at least 0",
+            opts.aux_scale
+        );
+    }
+    let weights = LossWeights::with_aux_scale(opts.aux_scale);
     let device = parse_device(&opts.device)?;
     let cfg = ModelConfig::preset_or_file(&opts.config)?;
     let demos = Demos::load_sets(&opts.data, opts.max_frames_per_set)?;
@@ -443,7 +496,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     while step < opts.steps {
         let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
         opt.zero_grad();
-        let mut m = run_batch(&model, &cfg, &b, device, true);
+        let mut m = run_batch(&model, &cfg, &b, device, true, &weights);
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
         m.grad_norm = opt.clip_grad_norm(opts.clip);
         opt.step(lr);
@@ -472,7 +525,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 ..Metrics::default()
             };
             for vb in &val {
-                let r = run_batch(&model, &cfg, vb, device, false);
+                let r = run_batch(&model, &cfg, vb, device, false, &weights);
                 let k = 1.0 / val.len() as f64;
                 v.loss += r.loss * k;
                 v.bc += r.bc * k;
@@ -506,6 +559,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn aux_scale_multiplies_the_aux_weights_only() {
+        assert_eq!(LossWeights::with_aux_scale(1.0), LossWeights::default());
+        let w = LossWeights::with_aux_scale(10.0);
+        assert_eq!(w.bc, BC_WEIGHT);
+        assert!((w.exist - 10.0 * EXIST_WEIGHT).abs() < 1e-15);
+        assert!((w.point - 10.0 * POINT_WEIGHT).abs() < 1e-15);
+        assert!((w.bbox - 10.0 * BBOX_WEIGHT).abs() < 1e-15);
+    }
+
+    #[test]
     fn options_read_one_data_path_or_several() {
         let mut v = serde_json::to_value(IlOptions {
             data: vec!["a".into(), "b".into()],
@@ -519,8 +582,10 @@ mod tests {
         m.insert("data".into(), "old/demos".into());
         m.remove("max_frames_per_set");
         m.remove("init");
+        m.remove("aux_scale");
         let o: IlOptions = serde_json::from_value(v).unwrap();
         assert_eq!(o.data, vec![PathBuf::from("old/demos")]);
+        assert_eq!(o.aux_scale, 1.0);
         assert_eq!((o.max_frames_per_set, o.init), (None, None));
     }
 }

@@ -1088,7 +1088,7 @@ pub fn worker_main(a: &WorkerArgs) -> Result<()> {
             envs,
             fragment_len: c.fragment_len,
             seed: a.seed ^ 0x9E37_79B9_7F4A_7C15 ^ u64::from(id),
-            reset_deadline: c.reset_deadline_ms.map(Duration::from_millis),
+            deadline: c.batch_deadline_ms.map(Duration::from_millis),
         },
         &mcfg,
         device,

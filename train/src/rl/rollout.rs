@@ -2,11 +2,14 @@
 //! per tick (no grad), actions sampled from both heads, and fragments of `fragment_len`
 //! steps per env cut as they fill.
 //!
-//! * **Resets run asynchronously**: an env that starts an episode generates its world and
-//!   renders its goal view on a thread of its own. A tick waits for the resetting envs up
-//!   to [`RolloutConfig::reset_deadline`] (`None`: for all of them, i.e. lockstep), then
-//!   runs the batch on the envs that are ready; the others keep their memory untouched and
-//!   join a later tick.
+//! * **An inference queue**: envs work off the tick's thread. An env that starts an episode
+//!   generates its world and renders its goal view on a thread of its own; an env that got
+//!   its action executes it on a thread of its own (so the envs' steps run in parallel).
+//!   An env whose work is done is ready, and a tick's batch runs when every env is ready
+//!   (it fills) or once [`RolloutConfig::deadline`] has passed with at least one ready
+//!   (`None`: it waits for all, i.e. lockstep, and the run is deterministic). The envs left
+//!   out keep their memory untouched and join a later tick ([`TickOut::waiting_steps`],
+//!   [`TickOut::waiting_resets`]).
 //!
 //! * Each env's memory is carried across ticks and reset when its episode starts; the goal
 //!   is encoded once per episode.
@@ -30,7 +33,7 @@ use export::model_config::ModelConfig;
 use export::vpt::{self, agent_to_env, BUTTON_CLASSES, CAMERA_CLASSES};
 use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::vpt::from_env;
-use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv};
+use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv, TaskStep};
 use tch::{Device, Kind, Tensor};
 use voxel_sim::pixel_env::ObsConfig;
 
@@ -104,10 +107,10 @@ pub struct RolloutConfig {
     pub envs: usize,
     pub fragment_len: usize,
     pub seed: u64,
-    /// How long a tick waits for envs still resetting before it runs the batch without
-    /// them (`None`: wait for every env, i.e. lockstep). A tick with no env ready always
-    /// waits for the first.
-    pub reset_deadline: Option<std::time::Duration>,
+    /// How long a tick waits for envs still resetting or stepping before it runs the batch
+    /// without them (`None`: wait for every env, i.e. lockstep). A tick with no env ready
+    /// always waits for the first.
+    pub deadline: Option<std::time::Duration>,
 }
 
 /// A finished episode, for the metrics.
@@ -126,7 +129,10 @@ enum Phase {
     Reset,
     /// Its env is resetting (world generation, goal view) on a thread of its own.
     Resetting,
+    /// Ready for the next forward pass.
     Running,
+    /// Its env is executing the last action on a thread of its own.
+    Stepping,
     /// Truncated: the next forward pass values the final observation.
     Final,
 }
@@ -135,12 +141,32 @@ enum Phase {
 /// when the reset failed or panicked).
 type ResetResult = (TaskEnv, GoalRenderer, Option<rocket_tasks::GoalView>);
 
+/// What a step thread hands back: the env and the step (`None` when it panicked or its
+/// reward is not finite).
+type StepResult = (TaskEnv, Option<TaskStep>);
+
+/// The work a slot's env is doing off the tick's thread.
+enum Job {
+    Reset(std::thread::JoinHandle<ResetResult>),
+    Step(std::thread::JoinHandle<StepResult>),
+}
+
+impl Job {
+    fn is_finished(&self) -> bool {
+        match self {
+            Job::Reset(h) => h.is_finished(),
+            Job::Step(h) => h.is_finished(),
+        }
+    }
+}
+
 struct Slot {
-    /// `None` while a reset thread holds it, or after a fault (the next reset builds one).
+    /// `None` while a reset or step thread holds it, or after a fault (the next reset
+    /// builds one).
     env: Option<TaskEnv>,
     /// The slot's goal renderer (it travels with the env to the reset thread).
     goals: GoalRenderer,
-    pending: Option<std::thread::JoinHandle<ResetResult>>,
+    job: Option<Job>,
     task: Option<Task>,
     phase: Phase,
     frag: Option<Fragment>,
@@ -153,12 +179,23 @@ struct Slot {
     prev_classes: Option<[i64; 2]>,
     /// Test hook: the next step panics.
     fault: bool,
+    /// Test hook: the next step takes this much longer.
+    delay: Option<std::time::Duration>,
 }
 
 impl Slot {
-    /// A reset thread that has finished (its result waits to be joined).
-    fn reset_finished(&self) -> bool {
-        self.phase == Phase::Resetting && self.pending.as_ref().is_some_and(|h| h.is_finished())
+    /// A reset or step thread that has finished (its result waits to be joined).
+    fn job_finished(&self) -> bool {
+        self.job.as_ref().is_some_and(Job::is_finished)
+    }
+
+    fn step_running(&self) -> bool {
+        matches!(&self.job, Some(Job::Step(h)) if !h.is_finished())
+    }
+
+    /// Ready for the forward pass: to act, or to value its final frame.
+    fn ready(&self) -> bool {
+        matches!(self.phase, Phase::Running | Phase::Final)
     }
 
     /// The env of a slot that is running (or valuing its final frame).
@@ -180,6 +217,11 @@ pub struct TickOut {
     pub failures: usize,
     /// Steps of the partial fragments those envs dropped.
     pub dropped_steps: usize,
+    /// Envs left out of this tick's batch because their env step was still running at the
+    /// deadline (always 0 in lockstep).
+    pub waiting_steps: usize,
+    /// Envs left out because their reset was still running.
+    pub waiting_resets: usize,
 }
 
 pub struct Rollout {
@@ -204,7 +246,7 @@ impl Rollout {
             .map(|_| Slot {
                 env: None,
                 goals: GoalRenderer::new(),
-                pending: None,
+                job: None,
                 task: None,
                 phase: Phase::Reset,
                 frag: None,
@@ -215,6 +257,7 @@ impl Rollout {
                 prev: vpt::EnvAction::noop(),
                 prev_classes: None,
                 fault: false,
+                delay: None,
             })
             .collect();
         let (b, n, h) = (
@@ -240,9 +283,14 @@ impl Rollout {
         &self.state
     }
 
-    /// One batched forward pass and one step of every env. `version` is the policy version
-    /// recorded in the fragments started now. With a `reference` (the frozen imitation
-    /// policy) its memory is carried too and stored in the fragments.
+    /// One batched forward pass on the envs that are ready, whose actions then run on a
+    /// thread per env. `version` is the policy version recorded in the fragments started
+    /// now. With a `reference` (the frozen imitation policy) its memory is carried too and
+    /// stored in the fragments.
+    ///
+    /// The batch runs when every env is ready (it fills), or once the deadline has passed
+    /// with at least one ready; without a deadline (lockstep) it waits for every env, and
+    /// the run is deterministic.
     pub fn tick(
         &mut self,
         model: &Rocket2,
@@ -256,90 +304,33 @@ impl Rollout {
         let (si, l) = (s as i64, self.cfg.fragment_len);
         let b = self.slots.len();
         let mut out = TickOut::default();
-        // Episode starts: every slot that needs one draws a task and resets on a thread of
-        // its own (world generation and the goal view are the slow part of a reset).
-        for slot in self.slots.iter_mut() {
-            if slot.phase != Phase::Reset {
-                continue;
-            }
-            let task = tasks.draw();
-            let env = slot.env.take();
-            let mut goals = std::mem::take(&mut slot.goals);
-            let t = task.clone();
-            slot.pending = Some(std::thread::spawn(move || {
-                // A new env only for the first episode and after a fault.
-                let mut env = env.unwrap_or_else(|| new_env(s));
-                let g = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    env.reset(&t).ok()?;
-                    goals.goal(&t, s, s).ok()
-                }))
-                .ok()
-                .flatten();
-                (env, goals, g)
-            }));
-            slot.task = Some(task);
-            slot.phase = Phase::Resetting;
-        }
-        // Wait for resets: for all of them (lockstep), or until the deadline, or at least
-        // until one env is ready to act.
+        let mut reset = vec![false; b];
+        // The queue: join what has finished (a finished step may end an episode, whose
+        // reset starts at once), start resets, until the batch fills or the deadline passes.
         let t0 = std::time::Instant::now();
         loop {
-            let unfinished = self
-                .slots
-                .iter()
-                .any(|s| s.phase == Phase::Resetting && !s.reset_finished());
-            let ready = self
-                .slots
-                .iter()
-                .any(|s| matches!(s.phase, Phase::Running | Phase::Final) || s.reset_finished());
-            let past_deadline = self.cfg.reset_deadline.is_some_and(|d| t0.elapsed() >= d);
-            if !unfinished || (ready && past_deadline) {
+            // In lockstep the steps are joined all together, in slot order, so the tasks
+            // are drawn in the same order on every run.
+            let join_steps =
+                self.cfg.deadline.is_some() || !self.slots.iter().any(Slot::step_running);
+            self.join_finished(model, reference, join_steps, &mut reset, &mut out)?;
+            self.launch_resets(tasks, s);
+            let busy = self.slots.iter().any(|s| s.job.is_some());
+            let ready = self.slots.iter().any(Slot::ready);
+            let past_deadline = self.cfg.deadline.is_some_and(|d| t0.elapsed() >= d);
+            if !busy || (ready && past_deadline) {
                 break;
             }
-            std::thread::sleep(std::time::Duration::from_micros(200));
+            if !self.slots.iter().any(Slot::job_finished) {
+                std::thread::sleep(std::time::Duration::from_micros(100));
+            }
         }
-        // Finished resets: goal tokens, memory reset.
-        let mut reset = vec![false; b];
-        for (k, slot) in self.slots.iter_mut().enumerate() {
-            if !slot.reset_finished() {
-                continue;
+        for slot in &self.slots {
+            match slot.phase {
+                Phase::Stepping => out.waiting_steps += 1,
+                Phase::Resetting => out.waiting_resets += 1,
+                _ => {}
             }
-            let joined = slot.pending.take().expect("checked").join();
-            let g = match joined {
-                Ok((env, goals, Some(g))) => {
-                    slot.env = Some(env);
-                    slot.goals = goals;
-                    g
-                }
-                Ok((_, goals, None)) => {
-                    // Rebuilt; it tries another task next tick.
-                    slot.goals = goals;
-                    fault_steps(slot, &mut out);
-                    continue;
-                }
-                Err(_) => {
-                    fault_steps(slot, &mut out);
-                    continue;
-                }
-            };
-            let gi = Tensor::from_slice(&g.rgb)
-                .view([1, si, si, 3])
-                .to_device(self.device);
-            let gm = Tensor::from_slice(&g.mask)
-                .view([1, si, si])
-                .to_device(self.device);
-            self.cross
-                .narrow(0, k as i64, 1)
-                .copy_(&model.encode_goal(&gi, &gm));
-            if let Some(r) = reference {
-                self.ref_cross
-                    .narrow(0, k as i64, 1)
-                    .copy_(&r.encode_goal(&gi, &gm));
-            }
-            (slot.t, slot.ret, slot.success, slot.prev) = (0, 0.0, false, vpt::EnvAction::noop());
-            slot.prev_classes = None;
-            slot.phase = Phase::Running;
-            reset[k] = true;
         }
         self.state.reset_where(&reset);
         self.ref_state.reset_where(&reset);
@@ -356,9 +347,7 @@ impl Rollout {
             }
         }
         // The forward pass, on the envs ready to act (or to value their final frame).
-        let part: Vec<usize> = (0..b)
-            .filter(|&k| matches!(self.slots[k].phase, Phase::Running | Phase::Final))
-            .collect();
+        let part: Vec<usize> = (0..b).filter(|&k| self.slots[k].ready()).collect();
         if part.is_empty() {
             return Ok(out);
         }
@@ -434,9 +423,6 @@ impl Rollout {
                 slot.phase = Phase::Reset;
                 continue;
             }
-            if slot.phase != Phase::Running {
-                continue; // its reset failed this tick
-            }
             if let Some((mem, ref_mem)) = start_mem[k].take() {
                 let (m, h) = memory::shape(&self.state);
                 slot.frag = Some(Fragment {
@@ -470,7 +456,7 @@ impl Rollout {
             let a = self.sampler.sample(brow, crow);
             let task = slot.task.as_ref().expect("a running slot has a task");
             let f = slot.frag.as_mut().expect("a running slot has a fragment");
-            let env = slot.env.as_ref().expect("a running slot has its env");
+            let mut env = slot.env.take().expect("a running slot has its env");
             f.frames.extend_from_slice(env.obs().rgb);
             f.buttons.push(i64::from(a.buttons));
             f.camera.push(i64::from(a.camera));
@@ -481,49 +467,156 @@ impl Rollout {
             f.value.push(value);
             f.trunc_value.push(0.0);
             let env_a = agent_to_env(&a);
-            let env = slot.env.as_mut().expect("a running slot has its env");
-            let fault = std::mem::take(&mut slot.fault);
-            let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                assert!(!fault, "injected env fault");
-                env.step(&from_env(&env_a)).1
-            }));
-            let step = match stepped {
-                Ok(st) if st.reward.is_finite() => st,
-                _ => {
-                    fault_steps(slot, &mut out);
-                    continue;
-                }
-            };
-            let mut flags = if slot.t == 0 { FIRST } else { 0 };
-            if step.terminated {
-                flags |= DONE;
-            } else if step.truncated {
-                flags |= TRUNCATED;
-            }
-            f.reward.push(step.reward);
-            f.flags.push(flags);
+            let action = from_env(&env_a);
             slot.prev = env_a;
             slot.prev_classes = Some([i64::from(a.buttons), i64::from(a.camera)]);
-            slot.t += 1;
-            slot.ret += step.reward;
-            slot.success |= step.success;
-            out.steps += 1;
-            if slot.running_env().done() {
-                out.episodes.push(EpisodeEnd {
-                    family: task.family,
-                    difficulty: task.difficulty,
-                    success: slot.success,
-                    steps: slot.t,
-                    ret: slot.ret,
-                });
-                slot.phase = if step.terminated {
-                    Phase::Reset
-                } else {
-                    Phase::Final
-                };
-            }
+            // The env executes the action on a thread of its own; the next tick's queue
+            // takes its result.
+            let fault = std::mem::take(&mut slot.fault);
+            let delay = slot.delay.take();
+            slot.job = Some(Job::Step(std::thread::spawn(move || {
+                let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    if let Some(d) = delay {
+                        std::thread::sleep(d);
+                    }
+                    assert!(!fault, "injected env fault");
+                    env.step(&action).1
+                }));
+                let step = stepped.ok().filter(|st| st.reward.is_finite());
+                (env, step)
+            })));
+            slot.phase = Phase::Stepping;
         }
         Ok(out)
+    }
+
+    /// Starts an episode on every slot that needs one: it draws a task and resets on a
+    /// thread of its own (world generation and the goal view are the slow part of a reset).
+    fn launch_resets(&mut self, tasks: &mut TaskSampler, s: usize) {
+        for slot in self.slots.iter_mut() {
+            if slot.phase != Phase::Reset {
+                continue;
+            }
+            let task = tasks.draw();
+            let env = slot.env.take();
+            let mut goals = std::mem::take(&mut slot.goals);
+            let t = task.clone();
+            slot.job = Some(Job::Reset(std::thread::spawn(move || {
+                // A new env only for the first episode and after a fault.
+                let mut env = env.unwrap_or_else(|| new_env(s));
+                let g = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    env.reset(&t).ok()?;
+                    goals.goal(&t, s, s).ok()
+                }))
+                .ok()
+                .flatten();
+                (env, goals, g)
+            })));
+            slot.task = Some(task);
+            slot.phase = Phase::Resetting;
+        }
+    }
+
+    /// Joins the finished jobs (steps only when `steps`): a finished reset encodes its goal
+    /// and marks its memory row in `reset`; a finished step records its reward and flags
+    /// and may end the episode. A job that failed rebuilds its env.
+    fn join_finished(
+        &mut self,
+        model: &Rocket2,
+        reference: Option<&Rocket2>,
+        steps: bool,
+        reset: &mut [bool],
+        out: &mut TickOut,
+    ) -> Result<()> {
+        let si = self.model_cfg.image_size() as i64;
+        for (k, slot) in self.slots.iter_mut().enumerate() {
+            if !slot.job_finished() {
+                continue;
+            }
+            match slot.job.take().expect("checked") {
+                Job::Reset(h) => {
+                    let g = match h.join() {
+                        Ok((env, goals, Some(g))) => {
+                            slot.env = Some(env);
+                            slot.goals = goals;
+                            g
+                        }
+                        Ok((_, goals, None)) => {
+                            // Rebuilt; it tries another task next tick.
+                            slot.goals = goals;
+                            fault_steps(slot, out);
+                            continue;
+                        }
+                        Err(_) => {
+                            fault_steps(slot, out);
+                            continue;
+                        }
+                    };
+                    let gi = Tensor::from_slice(&g.rgb)
+                        .view([1, si, si, 3])
+                        .to_device(self.device);
+                    let gm = Tensor::from_slice(&g.mask)
+                        .view([1, si, si])
+                        .to_device(self.device);
+                    self.cross
+                        .narrow(0, k as i64, 1)
+                        .copy_(&model.encode_goal(&gi, &gm));
+                    if let Some(r) = reference {
+                        self.ref_cross
+                            .narrow(0, k as i64, 1)
+                            .copy_(&r.encode_goal(&gi, &gm));
+                    }
+                    (slot.t, slot.ret, slot.success) = (0, 0.0, false);
+                    slot.prev = vpt::EnvAction::noop();
+                    slot.prev_classes = None;
+                    slot.phase = Phase::Running;
+                    reset[k] = true;
+                }
+                Job::Step(h) if steps => {
+                    let step = match h.join() {
+                        Ok((env, Some(st))) => {
+                            slot.env = Some(env);
+                            st
+                        }
+                        _ => {
+                            fault_steps(slot, out);
+                            continue;
+                        }
+                    };
+                    let f = slot.frag.as_mut().expect("a stepping slot has a fragment");
+                    let mut flags = if slot.t == 0 { FIRST } else { 0 };
+                    if step.terminated {
+                        flags |= DONE;
+                    } else if step.truncated {
+                        flags |= TRUNCATED;
+                    }
+                    f.reward.push(step.reward);
+                    f.flags.push(flags);
+                    slot.t += 1;
+                    slot.ret += step.reward;
+                    slot.success |= step.success;
+                    out.steps += 1;
+                    slot.phase = Phase::Running;
+                    if slot.running_env().done() {
+                        let task = slot.task.as_ref().expect("a running slot has a task");
+                        out.episodes.push(EpisodeEnd {
+                            family: task.family,
+                            difficulty: task.difficulty,
+                            success: slot.success,
+                            steps: slot.t,
+                            ret: slot.ret,
+                        });
+                        slot.phase = if step.terminated {
+                            Phase::Reset
+                        } else {
+                            Phase::Final
+                        };
+                    }
+                }
+                job @ Job::Step(_) => slot.job = Some(job),
+            }
+        }
+        Ok(())
     }
 
     /// Steps executed into fragments not yet complete (lost if the worker dies now).
@@ -539,6 +632,12 @@ impl Rollout {
     #[doc(hidden)]
     pub fn inject_fault(&mut self, k: usize) {
         self.slots[k].fault = true;
+    }
+
+    /// Test hook: env `k`'s next step takes `d` longer (a slow simulator step).
+    #[doc(hidden)]
+    pub fn inject_delay(&mut self, k: usize, d: std::time::Duration) {
+        self.slots[k].delay = Some(d);
     }
 }
 

@@ -48,10 +48,11 @@ pub struct RlConfig {
     /// Rollout worker processes; 0 steps the envs inside the trainer process.
     #[serde(default)]
     pub workers: usize,
-    /// How long a rollout tick waits for envs still resetting (world generation runs on a
-    /// thread per env) before it runs the batch without them; absent: lockstep.
-    #[serde(default)]
-    pub reset_deadline_ms: Option<u64>,
+    /// How long a rollout tick waits for envs still resetting or stepping (each on a
+    /// thread of its own) before it runs the batch without them; absent: lockstep.
+    /// `reset_deadline_ms`, its name before env steps joined the queue, is read too.
+    #[serde(default, alias = "reset_deadline_ms")]
+    pub batch_deadline_ms: Option<u64>,
     /// Family weights; default uniform.
     #[serde(default)]
     pub families: BTreeMap<String, f64>,
@@ -165,6 +166,10 @@ pub struct IterationMetrics {
     /// Steps of partial fragments dropped with rebuilt envs, so far.
     #[serde(default)]
     pub dropped_steps: u64,
+    /// In-process rollouts: the mean share of the envs in a tick's batch (below 1 when the
+    /// queue's deadline ran batches without the envs still resetting or stepping).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub batch_fill: Option<f64>,
     /// Distinct workers (worker ids) the update's fragments came from.
     #[serde(default)]
     pub update_workers: usize,
@@ -336,7 +341,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 envs: c.envs,
                 fragment_len: c.fragment_len,
                 seed: rng.next_u64(),
-                reset_deadline: c.reset_deadline_ms.map(std::time::Duration::from_millis),
+                deadline: c.batch_deadline_ms.map(std::time::Duration::from_millis),
             },
             &mcfg,
             a.device,
@@ -382,6 +387,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         let version = learner.iteration;
         let mut fresh = 0;
         let mut steps = 0u64;
+        let (mut acted, mut ticks) = (0usize, 0usize);
         while fresh < c.fragments_per_update {
             let out = match &mut collector {
                 Collector::Local(roll) => roll.tick(
@@ -425,6 +431,9 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 }
             };
             steps += out.steps as u64;
+            if let Collector::Local(_) = &collector {
+                (acted, ticks) = (acted + out.acted, ticks + 1);
+            }
             dropped_steps += out.dropped_steps as u64;
             for e in out.episodes {
                 episodes += record(&mut recent, e);
@@ -509,6 +518,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             worker_restarts,
             lost_steps,
             dropped_steps,
+            batch_fill: (ticks > 0).then(|| acted as f64 / (ticks * c.envs) as f64),
             update_workers: metas
                 .iter()
                 .map(|m| m.key.worker)

@@ -154,6 +154,7 @@ fn a_killed_run_resumes_from_its_checkpoint() {
         .count();
     assert_eq!(held, files);
     assert!(run.join("plots").join("rl.png").exists());
+    assert!(run.join("plots").join("rl-families.png").exists());
     // The checkpoint has the reference key names: it loads into a fresh model.
     let sd = train::checkpoint::StateDict::read(run.join("checkpoint.safetensors")).unwrap();
     let mut vs2 = nn::VarStore::new(Device::Cpu);

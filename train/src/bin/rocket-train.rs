@@ -275,6 +275,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Redraw an RL run's plots (RUN/plots/*.png) from its metrics.jsonl.
+    RlPlots {
+        /// The run directory.
+        run: PathBuf,
+    },
     /// PPO post-training from an imitation checkpoint, KL-anchored to it (one machine).
     Rl {
         #[command(flatten)]
@@ -616,6 +621,15 @@ fn run(cli: Cli) -> Result<()> {
             let r = train::eval::eval(&args)?;
             print!("{}", r.to_markdown());
             println!("report: {} (+ .md)", args.report.display());
+            Ok(())
+        }
+        Command::RlPlots { run } => {
+            let metrics = run.join("metrics.jsonl");
+            if !metrics.is_file() {
+                anyhow::bail!("{}: no such file (not an RL run directory?)", metrics.display());
+            }
+            train::rl::run::plots(&run)?;
+            println!("plots redrawn in {}", run.join("plots").display());
             Ok(())
         }
         Command::Ship {

@@ -597,7 +597,8 @@ fn device_name(d: Device) -> String {
     }
 }
 
-/// `plots/rl.png` (success, explained variance, KL) from `metrics.jsonl`.
+/// `plots/rl.png` (success, explained variance, KL, discounted return) and
+/// `plots/rl-families.png` (rolling success per family) from `metrics.jsonl`.
 pub fn plots(out: &Path) -> Result<()> {
     let hist: Vec<IterationMetrics> = read_history(&out.join("metrics.jsonl"));
     let dir = out.join("plots");
@@ -609,7 +610,7 @@ pub fn plots(out: &Path) -> Result<()> {
     };
     chart(
         &dir.join("rl.png"),
-        "RL: SUCCESS, EXPLAINED VARIANCE, KL TO REFERENCE",
+        "RL: SUCCESS, EXPLAINED VARIANCE, KL, RETURN",
         "ITERATION",
         &[
             Series {
@@ -627,7 +628,54 @@ pub fn plots(out: &Path) -> Result<()> {
                 colour: [200, 40, 40],
                 points: pts(&|m| m.update.kl),
             },
+            Series {
+                name: "DISCOUNTED RETURN",
+                colour: [150, 90, 10],
+                points: pts(&|m| m.update.mean_return_target),
+            },
         ],
+        false,
+    )?;
+    // Rolling success per family: the mean over the difficulty cells it has episodes in.
+    const COLOURS: [[u8; 3]; 5] = [
+        [20, 120, 40],
+        [200, 40, 40],
+        [30, 60, 200],
+        [150, 90, 10],
+        [120, 30, 150],
+    ];
+    let names: Vec<String> = Family::ALL.iter().map(|f| f.name().to_uppercase()).collect();
+    let families: Vec<Series> = Family::ALL
+        .iter()
+        .zip(COLOURS)
+        .zip(&names)
+        .map(|((f, colour), name)| {
+            let prefix = format!("{}/", f.name());
+            let points = hist
+                .iter()
+                .filter_map(|m| {
+                    let v: Vec<f64> = m
+                        .success_cells
+                        .iter()
+                        .filter(|(k, _)| k.starts_with(&prefix))
+                        .map(|(_, v)| *v)
+                        .collect();
+                    (!v.is_empty())
+                        .then(|| (m.iteration as f64, v.iter().sum::<f64>() / v.len() as f64))
+                })
+                .collect();
+            Series {
+                name,
+                colour,
+                points,
+            }
+        })
+        .collect();
+    chart(
+        &dir.join("rl-families.png"),
+        "RL: ROLLING SUCCESS PER FAMILY",
+        "ITERATION",
+        &families,
         false,
     )
 }

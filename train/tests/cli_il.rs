@@ -11,6 +11,11 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
     let m = missing.to_str().unwrap();
     let out = d.join("out");
     let o = out.to_str().unwrap();
+    // A set with a manifest (its contents are read only after the flags are checked).
+    let set = d.join("set");
+    std::fs::create_dir(&set).unwrap();
+    std::fs::write(set.join(rocket_tasks::demo::MANIFEST_FILE), "{}").unwrap();
+    let s = set.to_str().unwrap();
     let cases: &[(&[&str], &[&str])] = &[
         (
             &["expert", "--tasks", m, "--episodes", "1", "--out", o],
@@ -53,6 +58,14 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
             &["--data", "demos.json", "rocket-train expert"],
         ),
         (&["il", "--data", m, "--out", o, "--lr", "-1"], &["--data"]),
+        (
+            &["il", "--data", s, "--out", o, "--lr=-1"],
+            &["--lr -1", "positive learning rate"],
+        ),
+        (
+            &["il", "--data", s, "--out", o, "--aux-scale=-1"],
+            &["--aux-scale -1", "at least 0"],
+        ),
         (
             &["eval", "--policy", m, "--tasks", m, "--report", o],
             &["--policy", "expected expert, random"],

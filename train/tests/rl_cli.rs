@@ -155,6 +155,25 @@ fn a_killed_run_resumes_from_its_checkpoint() {
     assert_eq!(held, files);
     assert!(run.join("plots").join("rl.png").exists());
     assert!(run.join("plots").join("rl-families.png").exists());
+    // `rl-plots` redraws them from metrics.jsonl; a directory without one is refused.
+    std::fs::remove_dir_all(run.join("plots")).unwrap();
+    let r = rt()
+        .args(["rl-plots", run.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(run.join("plots").join("rl.png").exists());
+    assert!(run.join("plots").join("rl-families.png").exists());
+    let r = rt()
+        .args(["rl-plots", run.join("fragments").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(!r.status.success() && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("metrics.jsonl") && err.contains("not an RL run"),
+        "{err}"
+    );
     // The checkpoint has the reference key names: it loads into a fresh model.
     let sd = train::checkpoint::StateDict::read(run.join("checkpoint.safetensors")).unwrap();
     let mut vs2 = nn::VarStore::new(Device::Cpu);

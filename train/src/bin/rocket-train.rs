@@ -626,7 +626,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::RlPlots { run } => {
             let metrics = run.join("metrics.jsonl");
             if !metrics.is_file() {
-                anyhow::bail!("{}: no such file (not an RL run directory?)", metrics.display());
+                anyhow::bail!(
+                    "{}: no such file (not an RL run directory?)",
+                    metrics.display()
+                );
             }
             train::rl::run::plots(&run)?;
             println!("plots redrawn in {}", run.join("plots").display());

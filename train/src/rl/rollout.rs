@@ -530,7 +530,7 @@ impl Rollout {
     ) -> Result<()> {
         let si = self.model_cfg.image_size() as i64;
         for (k, slot) in self.slots.iter_mut().enumerate() {
-            if !slot.job_finished() {
+            if !slot.job_finished() || (!steps && matches!(slot.job, Some(Job::Step(_)))) {
                 continue;
             }
             match slot.job.take().expect("checked") {
@@ -572,7 +572,7 @@ impl Rollout {
                     slot.phase = Phase::Running;
                     reset[k] = true;
                 }
-                Job::Step(h) if steps => {
+                Job::Step(h) => {
                     let step = match h.join() {
                         Ok((env, Some(st))) => {
                             slot.env = Some(env);
@@ -613,7 +613,6 @@ impl Rollout {
                         };
                     }
                 }
-                job @ Job::Step(_) => slot.job = Some(job),
             }
         }
         Ok(())

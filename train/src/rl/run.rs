@@ -644,7 +644,10 @@ pub fn plots(out: &Path) -> Result<()> {
         [150, 90, 10],
         [120, 30, 150],
     ];
-    let names: Vec<String> = Family::ALL.iter().map(|f| f.name().to_uppercase()).collect();
+    let names: Vec<String> = Family::ALL
+        .iter()
+        .map(|f| f.name().to_uppercase())
+        .collect();
     let families: Vec<Series> = Family::ALL
         .iter()
         .zip(COLOURS)

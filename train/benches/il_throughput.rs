@@ -55,7 +55,15 @@ fn main() {
         for i in 0..steps + 2 {
             let t = Instant::now();
             opt.zero_grad();
-            let m = run_batch(&model, &cfg, &data, Device::Cpu, true, &Default::default());
+            let m = run_batch(
+                &model,
+                None,
+                &cfg,
+                &data,
+                Device::Cpu,
+                true,
+                &Default::default(),
+            );
             opt.clip_grad_norm(1.0);
             opt.step(1e-4);
             assert!(m.loss.is_finite(), "{kind:?}: loss {}", m.loss);

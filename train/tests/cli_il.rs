@@ -67,6 +67,14 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
             &["--aux-scale -1", "at least 0"],
         ),
         (
+            &["il", "--data", s, "--out", o, "--patch-weight=-0.5"],
+            &["--patch-weight -0.5", "at least 0"],
+        ),
+        (
+            &["il", "--data", s, "--out", o, "--stage", "perception"],
+            &["--stage perception", "--patch-weight above 0"],
+        ),
+        (
             &["eval", "--policy", m, "--tasks", m, "--report", o],
             &["--policy", "expected expert, random"],
         ),

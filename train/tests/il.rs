@@ -315,3 +315,150 @@ fn streamed_shards_read_the_same_frames_and_a_truncated_one_is_an_error() {
     let e = format!("{:#}", il::data::Demos::load(&dir).err().unwrap());
     assert!(e.contains("truncated"), "{e}");
 }
+
+/// `--patch-weight`: the training-only patch head learns where the target is, better than
+/// the best fixed patch; it is saved beside the checkpoint, which keeps exactly the model's
+/// keys (so `export` reads it unchanged), and `--resume` restores it.
+#[test]
+fn patch_head_learns_where_the_target_is_and_stays_out_of_the_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("demos");
+    demos(&data);
+    tch::set_num_threads(2);
+
+    // The best constant guess: the patch that holds the target on most visible frames.
+    let set = DemoSet::open(&data).unwrap();
+    let mut aux = Vec::new();
+    for i in 0..set.manifest.shards.len() {
+        aux.extend(set.shard(i).unwrap().aux);
+    }
+    let n = aux.len() as i64 / 7;
+    let targets = il::patch_targets(&Tensor::from_slice(&aux).view([n, 7]), 4);
+    let visible = targets.sum_dim_intlist(-1, false, Kind::Float).gt(0.0);
+    let seen = visible.sum(Kind::Float).double_value(&[]);
+    assert!(seen > 100.0, "the target is visible on {seen} frames");
+    let best_fixed = targets
+        .sum_dim_intlist(0, false, Kind::Float)
+        .max()
+        .double_value(&[])
+        / seen;
+
+    let opts = |out: &Path, steps: u64| IlOptions {
+        patch_weight: 0.05,
+        ..options(&data, out, steps)
+    };
+    let run = tmp.path().join("run");
+    il::train(&opts(&run, 200), false).unwrap();
+    let h = history(&run);
+    let mean =
+        |m: &[Metrics], f: fn(&Metrics) -> f64| m.iter().map(f).sum::<f64>() / m.len() as f64;
+    let (first, last) = (
+        mean(&h[..3], |m| m.patch),
+        mean(&h[h.len() - 3..], |m| m.patch),
+    );
+    assert!(last < 0.6 * first, "patch loss {first:.3} → {last:.3}");
+    let hit = mean(&h[h.len() - 5..], |m| m.patch_hit);
+    eprintln!("patch loss {first:.3} → {last:.3}, hit {hit:.3}, best fixed patch {best_fixed:.3}");
+    assert!(
+        hit > best_fixed + 0.1,
+        "patch hit {hit:.3} against the best fixed patch's {best_fixed:.3}"
+    );
+
+    // The checkpoint loads strictly into a fresh model (no extra keys); the head is apart.
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let _m = Rocket2::new(&vs, &cfg);
+    checkpoint::load_into(
+        &mut vs,
+        &checkpoint::StateDict::read(run.join("checkpoint.safetensors")).unwrap(),
+    )
+    .unwrap();
+    let head: Vec<String> = weights(&run.join(il::PATCH_HEAD_FILE))
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(head, ["aux_patch_head.bias", "aux_patch_head.weight"]);
+
+    // --resume with the head: 10 then 20 equals 20 straight, model and head alike.
+    let straight = tmp.path().join("straight");
+    il::train(&opts(&straight, 20), false).unwrap();
+    let resumed = tmp.path().join("resumed");
+    il::train(&opts(&resumed, 10), false).unwrap();
+    il::train(&opts(&resumed, 20), true).unwrap();
+    for f in ["checkpoint.safetensors", il::PATCH_HEAD_FILE] {
+        let (ws, wr) = (weights(&straight.join(f)), weights(&resumed.join(f)));
+        assert_eq!(ws.len(), wr.len());
+        for ((n1, t1), (n2, t2)) in ws.iter().zip(&wr) {
+            assert_eq!(n1, n2);
+            let d = (t1 - t2).abs().max().double_value(&[]);
+            assert!(d < 1e-5, "{f} {n1}: resumed differs from straight by {d}");
+        }
+    }
+    // --stage perception trains the perception path alone: the view ViT moves, the
+    // recurrent stack and the policy heads stay at their (seeded) initialisation; the loss
+    // falls; `il --init` from it takes the patch head along.
+    let perc = |out: &Path, steps: u64, lr: f64| IlOptions {
+        stage: il::Stage::Perception,
+        lr,
+        ..opts(out, steps)
+    };
+    let p = tmp.path().join("perception");
+    il::train(&perc(&p, 60, 1e-3), false).unwrap();
+    let h = history(&p);
+    let (first, last) = (
+        mean(&h[..2], |m| m.patch),
+        mean(&h[h.len() - 2..], |m| m.patch),
+    );
+    assert!(
+        last < 0.7 * first,
+        "perception patch loss {first:.3} → {last:.3}"
+    );
+    assert!(h.iter().all(|m| m.bc == 0.0));
+    let p0 = tmp.path().join("perception0");
+    il::train(&perc(&p0, 1, 1e-12), false).unwrap();
+    let (wa, w0) = (
+        weights(&p.join("checkpoint.safetensors")),
+        weights(&p0.join("checkpoint.safetensors")),
+    );
+    let moved = |prefix: &str| {
+        wa.iter()
+            .zip(&w0)
+            .filter(|((n, _), _)| n.starts_with(prefix))
+            .map(|((_, a), (_, b))| (a - b).abs().max().double_value(&[]))
+            .fold(0f64, f64::max)
+    };
+    assert!(moved("view_backbone.") > 1e-3, "the view ViT did not train");
+    assert!(
+        moved("view_resampler.") > 1e-3,
+        "the resampler did not train"
+    );
+    for still in ["recurrent.", "pi_head.", "lastlayer.", "aux_vis_head."] {
+        assert_eq!(moved(still), 0.0, "{still} moved in the perception stage");
+    }
+    let tuned = tmp.path().join("tuned");
+    il::train(
+        &IlOptions {
+            init: Some(p.clone()),
+            lr: 1e-12,
+            warmup: 1,
+            ..opts(&tuned, 1)
+        },
+        false,
+    )
+    .unwrap();
+    for ((n, a), (_, b)) in weights(&p.join(il::PATCH_HEAD_FILE))
+        .iter()
+        .zip(&weights(&tuned.join(il::PATCH_HEAD_FILE)))
+    {
+        let d = (a - b).abs().max().double_value(&[]);
+        assert!(
+            d < 1e-6,
+            "--init did not carry the patch head: {n} moved {d}"
+        );
+    }
+
+    // Resuming with the head asked for but its file gone names the file.
+    std::fs::remove_file(resumed.join(il::PATCH_HEAD_FILE)).unwrap();
+    let e = format!("{:#}", il::train(&opts(&resumed, 30), true).unwrap_err());
+    assert!(e.contains(il::PATCH_HEAD_FILE), "{e}");
+}

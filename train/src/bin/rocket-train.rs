@@ -572,6 +572,12 @@ fn run(cli: Cli) -> Result<()> {
                 m.step, m.loss, m.bc, m.exist, m.point, m.bbox, m.button_acc, m.camera_acc, m.frames_per_s,
                 opts.out.display()
             );
+            if opts.patch_weight > 0.0 {
+                println!(
+                    "  patch loss {:.3}, patch hit {:.3} (training batch)",
+                    m.patch, m.patch_hit
+                );
+            }
             Ok(())
         }
         Command::Eval {

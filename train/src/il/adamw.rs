@@ -24,11 +24,35 @@ pub struct AdamW {
 
 impl AdamW {
     pub fn new(vs: &nn::VarStore, weight_decay: f64) -> Self {
-        let mut params: Vec<(String, Tensor)> = vs
-            .variables()
-            .into_iter()
-            .filter(|(_, t)| t.requires_grad())
-            .collect();
+        Self::from_params(
+            vs.variables()
+                .into_iter()
+                .filter(|(_, t)| t.requires_grad())
+                .collect(),
+            weight_decay,
+        )
+    }
+
+    /// Over the trainable variables of several stores (the model and a training-only head);
+    /// their names must be distinct, since the moments are saved under them.
+    pub fn new_stores(stores: &[&nn::VarStore], weight_decay: f64) -> Result<Self> {
+        let mut params: Vec<(String, Tensor)> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for vs in stores {
+            for (name, t) in vs.variables() {
+                if !t.requires_grad() {
+                    continue;
+                }
+                if !seen.insert(name.clone()) {
+                    bail!("AdamW: variable `{name}` is in two of its stores");
+                }
+                params.push((name, t));
+            }
+        }
+        Ok(Self::from_params(params, weight_decay))
+    }
+
+    fn from_params(mut params: Vec<(String, Tensor)>, weight_decay: f64) -> Self {
         params.sort_by(|a, b| a.0.cmp(&b.0));
         let zeros = |p: &Tensor| p.zeros_like().to_kind(Kind::Float);
         let m = params.iter().map(|(_, p)| zeros(p)).collect();

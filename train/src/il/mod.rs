@@ -15,6 +15,20 @@
 //! * `--aux-scale K` multiplies the three aux weights by K (BC's stays): with the tiny
 //!   presets' from-scratch view ViT the BC gradient dominates and the visibility loss stays
 //!   near its prior (docs/TRAINING.md §3).
+//! * `--patch-weight W` (ours, not ROCKET-2's; 0 by default: off) adds a dense, goal-
+//!   conditioned perception target: a linear head on the resampler's output at each of the
+//!   frame's N patch positions (after the patches attended to the goal's cross tokens)
+//!   predicts whether the target lies in that patch. The label comes from the stored aux
+//!   box: a patch is positive when the target is visible and its box overlaps the patch.
+//!   BCE with logits, summed over the patches and over time, averaged over the batch. The
+//!   head is training-only: it lives in its own store (`RUN/patch_head.safetensors`), so
+//!   `checkpoint.safetensors` keeps exactly the reference keys and `export` is unchanged.
+//! * `--stage perception` trains that patch loss alone, on the perception path only (view
+//!   and mask ViTs, their token projections, the resampler, the patch head): no recurrent
+//!   stack, no BC, so frames are cheap and batches can be large. Its run directory is an
+//!   ordinary one, and `il --init` from it (stage `policy`, the default) starts imitation
+//!   from the pre-trained perception, taking the patch head along when `--patch-weight`
+//!   is on.
 //!
 //! **tBPTT:** a batch is B windows of `seq_len` steps, cut into chunks of the model's
 //! `timesteps`. The memory is carried from chunk to chunk and detached in between. Gradients
@@ -48,13 +62,18 @@ pub const BC_WEIGHT: f64 = 0.01;
 pub const EXIST_WEIGHT: f64 = 0.01;
 pub const POINT_WEIGHT: f64 = 0.1;
 pub const BBOX_WEIGHT: f64 = 0.1;
-/// The weights of the four loss terms: ROCKET-2's by default ([`LossWeights::default`]).
+/// The training-only patch head's file in a run directory.
+pub const PATCH_HEAD_FILE: &str = "patch_head.safetensors";
+/// The weights of the loss terms: ROCKET-2's by default ([`LossWeights::default`]), with the
+/// patch term (ours) off.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LossWeights {
     pub bc: f64,
     pub exist: f64,
     pub point: f64,
     pub bbox: f64,
+    /// The per-patch target term (`--patch-weight`); 0: no patch head.
+    pub patch: f64,
 }
 
 impl Default for LossWeights {
@@ -64,6 +83,7 @@ impl Default for LossWeights {
             exist: EXIST_WEIGHT,
             point: POINT_WEIGHT,
             bbox: BBOX_WEIGHT,
+            patch: 0.0,
         }
     }
 }
@@ -79,6 +99,17 @@ impl LossWeights {
             ..d
         }
     }
+}
+
+/// What `il` trains.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// The policy: BC and every aux loss, through the whole model (tBPTT).
+    #[default]
+    Policy,
+    /// Perception pre-training: the patch loss alone, on the perception path of each frame.
+    Perception,
 }
 
 /// The camera class of "no camera move".
@@ -132,6 +163,16 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 1.0)]
     #[serde(default = "one")]
     pub aux_scale: f64,
+    /// Weight of the dense per-patch target loss (a training-only head on the resampler's
+    /// patch tokens, labels from the aux box; see the module docs). 0 turns it off.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub patch_weight: f64,
+    /// `policy`: imitation, the whole model. `perception`: the patch loss alone on the
+    /// perception path (needs --patch-weight above 0); `il --init` from such a run.
+    #[arg(long, value_enum, default_value_t = Stage::Policy)]
+    #[serde(default)]
+    pub stage: Stage,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Log metrics every N steps.
@@ -168,6 +209,8 @@ impl Default for IlOptions {
             weight_decay: 0.001,
             clip: 1.0,
             aux_scale: 1.0,
+            patch_weight: 0.0,
+            stage: Stage::Policy,
             seed: 0,
             log_every: 10,
             val_every: 200,
@@ -231,13 +274,51 @@ pub struct ChunkLoss {
     pub exist: f64,
     pub point: f64,
     pub bbox: f64,
+    /// The per-patch target loss (0 without a patch head).
+    pub patch: f64,
+    /// (frames where the highest patch logit is a target patch, visible frames counted).
+    pub patch_hit: (f64, f64),
     /// (correct, counted) for the button and the camera heads.
     pub buttons: (f64, f64),
     pub camera: (f64, f64),
 }
 
-/// The weighted loss of a chunk (see the module docs).
-pub fn chunk_loss(out: &PolicyOutput, b: &Batch, w: &LossWeights) -> ChunkLoss {
+/// Per-patch target labels from aux targets (…, 7): (…, grid²) f32, 1 where the target is
+/// visible and its box `[x0, y0, x1, y1]` (in [0, 1], x1 and y1 exclusive) overlaps the
+/// patch, in row-major patch order (the view ViT's token order).
+pub fn patch_targets(aux: &Tensor, grid: i64) -> Tensor {
+    // Box edges in patch units; a box edge on a patch edge does not reach into the next
+    // patch (1e-4 of a patch absorbs the rounding of pixel / size).
+    let e = 1e-4;
+    let g = grid as f64;
+    let vis = aux.select(-1, 0).ge(0.5).unsqueeze(-1);
+    let x0 = aux.select(-1, 3).unsqueeze(-1) * g;
+    let y0 = aux.select(-1, 4).unsqueeze(-1) * g;
+    let x1 = aux.select(-1, 5).unsqueeze(-1) * g;
+    let y1 = aux.select(-1, 6).unsqueeze(-1) * g;
+    let idx = Tensor::arange(grid, (Kind::Float, aux.device()));
+    // (…, grid) overlap of the box with each column / row of patches.
+    let cols = x0
+        .lt_tensor(&(&idx + (1.0 - e)))
+        .logical_and(&x1.gt_tensor(&(&idx + e)));
+    let rows = y0
+        .lt_tensor(&(&idx + (1.0 - e)))
+        .logical_and(&y1.gt_tensor(&(&idx + e)));
+    let cells = rows
+        .unsqueeze(-1)
+        .logical_and(&cols.unsqueeze(-2))
+        .flatten(-2, -1);
+    cells.logical_and(&vis).to_kind(Kind::Float)
+}
+
+/// The weighted loss of a chunk (see the module docs); `patch_logits` (B, T, N) are the
+/// patch head's outputs when [`LossWeights::patch`] is on.
+pub fn chunk_loss(
+    out: &PolicyOutput,
+    patch_logits: Option<&Tensor>,
+    b: &Batch,
+    w: &LossWeights,
+) -> ChunkLoss {
     let valid = &b.valid;
     let nb = valid.size()[0] as f64;
     let lb = out
@@ -263,7 +344,25 @@ pub fn chunk_loss(out: &PolicyOutput, b: &Batch, w: &LossWeights) -> ChunkLoss {
     };
     let point = sq(1, 2);
     let bbox = sq(3, 4);
-    let total = &bc * w.bc + &exist * w.exist + &point * w.point + &bbox * w.bbox;
+    let mut total = &bc * w.bc + &exist * w.exist + &point * w.point + &bbox * w.bbox;
+    let (mut patch_v, mut patch_hit) = (0.0, (0.0, 0.0));
+    if let Some(logits) = patch_logits {
+        let logits = logits.to_kind(Kind::Float);
+        let grid = (logits.size()[2] as f64).sqrt().round() as i64;
+        let target = patch_targets(&b.aux, grid);
+        let patch = logits
+            .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
+            .sum_dim_intlist(-1, false, Kind::Float);
+        let patch = (patch * valid).sum(Kind::Float) / nb;
+        total += &patch * w.patch;
+        patch_v = patch.double_value(&[]);
+        let best = logits.argmax(-1, true);
+        let hit = target.gather(-1, &best, false).squeeze_dim(-1) * &seen;
+        patch_hit = (
+            hit.sum(Kind::Float).double_value(&[]),
+            seen.sum(Kind::Float).double_value(&[]),
+        );
+    }
     let acc = |logp: &Tensor, label: &Tensor, mask: &Tensor| -> (f64, f64) {
         let hit = logp.argmax(-1, false).eq_tensor(label).to_kind(Kind::Float) * mask;
         (
@@ -276,24 +375,46 @@ pub fn chunk_loss(out: &PolicyOutput, b: &Batch, w: &LossWeights) -> ChunkLoss {
         exist: exist.double_value(&[]),
         point: point.double_value(&[]),
         bbox: bbox.double_value(&[]),
+        patch: patch_v,
+        patch_hit,
         buttons: acc(&out.buttons_logp, &b.label_buttons, valid),
         camera: acc(&out.camera_logp, &b.label_camera, &cam_mask),
         total,
     }
 }
 
-/// Forward one chunk with the carried memory.
-pub fn forward_chunk(model: &Rocket2, b: &Batch, state: &mut PolicyState) -> PolicyOutput {
+/// Forward one chunk with the carried memory; with a patch head, also its logits (B, T, N).
+pub fn forward_chunk(
+    model: &Rocket2,
+    patch_head: Option<&nn::Linear>,
+    b: &Batch,
+    state: &mut PolicyState,
+) -> (PolicyOutput, Option<Tensor>) {
+    use tch::nn::Module;
     let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
-    model.forward(
-        &PolicyInput {
-            image: &b.image,
-            obj_id: &b.obj_id,
-            prev_buttons: &b.prev_buttons,
-            prev_camera: &b.prev_camera,
-        },
-        &cross,
-        state,
+    let input = PolicyInput {
+        image: &b.image,
+        obj_id: &b.obj_id,
+        prev_buttons: &b.prev_buttons,
+        prev_camera: &b.prev_camera,
+    };
+    match patch_head {
+        None => (model.forward(&input, &cross, state), None),
+        Some(head) => {
+            let (out, patches) = model.forward_with_patches(&input, &cross, state);
+            (out, Some(head.forward(&patches).squeeze_dim(-1)))
+        }
+    }
+}
+
+/// The training-only per-patch target head (hiddim → 1) under `aux_patch_head` of its own
+/// store (see the module docs).
+pub fn patch_head(vs: &nn::VarStore, hiddim: usize) -> nn::Linear {
+    nn::linear(
+        vs.root() / "aux_patch_head",
+        hiddim as i64,
+        1,
+        Default::default(),
     )
 }
 
@@ -315,6 +436,12 @@ pub struct Metrics {
     pub exist: f64,
     pub point: f64,
     pub bbox: f64,
+    /// The per-patch target loss and the share of visible frames whose highest patch logit
+    /// is a target patch (0 without `--patch-weight`).
+    #[serde(default)]
+    pub patch: f64,
+    #[serde(default)]
+    pub patch_hit: f64,
     pub button_acc: f64,
     pub camera_acc: f64,
     pub lr: f64,
@@ -324,8 +451,10 @@ pub struct Metrics {
 }
 
 /// Runs the batch through the model chunk by chunk; with `train`, accumulates gradients.
+/// `patch_head` is needed when `w.patch` is on and ignored otherwise.
 pub fn run_batch(
     model: &Rocket2,
+    patch_head: Option<&nn::Linear>,
     cfg: &ModelConfig,
     b: &Batch,
     device: Device,
@@ -338,12 +467,14 @@ pub fn run_batch(
         PolicyState::initial_kind(cfg, b.valid.size()[0] as usize, device, model.kind());
     let mut m = Metrics::default();
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
+    let (mut ph, mut pn) = (0.0, 0.0);
+    let patch_head = patch_head.filter(|_| w.patch > 0.0);
     let mut t0 = 0;
     while t0 < t_len {
         let len = chunk.min(t_len - t0);
         let c = b.chunk(t0, len);
-        let out = forward_chunk(model, &c, &mut state);
-        let l = chunk_loss(&out, &c, w);
+        let (out, patch_logits) = forward_chunk(model, patch_head, &c, &mut state);
+        let l = chunk_loss(&out, patch_logits.as_ref(), &c, w);
         if train {
             l.total.backward();
         }
@@ -352,6 +483,9 @@ pub fn run_batch(
         m.exist += l.exist;
         m.point += l.point;
         m.bbox += l.bbox;
+        m.patch += l.patch;
+        ph += l.patch_hit.0;
+        pn += l.patch_hit.1;
         bh += l.buttons.0;
         bn += l.buttons.1;
         ch += l.camera.0;
@@ -361,7 +495,52 @@ pub fn run_batch(
     }
     m.button_acc = bh / bn.max(1.0);
     m.camera_acc = ch / cn.max(1.0);
+    m.patch_hit = ph / pn.max(1.0);
     m
+}
+
+/// A batch of `--stage perception`: every frame of every window through the perception path
+/// alone (goal encoding, view tokens, the resampler's patch tokens, the patch head), the
+/// patch loss summed over patches and frames, averaged over the windows; with `train`,
+/// accumulates gradients.
+pub fn perception_batch(
+    model: &Rocket2,
+    patch_head: &nn::Linear,
+    b: &Batch,
+    train: bool,
+    w: &LossWeights,
+) -> Metrics {
+    use tch::nn::Module;
+    let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
+    let (_, patches) = model.view_tokens_and_patches(&b.image, &cross);
+    let logits = patch_head
+        .forward(&patches)
+        .squeeze_dim(-1)
+        .to_kind(Kind::Float);
+    let valid = &b.valid;
+    let nb = valid.size()[0] as f64;
+    let grid = (logits.size()[2] as f64).sqrt().round() as i64;
+    let target = patch_targets(&b.aux, grid);
+    let patch = logits
+        .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
+        .sum_dim_intlist(-1, false, Kind::Float);
+    let patch = (patch * valid).sum(Kind::Float) / nb;
+    let total = &patch * w.patch;
+    if train {
+        total.backward();
+    }
+    let seen = b.aux.select(-1, 0) * valid;
+    let hit = target
+        .gather(-1, &logits.argmax(-1, true), false)
+        .squeeze_dim(-1)
+        * &seen;
+    Metrics {
+        loss: total.double_value(&[]),
+        patch: patch.double_value(&[]),
+        patch_hit: hit.sum(Kind::Float).double_value(&[])
+            / seen.sum(Kind::Float).double_value(&[]).max(1.0),
+        ..Metrics::default()
+    }
 }
 
 /// Appends one JSON line to `path` (created if missing).
@@ -418,7 +597,19 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             opts.aux_scale
         );
     }
-    let weights = LossWeights::with_aux_scale(opts.aux_scale);
+    if !(opts.patch_weight.is_finite() && opts.patch_weight >= 0.0) {
+        bail!(
+            "--patch-weight {}: expected a finite weight of at least 0",
+            opts.patch_weight
+        );
+    }
+    if opts.stage == Stage::Perception && opts.patch_weight <= 0.0 {
+        bail!("--stage perception trains the patch loss alone: give --patch-weight above 0");
+    }
+    let weights = LossWeights {
+        patch: opts.patch_weight,
+        ..LossWeights::with_aux_scale(opts.aux_scale)
+    };
     let device = parse_device(&opts.device)?;
     let cfg = ModelConfig::preset_or_file(&opts.config)?;
     let demos = Demos::load_sets(&opts.data, opts.max_frames_per_set)?;
@@ -438,7 +629,11 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     tch::manual_seed(opts.seed as i64);
     let mut vs = nn::VarStore::new(device);
     let model = Rocket2::new(&vs, &cfg);
-    let mut opt = AdamW::new(&vs, opts.weight_decay);
+    // The patch head's own store, so the checkpoint keeps only the reference keys.
+    let mut head_vs = nn::VarStore::new(device);
+    let head = (weights.patch > 0.0).then(|| patch_head(&head_vs, cfg.hiddim()));
+    let mut opt = AdamW::new_stores(&[&vs, &head_vs], opts.weight_decay)?;
+    let head_path = opts.out.join(PATCH_HEAD_FILE);
     let state_path = opts.out.join("train_state.json");
     let (mut step, mut rng, mut frames_seen) = if resume {
         let text = std::fs::read_to_string(&state_path)
@@ -448,6 +643,15 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         })?;
         let sd = checkpoint::StateDict::read(opts.out.join("checkpoint.safetensors"))?;
         checkpoint::load_into(&mut vs, &sd)?;
+        if head.is_some() {
+            let hd = checkpoint::StateDict::read(&head_path).with_context(|| {
+                format!(
+                    "--resume with --patch-weight: reading {}",
+                    head_path.display()
+                )
+            })?;
+            checkpoint::load_into(&mut head_vs, &hd)?;
+        }
         opt.load(&opts.out.join("optimizer.safetensors"), &vs)?;
         let rng = Xoshiro256StarStar::from_state(st.rng)
             .with_context(|| format!("{}: the sampler state is all zeros", state_path.display()))?;
@@ -474,6 +678,14 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                     opts.config
                 )
             })?;
+            // A run with a patch head (a perception stage) hands it on.
+            let from = init.join(PATCH_HEAD_FILE);
+            if head.is_some() && init.is_dir() && from.exists() {
+                let hd = checkpoint::StateDict::read(&from)
+                    .with_context(|| format!("--init {}", init.display()))?;
+                checkpoint::load_into(&mut head_vs, &hd)
+                    .with_context(|| format!("--init {}", from.display()))?;
+            }
         }
         (0, Xoshiro256StarStar::new(opts.seed), 0)
     };
@@ -496,7 +708,10 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     while step < opts.steps {
         let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
         opt.zero_grad();
-        let mut m = run_batch(&model, &cfg, &b, device, true, &weights);
+        let mut m = match (opts.stage, head.as_ref()) {
+            (Stage::Perception, Some(h)) => perception_batch(&model, h, &b, true, &weights),
+            _ => run_batch(&model, head.as_ref(), &cfg, &b, device, true, &weights),
+        };
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
         m.grad_norm = opt.clip_grad_norm(opts.clip);
         opt.step(lr);
@@ -511,10 +726,17 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             window = Instant::now();
             window_frames = 0;
             append_jsonl(&opts.out.join("metrics.jsonl"), &m)?;
-            bar.set_message(format!(
-                "loss {:.4} bc {:.2} acc {:.2}/{:.2} {:.0} frames/s",
-                m.loss, m.bc, m.button_acc, m.camera_acc, m.frames_per_s
-            ));
+            bar.set_message(if opts.stage == Stage::Perception {
+                format!(
+                    "loss {:.4} patch {:.2} hit {:.2} {:.0} frames/s",
+                    m.loss, m.patch, m.patch_hit, m.frames_per_s
+                )
+            } else {
+                format!(
+                    "loss {:.4} bc {:.2} acc {:.2}/{:.2} {:.0} frames/s",
+                    m.loss, m.bc, m.button_acc, m.camera_acc, m.frames_per_s
+                )
+            });
             history.push(m.clone());
             last = m;
         }
@@ -525,13 +747,20 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 ..Metrics::default()
             };
             for vb in &val {
-                let r = run_batch(&model, &cfg, vb, device, false, &weights);
+                let r = match (opts.stage, head.as_ref()) {
+                    (Stage::Perception, Some(h)) => {
+                        perception_batch(&model, h, vb, false, &weights)
+                    }
+                    _ => run_batch(&model, head.as_ref(), &cfg, vb, device, false, &weights),
+                };
                 let k = 1.0 / val.len() as f64;
                 v.loss += r.loss * k;
                 v.bc += r.bc * k;
                 v.exist += r.exist * k;
                 v.point += r.point * k;
                 v.bbox += r.bbox * k;
+                v.patch += r.patch * k;
+                v.patch_hit += r.patch_hit * k;
                 v.button_acc += r.button_acc * k;
                 v.camera_acc += r.camera_acc * k;
             }
@@ -546,6 +775,9 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 options: opts.clone(),
                 frames_seen,
             };
+            if head.is_some() {
+                checkpoint::save(&head_vs, &head_path)?;
+            }
             save_run(&opts.out, &vs, &opt, &st)?;
         }
         bar.set_position(step);
@@ -568,6 +800,50 @@ mod tests {
         assert!((w.bbox - 10.0 * BBOX_WEIGHT).abs() < 1e-15);
     }
 
+    /// `patch_targets` against a naive reference in integer pixels: a patch is positive when
+    /// the target is visible and the box's pixels `[x0, x1) × [y0, y1)` share one with it.
+    #[test]
+    fn patch_targets_match_a_naive_pixel_overlap() {
+        let (size, patch) = (96i64, 16i64);
+        let grid = size / patch;
+        let mut rng = rocket_rng::Xoshiro256StarStar::new(7);
+        let mut rows = Vec::new();
+        let mut want = Vec::new();
+        for i in 0..400 {
+            let mut r = |n: i64| (rng.next_u64() % n as u64) as i64;
+            let (x0, y0) = (r(size), r(size));
+            // Boxes of 1 pixel up to the frame, many with edges on patch edges.
+            let (x1, y1) = if i % 4 == 0 {
+                ((x0 / patch + 1) * patch, (y0 / patch + 1) * patch)
+            } else {
+                (x0 + 1 + r(size - x0), y0 + 1 + r(size - y0))
+            };
+            let visible = i % 5 != 0;
+            let f = |v: i64| v as f32 / size as f32;
+            rows.extend_from_slice(&[visible as i32 as f32, 0.5, 0.5, f(x0), f(y0), f(x1), f(y1)]);
+            for pr in 0..grid {
+                for pc in 0..grid {
+                    let hit = visible
+                        && x0 < (pc + 1) * patch
+                        && x1 > pc * patch
+                        && y0 < (pr + 1) * patch
+                        && y1 > pr * patch;
+                    want.push(hit as i32 as f32);
+                }
+            }
+        }
+        let aux = Tensor::from_slice(&rows).view([400, 7]);
+        let got = patch_targets(&aux, grid);
+        assert_eq!(got.size(), vec![400, grid * grid]);
+        let got: Vec<f32> = Vec::try_from(got.flatten(0, -1)).unwrap();
+        assert_eq!(got, want);
+        // Shapes with a time axis keep it: (B, T, 7) → (B, T, N).
+        assert_eq!(
+            patch_targets(&aux.view([20, 20, 7]), grid).size(),
+            vec![20, 20, grid * grid]
+        );
+    }
+
     #[test]
     fn options_read_one_data_path_or_several() {
         let mut v = serde_json::to_value(IlOptions {
@@ -583,9 +859,11 @@ mod tests {
         m.remove("max_frames_per_set");
         m.remove("init");
         m.remove("aux_scale");
+        m.remove("patch_weight");
         let o: IlOptions = serde_json::from_value(v).unwrap();
         assert_eq!(o.data, vec![PathBuf::from("old/demos")]);
         assert_eq!(o.aux_scale, 1.0);
+        assert_eq!(o.patch_weight, 0.0);
         assert_eq!((o.max_frames_per_set, o.init), (None, None));
     }
 }

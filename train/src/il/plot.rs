@@ -189,32 +189,40 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
         ],
         true,
     )?;
+    let mut acc = vec![
+        Series {
+            name: "BUTTONS",
+            colour: [31, 119, 180],
+            points: pts(train, |m| m.button_acc),
+        },
+        Series {
+            name: "CAMERA",
+            colour: [255, 127, 14],
+            points: pts(train, |m| m.camera_acc),
+        },
+        Series {
+            name: "VAL BUTTONS",
+            colour: [23, 190, 207],
+            points: pts(val, |m| m.button_acc),
+        },
+        Series {
+            name: "VAL CAMERA",
+            colour: [214, 39, 40],
+            points: pts(val, |m| m.camera_acc),
+        },
+    ];
+    if train.iter().chain(val).any(|m| m.patch > 0.0) {
+        acc.push(Series {
+            name: "VAL PATCH HIT",
+            colour: [140, 86, 75],
+            points: pts(val, |m| m.patch_hit),
+        });
+    }
     chart(
         &dir.join("accuracy.png"),
         "HEAD ACCURACY",
         "STEP",
-        &[
-            Series {
-                name: "BUTTONS",
-                colour: [31, 119, 180],
-                points: pts(train, |m| m.button_acc),
-            },
-            Series {
-                name: "CAMERA",
-                colour: [255, 127, 14],
-                points: pts(train, |m| m.camera_acc),
-            },
-            Series {
-                name: "VAL BUTTONS",
-                colour: [23, 190, 207],
-                points: pts(val, |m| m.button_acc),
-            },
-            Series {
-                name: "VAL CAMERA",
-                colour: [214, 39, 40],
-                points: pts(val, |m| m.camera_acc),
-            },
-        ],
+        &acc,
         false,
     )
 }

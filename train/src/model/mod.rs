@@ -342,6 +342,14 @@ impl Rocket2 {
     /// Frames (B, T, S, S, 3) and cross tokens (B, N, H), or per step (B, T, N, H) when the
     /// chunk spans episodes with different goals → view tokens (B, T, nv, H).
     pub fn view_tokens(&self, image: &Tensor, cross: &Tensor) -> Tensor {
+        self.view_tokens_and_patches(image, cross).0
+    }
+
+    /// As [`Rocket2::view_tokens`], also returning the resampler's output at the frame's
+    /// patch positions, (B, T, N, H) in the view ViT's row-major patch order: each patch's
+    /// token after it has attended to the goal's cross tokens. Training-only aux heads read
+    /// them (`il --patch-weight`); the policy itself uses only the view tokens.
+    pub fn view_tokens_and_patches(&self, image: &Tensor, cross: &Tensor) -> (Tensor, Tensor) {
         let (b, t) = (image.size()[0], image.size()[1]);
         let nv = self.cfg.num_view_tokens() as i64;
         let h = self.cfg.hiddim() as i64;
@@ -357,10 +365,11 @@ impl Rocket2 {
         };
         let cls = self.view_cls_tokens.expand([b * t, nv, h], false);
         let seq = Tensor::cat(&[cls, obs, cross], 1);
-        self.view_resampler
-            .forward(&seq)
-            .narrow(1, 0, nv)
-            .view([b, t, nv, h])
+        let out = self.view_resampler.forward(&seq);
+        (
+            out.narrow(1, 0, nv).view([b, t, nv, h]),
+            out.narrow(1, nv, n).view([b, t, n, h]),
+        )
     }
 
     /// Previous-action embedding: (B, T, 19) i64 buttons, (B, T, 2) f32 camera → (B, T, H).
@@ -438,6 +447,21 @@ impl Rocket2 {
     ) -> PolicyOutput {
         let view = self.view_tokens(input.image, cross);
         self.forward_tokens(&self.step_tokens(&view, input), state)
+    }
+
+    /// As [`Rocket2::forward`], also returning the patch tokens of
+    /// [`Rocket2::view_tokens_and_patches`].
+    pub fn forward_with_patches(
+        &self,
+        input: &PolicyInput,
+        cross: &Tensor,
+        state: &mut PolicyState,
+    ) -> (PolicyOutput, Tensor) {
+        let (view, patches) = self.view_tokens_and_patches(input.image, cross);
+        (
+            self.forward_tokens(&self.step_tokens(&view, input), state),
+            patches,
+        )
     }
 
     /// A chunk that may span episodes: per-step cross tokens (B, T, N, H) and `first`

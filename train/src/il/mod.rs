@@ -311,6 +311,31 @@ pub fn patch_targets(aux: &Tensor, grid: i64) -> Tensor {
     cells.logical_and(&vis).to_kind(Kind::Float)
 }
 
+/// The patch loss of patch logits (B, T, N) against [`patch_targets`] of the batch's aux
+/// (summed over patches and time, averaged over the batch), and (frames whose highest patch
+/// logit is a target patch, frames that show the target).
+fn patch_loss(logits: &Tensor, b: &Batch) -> (Tensor, (f64, f64)) {
+    let logits = logits.to_kind(Kind::Float);
+    let grid = (logits.size()[2] as f64).sqrt().round() as i64;
+    let target = patch_targets(&b.aux, grid);
+    let loss = logits
+        .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
+        .sum_dim_intlist(-1, false, Kind::Float);
+    let loss = (loss * &b.valid).sum(Kind::Float) / b.valid.size()[0] as f64;
+    let seen = b.aux.select(-1, 0) * &b.valid;
+    let hit = target
+        .gather(-1, &logits.argmax(-1, true), false)
+        .squeeze_dim(-1)
+        * &seen;
+    (
+        loss,
+        (
+            hit.sum(Kind::Float).double_value(&[]),
+            seen.sum(Kind::Float).double_value(&[]),
+        ),
+    )
+}
+
 /// The weighted loss of a chunk (see the module docs); `patch_logits` (B, T, N) are the
 /// patch head's outputs when [`LossWeights::patch`] is on.
 pub fn chunk_loss(
@@ -347,21 +372,10 @@ pub fn chunk_loss(
     let mut total = &bc * w.bc + &exist * w.exist + &point * w.point + &bbox * w.bbox;
     let (mut patch_v, mut patch_hit) = (0.0, (0.0, 0.0));
     if let Some(logits) = patch_logits {
-        let logits = logits.to_kind(Kind::Float);
-        let grid = (logits.size()[2] as f64).sqrt().round() as i64;
-        let target = patch_targets(&b.aux, grid);
-        let patch = logits
-            .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
-            .sum_dim_intlist(-1, false, Kind::Float);
-        let patch = (patch * valid).sum(Kind::Float) / nb;
+        let (patch, hit) = patch_loss(logits, b);
         total += &patch * w.patch;
         patch_v = patch.double_value(&[]);
-        let best = logits.argmax(-1, true);
-        let hit = target.gather(-1, &best, false).squeeze_dim(-1) * &seen;
-        patch_hit = (
-            hit.sum(Kind::Float).double_value(&[]),
-            seen.sum(Kind::Float).double_value(&[]),
-        );
+        patch_hit = hit;
     }
     let acc = |logp: &Tensor, label: &Tensor, mask: &Tensor| -> (f64, f64) {
         let hit = logp.argmax(-1, false).eq_tensor(label).to_kind(Kind::Float) * mask;
@@ -513,32 +527,16 @@ pub fn perception_batch(
     use tch::nn::Module;
     let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
     let (_, patches) = model.view_tokens_and_patches(&b.image, &cross);
-    let logits = patch_head
-        .forward(&patches)
-        .squeeze_dim(-1)
-        .to_kind(Kind::Float);
-    let valid = &b.valid;
-    let nb = valid.size()[0] as f64;
-    let grid = (logits.size()[2] as f64).sqrt().round() as i64;
-    let target = patch_targets(&b.aux, grid);
-    let patch = logits
-        .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
-        .sum_dim_intlist(-1, false, Kind::Float);
-    let patch = (patch * valid).sum(Kind::Float) / nb;
+    let logits = patch_head.forward(&patches).squeeze_dim(-1);
+    let (patch, (hit, seen)) = patch_loss(&logits, b);
     let total = &patch * w.patch;
     if train {
         total.backward();
     }
-    let seen = b.aux.select(-1, 0) * valid;
-    let hit = target
-        .gather(-1, &logits.argmax(-1, true), false)
-        .squeeze_dim(-1)
-        * &seen;
     Metrics {
         loss: total.double_value(&[]),
         patch: patch.double_value(&[]),
-        patch_hit: hit.sum(Kind::Float).double_value(&[])
-            / seen.sum(Kind::Float).double_value(&[]).max(1.0),
+        patch_hit: hit / seen.max(1.0),
         ..Metrics::default()
     }
 }

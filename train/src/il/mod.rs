@@ -559,9 +559,19 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
 }
 
-/// Saves weights, optimizer and state (each file written then renamed).
-pub fn save_run(out: &Path, vs: &nn::VarStore, opt: &AdamW, st: &TrainState) -> Result<()> {
+/// Saves weights, the patch head's store if there is one, optimizer and state (each file
+/// written then renamed; the state last).
+pub fn save_run(
+    out: &Path,
+    vs: &nn::VarStore,
+    head: Option<&nn::VarStore>,
+    opt: &AdamW,
+    st: &TrainState,
+) -> Result<()> {
     checkpoint::save(vs, out.join("checkpoint.safetensors"))?;
+    if let Some(head) = head {
+        checkpoint::save(head, out.join(PATCH_HEAD_FILE))?;
+    }
     opt.save(&out.join("optimizer.safetensors"))?;
     write_atomic(
         &out.join("train_state.json"),
@@ -703,13 +713,15 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     let mut window = Instant::now();
     let mut window_frames = 0u64;
     let mut history: Vec<Metrics> = plot::read_history(&opts.out.join("metrics.jsonl"));
+    // One batch of the chosen stage (a perception stage always has its head: checked above).
+    let batch_step = |b: &Batch, train: bool| match (opts.stage, head.as_ref()) {
+        (Stage::Perception, Some(h)) => perception_batch(&model, h, b, train, &weights),
+        _ => run_batch(&model, head.as_ref(), &cfg, b, device, train, &weights),
+    };
     while step < opts.steps {
         let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
         opt.zero_grad();
-        let mut m = match (opts.stage, head.as_ref()) {
-            (Stage::Perception, Some(h)) => perception_batch(&model, h, &b, true, &weights),
-            _ => run_batch(&model, head.as_ref(), &cfg, &b, device, true, &weights),
-        };
+        let mut m = batch_step(&b, true);
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
         m.grad_norm = opt.clip_grad_norm(opts.clip);
         opt.step(lr);
@@ -745,12 +757,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 ..Metrics::default()
             };
             for vb in &val {
-                let r = match (opts.stage, head.as_ref()) {
-                    (Stage::Perception, Some(h)) => {
-                        perception_batch(&model, h, vb, false, &weights)
-                    }
-                    _ => run_batch(&model, head.as_ref(), &cfg, vb, device, false, &weights),
-                };
+                let r = batch_step(vb, false);
                 let k = 1.0 / val.len() as f64;
                 v.loss += r.loss * k;
                 v.bc += r.bc * k;
@@ -773,10 +780,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 options: opts.clone(),
                 frames_seen,
             };
-            if head.is_some() {
-                checkpoint::save(&head_vs, &head_path)?;
-            }
-            save_run(&opts.out, &vs, &opt, &st)?;
+            save_run(&opts.out, &vs, head.as_ref().map(|_| &head_vs), &opt, &st)?;
         }
         bar.set_position(step);
     }

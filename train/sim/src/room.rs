@@ -642,7 +642,7 @@ impl Renderer {
         for py in py0..py1 {
             for px in px0..px1 {
                 let k = py * w + px;
-                let d = [self.dir[0][k], self.dir[1][k], self.dir[2][k]];
+                let d = self.ray(py, px);
                 let a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let b = d[0] * oc[0] + d[1] * oc[1] + d[2] * oc[2];
                 let disc = b * b - a * cc;

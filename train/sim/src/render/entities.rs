@@ -191,8 +191,9 @@ impl Renderer {
         let mut hit = false;
         for py in py0..py1 {
             let row = py * wu;
-            for i in row + px0..row + px1 {
-                let d = [self.dir[0][i], self.dir[1][i], self.dir[2][i]];
+            for px in px0..px1 {
+                let i = row + px;
+                let d = self.ray(py, px);
                 let t = np / dot3(n, d);
                 if t > NEAR && t < self.depth[i] {
                     let h = d.map(|x| x * t);

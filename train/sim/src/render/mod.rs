@@ -173,6 +173,12 @@ impl View {
     }
 }
 
+/// The length of a ray direction (distance along it = `t · len`).
+#[inline(always)]
+pub(crate) fn ray_len(d: [f32; 3]) -> f32 {
+    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+}
+
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -398,8 +404,12 @@ pub struct Renderer {
     gen: Option<WorldGen>,
     meshes: HashMap<(i32, i32), Mesh>,
     generated: HashMap<(i32, i32), Chunk>,
-    pub(crate) dir: [Vec<f32>; 3],
-    inv: [Vec<f32>; 3],
+    /// The pixel rays, separably: the ray of pixel (column `i`, row `j`) is
+    /// `row_base[a][j] + col_k[a][i]` on axis `a` (see [`Renderer::ray`]). Two short tables
+    /// instead of per-pixel direction, reciprocal and length buffers keep a renderer's
+    /// per-frame memory to its z-buffer and face buffer (many renderers share a cache).
+    row_base: [Vec<f32>; 3],
+    col_k: [Vec<f32>; 3],
     pub(crate) depth: Vec<f32>,
     pub(crate) face_of: Vec<u32>,
     pub(crate) faces: Vec<DrawFace>,
@@ -411,11 +421,6 @@ pub struct Renderer {
     water_drawn: bool,
     /// Oriented faces of this frame (mob parts); `face_of` holds `QUAD_BIT | index`.
     quads: Vec<QuadFace>,
-    /// Length of each pixel's ray direction and its reciprocal (distance = t · len).
-    pub(crate) len: Vec<f32>,
-    pub(crate) inv_len: Vec<f32>,
-    /// NDC x of each pixel column.
-    ndc_x: Vec<f32>,
     /// Chunks of the current frame, `(distance², cx, cz)`, and those with water faces.
     order: Vec<(i32, i32, i32)>,
     wet: Vec<(i32, i32)>,
@@ -433,8 +438,16 @@ impl Renderer {
             gen: None,
             meshes: HashMap::new(),
             generated: HashMap::new(),
-            dir: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            inv: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            row_base: [
+                vec![0.0; camera.height],
+                vec![0.0; camera.height],
+                vec![0.0; camera.height],
+            ],
+            col_k: [
+                vec![0.0; camera.width],
+                vec![0.0; camera.width],
+                vec![0.0; camera.width],
+            ],
             depth: vec![0.0; n],
             face_of: vec![0; n],
             faces: Vec::new(),
@@ -444,9 +457,6 @@ impl Renderer {
             quads: Vec::new(),
             order: Vec::new(),
             wet: Vec::new(),
-            ndc_x: Vec::new(),
-            len: vec![0.0; n],
-            inv_len: vec![0.0; n],
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -634,8 +644,13 @@ impl Renderer {
         self.setup_rays(view);
         // The far limit is a sphere of `far()` blocks: in ray-parameter units far / |d|.
         let far = self.far();
-        for (d, &il) in self.depth.iter_mut().zip(&self.inv_len) {
-            *d = far * il;
+        for j in 0..h {
+            let b = [0, 1, 2].map(|a| self.row_base[a][j]);
+            let [cx, cy, cz] = &self.col_k;
+            let row = &mut self.depth[j * w..(j + 1) * w];
+            for (((d, &x), &y), &z) in row.iter_mut().zip(cx).zip(cy).zip(cz) {
+                *d = far * (1.0 / ray_len([b[0] + x, b[1] + y, b[2] + z]));
+            }
         }
         self.face_of.fill(NO_FACE);
         if self.water_drawn {
@@ -705,35 +720,31 @@ impl Renderer {
         }
     }
 
-    /// Per-pixel ray directions `d` with `d · forward = 1`, so the ray parameter `t` of a hit
-    /// is its view depth; and their reciprocals for the ray–plane divisions.
+    /// The pixel rays `d` with `d · forward = 1`, so the ray parameter `t` of a hit is its
+    /// view depth: per row and per column terms of [`Renderer::ray`].
     fn setup_rays(&mut self, view: &View) {
         let (w, h) = (self.camera.width, self.camera.height);
         let (r, u, f) = view.basis();
         let (th, tv) = self.camera.tan_half();
-        self.ndc_x.clear();
-        self.ndc_x
-            .extend((0..w).map(|i| (2.0 * (i as f64 + 0.5) / w as f64 - 1.0) as f32));
-        // Row by row and axis by axis so the inner loop is a plain vectorisable map.
-        for j in 0..h {
-            let ny = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
-            let row = j * w..(j + 1) * w;
-            for a in 0..3 {
-                let base = (f[a] + ny * tv * u[a]) as f32;
-                let k = (th * r[a]) as f32;
-                let (d, inv) = (&mut self.dir[a][row.clone()], &mut self.inv[a][row.clone()]);
-                for ((d, inv), &nx) in d.iter_mut().zip(inv.iter_mut()).zip(&self.ndc_x) {
-                    *d = base + nx * k;
-                    *inv = 1.0 / *d;
-                }
-            }
+        for a in 0..3 {
+            let k = (th * r[a]) as f32;
+            self.col_k[a].clear();
+            self.col_k[a].extend((0..w).map(|i| {
+                let nx = (2.0 * (i as f64 + 0.5) / w as f64 - 1.0) as f32;
+                nx * k
+            }));
+            self.row_base[a].clear();
+            self.row_base[a].extend((0..h).map(|j| {
+                let ny = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
+                (f[a] + ny * tv * u[a]) as f32
+            }));
         }
-        let [dx, dy, dz] = &self.dir;
-        let lens = self.len.iter_mut().zip(self.inv_len.iter_mut());
-        for (((l, il), x), (y, z)) in lens.zip(dx).zip(dy.iter().zip(dz)) {
-            *l = (x * x + y * y + z * z).sqrt();
-            *il = 1.0 / *l;
-        }
+    }
+
+    /// The ray direction of the pixel in column `i` of row `j` (`d · forward = 1`).
+    #[inline(always)]
+    pub(crate) fn ray(&self, j: usize, i: usize) -> [f32; 3] {
+        [0, 1, 2].map(|a| self.row_base[a][j] + self.col_k[a][i])
     }
 
     /// Pixel range `(x0, x1, y0, y1)` (half-open) whose centres may lie in the quad with
@@ -841,26 +852,37 @@ impl Renderer {
 
         let k = self.faces.len() as u32;
         let wu = self.camera.width;
-        let (inv, du, dv) = (&self.inv[axis], &self.dir[ua], &self.dir[va]);
+        let cols = px0..px1;
+        let (ka, ku, kv) = (
+            &self.col_k[axis][cols.clone()],
+            &self.col_k[ua][cols.clone()],
+            &self.col_k[va][cols],
+        );
         let mut hit = false;
         for py in py0..py1 {
-            let row = py * wu;
-            let (inv, du, dv) = (&inv[row..row + wu], &du[row..row + wu], &dv[row..row + wu]);
-            let (depth, face_of) = (
-                &mut self.depth[row..row + wu],
-                &mut self.face_of[row..row + wu],
+            let (ba, bu, bv) = (
+                self.row_base[axis][py],
+                self.row_base[ua][py],
+                self.row_base[va][py],
             );
-            for px in px0..px1 {
-                let t = plane * inv[px];
-                if t > NEAR && t < depth[px] {
-                    let hu = t * du[px];
-                    let hv = t * dv[px];
-                    if hu >= u[0] && hu <= u[1] && hv >= v[0] && hv <= v[1] {
-                        depth[px] = t;
-                        face_of[px] = k;
-                        hit = true;
-                    }
-                }
+            let span = py * wu + px0..py * wu + px1;
+            let (depth, face_of) = (&mut self.depth[span.clone()], &mut self.face_of[span]);
+            // Branch-free (selects, not branches) so that it vectorises; the same float
+            // operations in the same order as the scalar test, so the same pixels win.
+            let pixels = depth.iter_mut().zip(face_of.iter_mut());
+            for ((d, f), ((&ca, &cu), &cv)) in pixels.zip(ka.iter().zip(ku).zip(kv)) {
+                let t = plane * (1.0 / (ba + ca));
+                let hu = t * (bu + cu);
+                let hv = t * (bv + cv);
+                let win = (t > NEAR)
+                    & (t < *d)
+                    & (hu >= u[0])
+                    & (hu <= u[1])
+                    & (hv >= v[0])
+                    & (hv <= v[1]);
+                *d = if win { t } else { *d };
+                *f = if win { k } else { *f };
+                hit |= win;
             }
         }
         hit.then_some([u[0], v[0]])

@@ -13,15 +13,11 @@ impl Renderer {
         let fog_k = 1.0 / (fog_end - fog_start);
         for j in 0..h {
             let row = j * w..(j + 1) * w;
-            let dirs = [
-                &self.dir[0][row.clone()],
-                &self.dir[1][row.clone()],
-                &self.dir[2][row.clone()],
-            ];
+            let base = [0, 1, 2].map(|a| self.row_base[a][j]);
+            let [cx, cy, cz] = &self.col_k;
             // Sky colour by the elevation of the row's centre ray.
-            let sky_f = sky_colour(&self.dir, j * w + w / 2);
+            let sky_f = sky_colour(self.ray(j, w / 2));
             let sky = sky_f.map(|c| c as u8);
-            let lens = &self.len[row.clone()];
             let pixels = rgb[3 * row.start..3 * row.end]
                 .chunks_exact_mut(3)
                 .zip(&mut ids[row.clone()])
@@ -35,8 +31,8 @@ impl Renderer {
                         out.copy_from_slice(&sky);
                     } else {
                         let q = &self.quads[(k & !QUAD_BIT) as usize];
-                        let d = [dirs[0][i], dirs[1][i], dirs[2][i]];
-                        let fog = ((t * lens[i] - fog_start) * fog_k).clamp(0.0, 1.0);
+                        let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
+                        let fog = ((t * ray_len(d) - fog_start) * fog_k).clamp(0.0, 1.0);
                         *id = q.id;
                         shade_quad(q, d, t, fog, &sky_f, out);
                     }
@@ -46,10 +42,11 @@ impl Renderer {
                 *id = fc.id;
                 let a = fc.axis as usize;
                 let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
-                let tu = ((t * dirs[ua][i] - fc.origin[0]) * 16.0) as i32 & 15;
-                let tv = ((t * dirs[va][i] - fc.origin[1]) * 16.0) as i32 & 15;
+                let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
+                let tu = ((t * d[ua] - fc.origin[0]) * 16.0) as i32 & 15;
+                let tv = ((t * d[va] - fc.origin[1]) * 16.0) as i32 & 15;
                 let lit = fc.colour(atlas, tu, tv);
-                let fog = ((t * lens[i] - fog_start) * fog_k).clamp(0.0, 1.0);
+                let fog = ((t * ray_len(d) - fog_start) * fog_k).clamp(0.0, 1.0);
                 for c in 0..3 {
                     out[c] = (lit[c] + (sky_f[c] - lit[c]) * fog) as u8;
                 }
@@ -73,16 +70,18 @@ impl Renderer {
             if wf == NO_FACE {
                 continue;
             }
-            if sky_row.0 != k / w {
-                sky_row = (k / w, sky_colour(&self.dir, (k / w) * w + w / 2));
+            let (j, i) = (k / w, k % w);
+            if sky_row.0 != j {
+                sky_row = (j, sky_colour(self.ray(j, w / 2)));
             }
             let sky = sky_row.1;
             let fc = &self.faces[wf as usize];
-            let (t, behind, len) = (self.wdepth[k], self.depth[k], self.len[k]);
+            let d = self.ray(j, i);
+            let (t, behind, len) = (self.wdepth[k], self.depth[k], ray_len(d));
             let a = fc.axis as usize;
             let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
-            let tu = ((t * self.dir[ua][k] - fc.origin[0]) * 16.0) as i32 & 15;
-            let tv = ((t * self.dir[va][k] - fc.origin[1]) * 16.0) as i32 & 15;
+            let tu = ((t * d[ua] - fc.origin[0]) * 16.0) as i32 & 15;
+            let tv = ((t * d[va] - fc.origin[1]) * 16.0) as i32 & 15;
             let lit = fc.colour(atlas, tu, tv);
             let fog = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
             // Through the water to the opaque hit (or the far limit for sky pixels).
@@ -136,10 +135,9 @@ pub(super) const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];
 
 pub(super) const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
 
-/// The sky's colour along the ray of pixel `k`: horizon to zenith by its elevation.
+/// The sky's colour along ray `d`: horizon to zenith by its elevation.
 #[inline]
-pub(super) fn sky_colour(dir: &[Vec<f32>; 3], k: usize) -> [f32; 3] {
-    let (dx, dy, dz) = (dir[0][k], dir[1][k], dir[2][k]);
-    let e = (dy / (dx * dx + dy * dy + dz * dz).sqrt()).clamp(0.0, 1.0);
+pub(super) fn sky_colour(d: [f32; 3]) -> [f32; 3] {
+    let e = (d[1] / ray_len(d)).clamp(0.0, 1.0);
     [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e)
 }

@@ -267,6 +267,9 @@ struct Mesh {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DrawFace {
     axis: u8,
+    /// The two in-plane axes, `(axis + 1) % 3` and `(axis + 2) % 3`.
+    ua: u8,
+    va: u8,
     /// Texel origin along u and v (the box's min corner), for the noise pattern.
     origin: [f32; 2],
     /// Shaded colour at noise 0 and its gain per noise step (see [`DrawFace::new`]).
@@ -288,6 +291,8 @@ impl DrawFace {
     pub(crate) fn block(dir: u8, origin: [f32; 2], block: Block, light: f32, id: u32) -> Self {
         DrawFace {
             axis: dir / 2,
+            ua: (dir / 2 + 1) % 3,
+            va: (dir / 2 + 2) % 3,
             origin,
             base: [0.0; 3],
             gain: [0.0; 3],
@@ -316,6 +321,8 @@ impl DrawFace {
         let s = SHADE[dir as usize];
         DrawFace {
             axis: dir / 2,
+            ua: (dir / 2 + 1) % 3,
+            va: (dir / 2 + 2) % 3,
             origin,
             base: colour.map(|c| c as f32 * s * 0.9),
             gain: colour.map(|c| c as f32 * s * (0.2 / 255.0)),
@@ -424,6 +431,9 @@ pub struct Renderer {
     /// Chunks of the current frame, `(distance², cx, cz)`, and those with water faces.
     order: Vec<(i32, i32, i32)>,
     wet: Vec<(i32, i32)>,
+    /// Row scratch of the shading pass: lit colour per channel and fog factor.
+    lit_row: [Vec<f32>; 3],
+    fog_row: Vec<f32>,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
     pub rgb: Vec<u8>,
     pub ids: Vec<u32>,
@@ -457,6 +467,8 @@ impl Renderer {
             quads: Vec::new(),
             order: Vec::new(),
             wet: Vec::new(),
+            lit_row: [Vec::new(), Vec::new(), Vec::new()],
+            fog_row: Vec::new(),
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -771,7 +783,9 @@ impl Renderer {
             y0 = y0.min(sy);
             y1 = y1.max(sy);
         };
-        if corners.iter().all(|c| c[2] >= NEAR) {
+        if let Some(r) = project4(corners, w, h, kx, ky) {
+            (x0, x1, y0, y1) = r;
+        } else if corners.iter().all(|c| c[2] >= NEAR) {
             corners.iter().for_each(|&c| add(c));
         } else {
             let mut any = false;
@@ -886,6 +900,51 @@ impl Renderer {
             }
         }
         hit.then_some([u[0], v[0]])
+    }
+}
+
+/// The screen bounds `(x0, x1, y0, y1)` of four view-space corners that all lie in front of
+/// the near plane, four lanes at once on x86-64 (SSE2, part of the baseline): per corner the
+/// same operations as [`Renderer::screen_rect`]'s scalar projection, one division for all
+/// four. `None` when a corner is nearer than the near plane (or the target has no SSE2
+/// path): the caller then takes the scalar route, which clips.
+#[inline(always)]
+fn project4(c: &[[f32; 3]; 4], w: f32, h: f32, kx: f32, ky: f32) -> Option<(f32, f32, f32, f32)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is always present on x86-64; only register operations.
+        unsafe {
+            let lane = |a: usize| _mm_set_ps(c[3][a], c[2][a], c[1][a], c[0][a]);
+            let z = lane(2);
+            if _mm_movemask_ps(_mm_cmpge_ps(z, _mm_set1_ps(NEAR))) != 0b1111 {
+                return None;
+            }
+            let iz = _mm_div_ps(_mm_set1_ps(1.0), z);
+            let sx = _mm_add_ps(
+                _mm_set1_ps(0.5 * w),
+                _mm_mul_ps(_mm_mul_ps(lane(0), iz), _mm_set1_ps(kx)),
+            );
+            let sy = _mm_sub_ps(
+                _mm_set1_ps(0.5 * h),
+                _mm_mul_ps(_mm_mul_ps(lane(1), iz), _mm_set1_ps(ky)),
+            );
+            // Horizontal min and max of four lanes.
+            let hmin = |v: __m128| {
+                let v = _mm_min_ps(v, _mm_movehl_ps(v, v));
+                _mm_cvtss_f32(_mm_min_ss(v, _mm_shuffle_ps::<0b01>(v, v)))
+            };
+            let hmax = |v: __m128| {
+                let v = _mm_max_ps(v, _mm_movehl_ps(v, v));
+                _mm_cvtss_f32(_mm_max_ss(v, _mm_shuffle_ps::<0b01>(v, v)))
+            };
+            return Some((hmin(sx), hmax(sx), hmin(sy), hmax(sy)));
+        }
+    }
+    #[allow(unreachable_code)]
+    {
+        let _ = (c, w, h, kx, ky);
+        None
     }
 }
 

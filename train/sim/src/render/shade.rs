@@ -5,53 +5,71 @@ use super::*;
 
 impl Renderer {
     /// Colours every pixel once from the face that won its depth test, or the sky.
-    pub(crate) fn shade(&self, rgb: &mut [u8], ids: &mut [u32]) {
+    ///
+    /// Row by row in three passes: the fog factor of every pixel (a plain map, vectorised),
+    /// the lit colour of the face at each pixel (the texel lookups), and the blend to the
+    /// sky colour with the conversion to bytes (vectorised). The colour of a sky pixel is the
+    /// sky's with fog 0; each pixel's arithmetic is the one-pass form's, in the same order.
+    pub(crate) fn shade(&mut self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
         let atlas = &texture::atlas().texels[..];
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
+        let mut lit = std::mem::take(&mut self.lit_row);
+        let mut fogs = std::mem::take(&mut self.fog_row);
+        for l in lit.iter_mut() {
+            l.resize(w, 0.0);
+        }
+        fogs.resize(w, 0.0);
+        let [cx, cy, cz] = &self.col_k;
         for j in 0..h {
             let row = j * w..(j + 1) * w;
             let base = [0, 1, 2].map(|a| self.row_base[a][j]);
-            let [cx, cy, cz] = &self.col_k;
             // Sky colour by the elevation of the row's centre ray.
-            let sky_f = sky_colour(self.ray(j, w / 2));
-            let sky = sky_f.map(|c| c as u8);
-            let pixels = rgb[3 * row.start..3 * row.end]
-                .chunks_exact_mut(3)
-                .zip(&mut ids[row.clone()])
-                .zip(&self.face_of[row.clone()])
-                .zip(&self.depth[row.clone()]);
-            for (i, (((out, id), &k), &t)) in pixels.enumerate() {
-                // One compare for block faces: sky and oriented faces both have the high bit.
-                if k >= QUAD_BIT {
-                    if k == NO_FACE {
-                        *id = 0;
-                        out.copy_from_slice(&sky);
-                    } else {
-                        let q = &self.quads[(k & !QUAD_BIT) as usize];
-                        let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
-                        let fog = ((t * ray_len(d) - fog_start) * fog_k).clamp(0.0, 1.0);
-                        *id = q.id;
-                        shade_quad(q, d, t, fog, &sky_f, out);
-                    }
-                    continue;
-                }
-                let fc = &self.faces[k as usize];
-                *id = fc.id;
-                let a = fc.axis as usize;
-                let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
-                let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
-                let tu = ((t * d[ua] - fc.origin[0]) * 16.0) as i32 & 15;
-                let tv = ((t * d[va] - fc.origin[1]) * 16.0) as i32 & 15;
-                let lit = fc.colour(atlas, tu, tv);
-                let fog = ((t * ray_len(d) - fog_start) * fog_k).clamp(0.0, 1.0);
-                for c in 0..3 {
-                    out[c] = (lit[c] + (sky_f[c] - lit[c]) * fog) as u8;
-                }
+            let sky = sky_colour(self.ray(j, w / 2));
+            let (depth, face_of) = (&self.depth[row.clone()], &self.face_of[row.clone()]);
+
+            let cols = cx.iter().zip(cy).zip(cz);
+            for ((f, &t), ((&x, &y), &z)) in fogs.iter_mut().zip(depth).zip(cols) {
+                let len = ray_len([base[0] + x, base[1] + y, base[2] + z]);
+                *f = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
             }
+
+            let [lr, lg, lb] = &mut lit;
+            let ids = &mut ids[row.clone()];
+            for i in 0..w {
+                let (k, t) = (face_of[i], depth[i]);
+                let c = if k == NO_FACE {
+                    ids[i] = 0;
+                    fogs[i] = 0.0;
+                    sky
+                } else if k >= QUAD_BIT {
+                    let q = &self.quads[(k & !QUAD_BIT) as usize];
+                    ids[i] = q.id;
+                    let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
+                    quad_colour(q, d, t)
+                } else {
+                    let fc = &self.faces[k as usize];
+                    ids[i] = fc.id;
+                    let (ua, va) = (fc.ua as usize, fc.va as usize);
+                    let (du, dv) = (base[ua] + self.col_k[ua][i], base[va] + self.col_k[va][i]);
+                    let tu = ((t * du - fc.origin[0]) * 16.0) as i32 & 15;
+                    let tv = ((t * dv - fc.origin[1]) * 16.0) as i32 & 15;
+                    fc.colour(atlas, tu, tv)
+                };
+                (lr[i], lg[i], lb[i]) = (c[0], c[1], c[2]);
+            }
+
+            blend_row(
+                &mut rgb[3 * row.start..3 * row.end],
+                [lr, lg, lb],
+                &fogs,
+                sky,
+            );
         }
+        self.lit_row = lit;
+        self.fog_row = fogs;
     }
 
     /// Blends the water pass over the shaded frame: where a water surface lies in front of
@@ -97,6 +115,52 @@ impl Renderer {
     }
 }
 
+/// `out[3i + c] = (lit[c][i] + (sky[c] − lit[c][i]) · fog[i]) as u8` for a row. On x86-64
+/// four pixels at a time in SSE2 (part of the x86-64 baseline): the same IEEE operations,
+/// and a truncating conversion with saturating packs that equals `as u8` for every value
+/// this blend can produce (finite, below 2³¹: lit and sky colours are at most 255 and
+/// `fog` is in [0, 1]).
+#[inline]
+fn blend_row(out: &mut [u8], lit: [&mut Vec<f32>; 3], fog: &[f32], sky: [f32; 3]) {
+    let n = fog.len();
+    let [r, g, b] = lit;
+    let mut i = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is always present on x86-64; every load reads 4 floats at i < n − 3
+        // of slices of length n, and the stores go through a bounds-checked slice.
+        unsafe {
+            let sv = sky.map(|c| _mm_set1_ps(c));
+            while i + 4 <= n {
+                let f = _mm_loadu_ps(fog.as_ptr().add(i));
+                let ch = |c: &[f32], k: usize| {
+                    let l = _mm_loadu_ps(c.as_ptr().add(i));
+                    _mm_cvttps_epi32(_mm_add_ps(l, _mm_mul_ps(_mm_sub_ps(sv[k], l), f)))
+                };
+                let (vr, vg, vb) = (ch(r, 0), ch(g, 1), ch(b, 2));
+                let rg = _mm_packs_epi32(vr, vg);
+                let b0 = _mm_packs_epi32(vb, _mm_setzero_si128());
+                let mut px = [0u8; 16];
+                _mm_storeu_si128(px.as_mut_ptr().cast(), _mm_packus_epi16(rg, b0));
+                let o = &mut out[3 * i..3 * i + 12];
+                for k in 0..4 {
+                    o[3 * k] = px[k];
+                    o[3 * k + 1] = px[4 + k];
+                    o[3 * k + 2] = px[8 + k];
+                }
+                i += 4;
+            }
+        }
+    }
+    for i in i..n {
+        let f = fog[i];
+        out[3 * i] = (r[i] + (sky[0] - r[i]) * f) as u8;
+        out[3 * i + 1] = (g[i] + (sky[1] - g[i]) * f) as u8;
+        out[3 * i + 2] = (b[i] + (sky[2] - b[i]) * f) as u8;
+    }
+}
+
 /// Minecraft's flat shade for a unit normal, blended by its squared components so that
 /// axis-aligned normals get exactly [`SHADE`] and a turning face changes smoothly.
 pub(super) fn shade_of(n: [f32; 3]) -> f32 {
@@ -104,17 +168,10 @@ pub(super) fn shade_of(n: [f32; 3]) -> f32 {
     n[0] * n[0] * SHADE[0] + n[1] * n[1] * y + n[2] * n[2] * SHADE[4]
 }
 
-/// The colour of oriented face `q` at ray parameter `t` along `d` (out of line: mobs cover
-/// few pixels, and the block loop stays small).
+/// The lit colour (before fog) of oriented face `q` at ray parameter `t` along `d` (out of
+/// line: mobs cover few pixels, and the block loop stays small).
 #[inline(never)]
-pub(super) fn shade_quad(
-    q: &QuadFace,
-    d: [f32; 3],
-    t: f32,
-    fog: f32,
-    sky: &[f32; 3],
-    out: &mut [u8],
-) {
+pub(super) fn quad_colour(q: &QuadFace, d: [f32; 3], t: f32) -> [f32; 3] {
     let h = d.map(|x| x * t);
     let uv = [0, 1].map(|e| {
         let x = h[0] * q.a[e][0] + h[1] * q.a[e][1] + h[2] * q.a[e][2] - q.c[e];
@@ -125,10 +182,7 @@ pub(super) fn shade_quad(
     let p = model::texel(&q.tex.pattern, uv[0], uv[1], sw, sh, q.seed);
     let noise = NOISE[(q.seed as usize).wrapping_add((uv[0] | uv[1] << 4) as usize) & 255] as f32;
     let lit = q.shade * (0.9 + noise * (0.2 / 255.0));
-    for c in 0..3 {
-        let l = (q.tex.pal[p][c] as f32 * lit).min(255.0);
-        out[c] = (l + (sky[c] - l) * fog) as u8;
-    }
+    [0, 1, 2].map(|c| (q.tex.pal[p][c] as f32 * lit).min(255.0))
 }
 
 pub(super) const HORIZON: [f32; 3] = [192.0, 216.0, 255.0];

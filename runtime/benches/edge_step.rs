@@ -6,12 +6,14 @@
 //! decode) at t = 1…STEPS, the step again at t = LATE_T (memory full), the raw ONNX Runtime
 //! `Session::run` of the same step graph for our overhead, and the greedy-action agreement of
 //! int8 with f32 on the same inputs. Prints `key=value` lines for docs/BENCHMARKS.md.
+//! `EDGE_EP=cuda` (or `tensorrt`) runs the policy's graphs on that execution provider
+//! (edge-run's `--ep`; the raw-ORT line stays on the CPU) and adds `ep=…` to the lines.
 
 use export::graph::{Precision, Weights};
 use export::model_config::ModelConfig;
 use export::package::export_policy;
 use export::vpt;
-use runtime::policy::EdgeModel;
+use runtime::policy::{EdgeModel, Provider};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -53,6 +55,15 @@ fn main() {
     let steps: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10);
     let late: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     let cfg = ModelConfig::preset(preset).unwrap();
+    let provider = match std::env::var("EDGE_EP") {
+        Ok(s) => <Provider as clap::ValueEnum>::from_str(&s, true)
+            .unwrap_or_else(|e| panic!("EDGE_EP={s}: {e} (expected cpu, cuda or tensorrt)")),
+        Err(_) => Provider::Cpu,
+    };
+    let ep = match provider {
+        Provider::Cpu => String::new(),
+        p => format!(" ep={p}"),
+    };
     let s = cfg.image_size();
     let goal = frame(s * s * 3, 999_999);
     let mask: Vec<u8> = (0..s * s)
@@ -61,7 +72,7 @@ fn main() {
     let mut greedy: Vec<Vec<vpt::AgentAction>> = Vec::new();
     for p in [Precision::F32, Precision::Int8] {
         let dir = model_dir(&cfg, p);
-        let model = EdgeModel::load(&dir, 2).unwrap();
+        let model = EdgeModel::load_on(&dir, 2, provider).unwrap_or_else(|e| panic!("{e}"));
         let mut st = model.new_state().unwrap();
         model.begin_episode(&mut st, &goal, &mask, 6).unwrap();
         let (mut tv, mut ts, mut tt) = (Vec::new(), Vec::new(), Vec::new());
@@ -94,7 +105,7 @@ fn main() {
             st.set_prev_action(&env.binary_values(), env.camera);
         }
         println!(
-            "edge_step preset={preset} precision={p:?} steps={steps} vision_ms={:.1} step_ms={:.1} step_ms_at_t1={:.1} tick_ms={:.1}",
+            "edge_step preset={preset} precision={p:?} steps={steps} vision_ms={:.1} step_ms={:.1} step_ms_at_t1={:.1} tick_ms={:.1}{ep}",
             median(&mut tv.clone()),
             median(&mut ts.clone()),
             ts[0],

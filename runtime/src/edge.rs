@@ -17,7 +17,7 @@ use crate::action_map::ActionMapError;
 use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
 use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, RoomCheck, SourceOptions};
 use crate::clock::Clock;
-use crate::policy::{EdgeModel, EpisodeState, PolicyError};
+use crate::policy::{EdgeModel, EpisodeState, PolicyError, Provider};
 use crate::preprocess::{self, GoalError, Preprocessor, ResizeError};
 use crate::record::{
     ActionSelection, CameraEncoding, PolicyStep, RecordError, Recorder, RecorderOptions, RunMeta,
@@ -144,6 +144,8 @@ pub struct EdgeOptions {
     pub temperature: f32,
     pub action_map: Option<PathBuf>,
     pub threads: usize,
+    /// The execution provider the graphs run on (`--ep`).
+    pub provider: Provider,
     /// Frames older than this when the tick reads them are refused (the car is stopped).
     pub max_frame_age: Duration,
     pub argv: Vec<String>,
@@ -313,7 +315,8 @@ impl EdgeRun {
             dir: opts.model.clone(),
             source,
         };
-        let model = EdgeModel::load(&opts.model, opts.threads).map_err(model_err)?;
+        let model =
+            EdgeModel::load_on(&opts.model, opts.threads, opts.provider).map_err(model_err)?;
         let mut state = model.new_state().map_err(model_err)?;
         let s = model.cfg.image_size() as u32;
         let goal_err = |flag| move |source| EdgeError::Goal { flag, source };

@@ -62,6 +62,126 @@ pub enum PolicyError {
          make states with the model that runs them"
     )]
     ForeignState { state: u64, model: u64 },
+    #[error(
+        "--ep {provider}: the ONNX Runtime library in use ({library}) has no {ort_name} \
+         (it offers: {available}); install a build with it (onnxruntime-gpu for cuda and \
+         tensorrt) and point ORT_DYLIB_PATH at its libonnxruntime.so, or run with --ep cpu"
+    )]
+    ProviderMissing {
+        provider: Provider,
+        ort_name: &'static str,
+        library: String,
+        available: String,
+    },
+}
+
+/// Where ONNX Runtime runs the graphs (`--ep`). `Cuda` and `TensorRt` need an ONNX Runtime
+/// built with them (the `onnxruntime-gpu` wheel's library, or a Jetson build); with a
+/// CPU-only library, loading a model fails with [`PolicyError::ProviderMissing`] instead of
+/// falling back silently. Nodes a provider cannot take run on the CPU provider, as ONNX
+/// Runtime places them. The bound tensors live in host memory either way (ONNX Runtime copies
+/// them to and from the device).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Provider {
+    #[default]
+    Cpu,
+    Cuda,
+    /// TensorRT, with CUDA registered behind it for the nodes TensorRT does not take.
+    #[value(name = "tensorrt")]
+    TensorRt,
+}
+
+impl std::fmt::Display for Provider {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Provider::Cpu => "cpu",
+            Provider::Cuda => "cuda",
+            Provider::TensorRt => "tensorrt",
+        })
+    }
+}
+
+impl Provider {
+    /// ONNX Runtime's name of the provider this one needs.
+    pub fn ort_name(self) -> &'static str {
+        use ort::ep::ExecutionProvider;
+        match self {
+            Provider::Cpu => ort::ep::CPU::NAME,
+            Provider::Cuda => ort::ep::CUDA::NAME,
+            Provider::TensorRt => ort::ep::TensorRT::NAME,
+        }
+    }
+
+    /// The providers to register on a session, in priority order (none for the CPU: it is
+    /// ONNX Runtime's default and always last).
+    fn dispatch(self) -> Vec<ort::ep::ExecutionProviderDispatch> {
+        match self {
+            Provider::Cpu => Vec::new(),
+            Provider::Cuda => vec![ort::ep::CUDA::default().build().error_on_failure()],
+            Provider::TensorRt => vec![
+                ort::ep::TensorRT::default().build().error_on_failure(),
+                ort::ep::CUDA::default().build().error_on_failure(),
+            ],
+        }
+    }
+
+    /// Errors unless the loaded ONNX Runtime library has this provider (and, for TensorRT,
+    /// CUDA behind it).
+    fn check_available(self) -> Result<(), PolicyError> {
+        let available = available_providers()?;
+        let need: &[Provider] = match self {
+            Provider::Cpu => &[],
+            Provider::Cuda => &[Provider::Cuda],
+            Provider::TensorRt => &[Provider::TensorRt, Provider::Cuda],
+        };
+        for &p in need {
+            if !available.iter().any(|a| a == p.ort_name()) {
+                let library = crate::ort_env::dylib_path()
+                    .map(|(path, _)| path.display().to_string())
+                    .unwrap_or_else(|| "unknown".into());
+                return Err(PolicyError::ProviderMissing {
+                    provider: self,
+                    ort_name: p.ort_name(),
+                    library,
+                    available: available.join(", "),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The execution providers the loaded ONNX Runtime library was built with
+/// (`GetAvailableProviders`), e.g. `["CPUExecutionProvider"]`.
+pub fn available_providers() -> Result<Vec<String>, PolicyError> {
+    environment()?;
+    let mut list: *mut *mut std::ffi::c_char = std::ptr::null_mut();
+    let mut n: std::ffi::c_int = 0;
+    // SAFETY: the API fills `list` with `n` NUL-terminated strings that we copy and release
+    // with the matching call; a non-null status is an error we read and release.
+    unsafe {
+        let api = ort::api();
+        let status = (api.GetAvailableProviders)(&mut list, &mut n);
+        if !status.0.is_null() {
+            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0))
+                .to_string_lossy()
+                .into_owned();
+            (api.ReleaseStatus)(status.0);
+            return Err(PolicyError::Run(msg));
+        }
+        if list.is_null() {
+            return Ok(Vec::new());
+        }
+        let names = (0..n as usize)
+            .map(|i| {
+                std::ffi::CStr::from_ptr(*list.add(i))
+                    .to_string_lossy()
+                    .into_owned()
+            })
+            .collect();
+        let _ = (api.ReleaseAvailableProviders)(list, n);
+        Ok(names)
+    }
 }
 
 fn ort_err(graph: &Path) -> impl Fn(ort::Error) -> PolicyError + '_ {
@@ -204,9 +324,17 @@ impl EdgeModel {
     /// Load `dir` (manifest + graphs, hashes checked). `threads` sizes the process-wide ONNX
     /// Runtime thread pool if this is the first model loaded (see [`crate::ort_env::set_threads`]).
     pub fn load(dir: &Path, threads: usize) -> Result<Self, PolicyError> {
+        Self::load_on(dir, threads, Provider::Cpu)
+    }
+
+    /// [`EdgeModel::load`] on execution provider `provider`: an error naming the provider
+    /// and the library if the loaded ONNX Runtime does not have it, or if registering it
+    /// fails (no device, missing CUDA libraries).
+    pub fn load_on(dir: &Path, threads: usize, provider: Provider) -> Result<Self, PolicyError> {
         let (manifest, cfg) = Manifest::load(dir)?;
         crate::ort_env::set_threads(threads);
         let env = environment()?;
+        provider.check_available()?;
         let open = |name: &str| -> Result<Session, PolicyError> {
             let g = &manifest.graphs[name];
             let file = dir.join(&g.file);
@@ -217,7 +345,9 @@ impl EdgeModel {
             let builder = Session::builder(&env).map_err(|e| gerr(e.to_string()))?;
             let mut builder = builder
                 .with_intra_threads(threads)
-                .map_err(|e| gerr(e.to_string()))?;
+                .map_err(|e| gerr(e.to_string()))?
+                .with_execution_providers(provider.dispatch())
+                .map_err(|e| gerr(format!("registering --ep {provider}: {e}")))?;
             let session = builder
                 .commit_from_file(&file)
                 .map_err(|e| gerr(e.to_string()))?;

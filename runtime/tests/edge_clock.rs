@@ -40,6 +40,7 @@ fn options(dir: &Path, clock: Arc<MockClock>, tty: &str) -> EdgeOptions {
         temperature: 1.0,
         action_map: None,
         threads: 1,
+        provider: Default::default(),
         max_frame_age: Duration::from_secs(1),
         argv: vec![],
         clock,

@@ -84,6 +84,7 @@ fn ticks_allocate_nothing(cfg_scale: Option<f32>) {
         temperature: 1.0,
         action_map: Some(quick_action_map(dir)),
         threads: 1,
+        provider: Default::default(),
         max_frame_age: Duration::from_secs(1),
         argv: vec![],
         clock: Arc::new(MockClock::new()),

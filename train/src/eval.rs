@@ -99,6 +99,8 @@ pub struct EvalArgs {
     /// Sampling temperature (with `sample`): `softmax(logp / T)`; 1.0 is the policy as
     /// trained.
     pub temperature: f32,
+    /// Execution provider of an exported model (`--ep`).
+    pub provider: runtime::policy::Provider,
     pub quiet: bool,
 }
 
@@ -526,7 +528,7 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             })?
         }
         PolicySpec::Onnx(dir) => {
-            let model = runtime::policy::EdgeModel::load(dir, 1)
+            let model = runtime::policy::EdgeModel::load_on(dir, 1, args.provider)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
             run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {

@@ -4,6 +4,7 @@ use anyhow::Result;
 use clap::Parser;
 use firmware_bridge::Endpoint;
 use runtime::edge::{EdgeOptions, EdgeRun, Interaction};
+use runtime::policy::Provider;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -65,6 +66,10 @@ struct Cli {
     /// ONNX Runtime intra-op threads
     #[arg(long, default_value_t = 2)]
     threads: usize,
+    /// Execution provider: cpu, cuda or tensorrt (the last two need an ONNX Runtime built
+    /// with them, e.g. the onnxruntime-gpu library via ORT_DYLIB_PATH)
+    #[arg(long = "ep", value_enum, default_value_t = Provider::Cpu)]
+    ep: Provider,
     /// Refuse camera frames older than this many ms
     #[arg(long, default_value_t = 1000)]
     max_frame_age_ms: u64,
@@ -108,6 +113,7 @@ fn run() -> Result<()> {
         temperature: cli.temperature,
         action_map: cli.action_map,
         threads: cli.threads,
+        provider: cli.ep,
         max_frame_age: Duration::from_millis(cli.max_frame_age_ms),
         argv: std::env::args().collect(),
         clock: runtime::clock::system(),

@@ -414,6 +414,9 @@ enum Command {
         /// Sampling temperature with --sample: softmax(logp / T) (as edge-run --temperature)
         #[arg(long, default_value_t = 1.0)]
         temperature: f32,
+        /// Execution provider of an exported model (as edge-run --ep): cpu, cuda, tensorrt
+        #[arg(long = "ep", value_enum, default_value_t = runtime::policy::Provider::Cpu)]
+        ep: runtime::policy::Provider,
         #[arg(long)]
         quiet: bool,
     },
@@ -597,6 +600,7 @@ fn run(cli: Cli) -> Result<()> {
             device,
             sample,
             temperature,
+            ep,
             quiet,
         } => {
             let args = train::eval::EvalArgs {
@@ -622,6 +626,7 @@ fn run(cli: Cli) -> Result<()> {
                 device,
                 sample,
                 temperature,
+                provider: ep,
                 quiet,
             };
             let r = train::eval::eval(&args)?;

@@ -351,10 +351,22 @@ impl<'w> Emitter<'w> {
     /// Multi-head self-attention core on fused qkv (B, N, 3D) with contiguous heads, scale
     /// 1/√hd: returns (B, N, D) before the output projection.
     pub fn mhsa_fused(&mut self, qkv: &str, n: i64, d: i64, heads: i64) -> String {
+        self.mhsa_fused_rows(qkv, n, d, heads, n)
+    }
+
+    /// [`Emitter::mhsa_fused`] for the first `rows` queries only, against the keys and values
+    /// of all `n` tokens → (1, rows, D): each output row is the same computation as the full
+    /// attention's row, so a layer whose later rows are discarded need not compute them.
+    pub fn mhsa_fused_rows(&mut self, qkv: &str, n: i64, d: i64, heads: i64, rows: i64) -> String {
         let hd = d / heads;
         let r = self.reshape(qkv, &[1, n, 3, heads, hd]);
         let p = self.transpose(&r, &[2, 0, 3, 1, 4]); // (3, 1, heads, N, hd)
         let q = self.select(&p, 0, 0);
+        let q = if rows < n {
+            self.slice(&q, 2, 0, rows)
+        } else {
+            q
+        };
         let k = self.select(&p, 0, 1);
         let v = self.select(&p, 0, 2);
         let kt = self.transpose(&k, &[0, 1, 3, 2]);
@@ -364,7 +376,7 @@ impl<'w> Emitter<'w> {
         let attn = self.op("Softmax", &[&logits], vec![AttributeProto::int("axis", -1)]);
         let a = self.op("MatMul", &[&attn, &v], vec![]);
         let a = self.transpose(&a, &[0, 2, 1, 3]);
-        self.reshape(&a, &[1, n, d])
+        self.reshape(&a, &[1, rows, d])
     }
 
     /// Keys of all checkpoint weights the graph references.

@@ -271,10 +271,14 @@ pub fn step_graph(
     let cls = e.weight(&root.key("view_cls_tokens"));
     let mut x = e.concat(&[&cls, &obs, &cross], 1);
     let layers = root.pp("view_resampler").pp("layers");
+    let l = dm.nv + 2 * np;
     for i in 0..cfg.num_layers() {
-        x = resampler_layer(&mut e, &x, &layers.pp(i), dm.nv + 2 * np, &dm);
+        // Only the nv view rows leave the resampler: the last layer computes just those
+        // (its keys and values still come from all l tokens).
+        let rows = if i + 1 == cfg.num_layers() { dm.nv } else { l };
+        x = resampler_layer(&mut e, &x, &layers.pp(i), l, rows, &dm);
     }
-    let view = e.slice(&x, 1, 0, dm.nv);
+    let view = x;
 
     // Step tokens: [v0 .. v(nv-1), interaction[obj_id + 1], prev action].
     let one = e.const_i64("one_i64", &[], &[1]);
@@ -315,8 +319,17 @@ pub fn step_graph(
     (finish(e, "rocket2_step"), keys)
 }
 
-/// `nn.TransformerEncoderLayer` (post-norm, ReLU) over `l` tokens: `view_resampler.layers.i`.
-fn resampler_layer(e: &mut Emitter, x: &str, layer: &Prefix, l: i64, dm: &StepDims) -> String {
+/// `nn.TransformerEncoderLayer` (post-norm, ReLU) over `l` tokens: `view_resampler.layers.i`,
+/// returning the outputs of the first `rows` tokens (all `l` for every layer but the last).
+/// Past the attention every op is per token, so the dropped rows are never computed.
+fn resampler_layer(
+    e: &mut Emitter,
+    x: &str,
+    layer: &Prefix,
+    l: i64,
+    rows: i64,
+    dm: &StepDims,
+) -> String {
     let attn = layer.pp("self_attn");
     // `nn.MultiheadAttention` keeps its packed input projection as two bare parameters.
     let qkv = e.linear(
@@ -324,9 +337,14 @@ fn resampler_layer(e: &mut Emitter, x: &str, layer: &Prefix, l: i64, dm: &StepDi
         &attn.key("in_proj_weight"),
         Some(&attn.key("in_proj_bias")),
     );
-    let a = e.mhsa_fused(&qkv, l, dm.h, dm.heads);
+    let a = e.mhsa_fused_rows(&qkv, l, dm.h, dm.heads, rows);
     let a = e.linear_module(&a, &attn.pp("out_proj"), Bias::Yes);
-    let r = e.op("Add", &[x, &a], vec![]);
+    let x = if rows < l {
+        e.slice(x, 1, 0, rows)
+    } else {
+        x.to_string()
+    };
+    let r = e.op("Add", &[&x, &a], vec![]);
     let x = e.layer_norm(&r, &layer.pp("norm1"), 1e-5);
     let f = e.linear_module(&x, &layer.pp("linear1"), Bias::Yes);
     let f = e.op("Relu", &[&f], vec![]);

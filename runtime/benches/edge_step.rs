@@ -22,18 +22,9 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// Deterministic pseudo-random bytes (xorshift), so f32 and int8 see the same frames.
-fn frame(len: usize, t: u64) -> Vec<u8> {
-    let mut x = 0x9E37_79B9_7F4A_7C15u64 ^ (t + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
-    (0..len)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 24) as u8
-        })
-        .collect()
-}
+#[path = "common/frame.rs"]
+mod frame;
+use frame::frame;
 
 fn model_dir(cfg: &ModelConfig, p: Precision) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

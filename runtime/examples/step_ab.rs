@@ -11,17 +11,9 @@ use runtime::policy::EdgeModel;
 use std::path::PathBuf;
 use std::time::Instant;
 
-fn frame(len: usize, t: u64) -> Vec<u8> {
-    let mut x = 0x9E37_79B9_7F4A_7C15u64 ^ (t + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
-    (0..len)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 24) as u8
-        })
-        .collect()
-}
+#[path = "../benches/common/frame.rs"]
+mod frame;
+use frame::frame;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -161,14 +161,7 @@ pub fn available_providers() -> Result<Vec<String>, PolicyError> {
     // with the matching call; a non-null status is an error we read and release.
     unsafe {
         let api = ort::api();
-        let status = (api.GetAvailableProviders)(&mut list, &mut n);
-        if !status.0.is_null() {
-            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0))
-                .to_string_lossy()
-                .into_owned();
-            (api.ReleaseStatus)(status.0);
-            return Err(PolicyError::Run(msg));
-        }
+        check_status((api.GetAvailableProviders)(&mut list, &mut n))?;
         if list.is_null() {
             return Ok(Vec::new());
         }
@@ -307,17 +300,28 @@ fn run(session: &Session, binding: &IoBinding) -> Result<(), PolicyError> {
     // we read and release.
     unsafe {
         let api = ort::api();
-        let status =
-            (api.RunWithBinding)(session.ptr().cast_mut(), std::ptr::null(), binding.ptr());
-        if !status.0.is_null() {
-            let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0))
-                .to_string_lossy()
-                .into_owned();
-            (api.ReleaseStatus)(status.0);
-            return Err(PolicyError::Run(msg));
-        }
+        check_status((api.RunWithBinding)(
+            session.ptr().cast_mut(),
+            std::ptr::null(),
+            binding.ptr(),
+        ))
     }
-    Ok(())
+}
+
+/// `Err` with its message for a non-null C API status (released here), `Ok` for null.
+///
+/// # Safety
+/// `status` must be what a C API call just returned, not yet released.
+unsafe fn check_status(status: ort::sys::OrtStatusPtr) -> Result<(), PolicyError> {
+    if status.0.is_null() {
+        return Ok(());
+    }
+    let api = ort::api();
+    let msg = std::ffi::CStr::from_ptr((api.GetErrorMessage)(status.0))
+        .to_string_lossy()
+        .into_owned();
+    (api.ReleaseStatus)(status.0);
+    Err(PolicyError::Run(msg))
 }
 
 impl EdgeModel {

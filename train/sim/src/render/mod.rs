@@ -266,8 +266,7 @@ struct Mesh {
 /// A face ready to draw, coordinates relative to the eye.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct DrawFace {
-    axis: u8,
-    /// The two in-plane axes, `(axis + 1) % 3` and `(axis + 2) % 3`.
+    /// The two in-plane axes of a face on axis `a`: `(a + 1) % 3` and `(a + 2) % 3`.
     ua: u8,
     va: u8,
     /// Texel origin along u and v (the box's min corner), for the noise pattern.
@@ -290,7 +289,6 @@ impl DrawFace {
     /// A block face with the block's texture, lit by `light` (0–1) on top of the flat shade.
     pub(crate) fn block(dir: u8, origin: [f32; 2], block: Block, light: f32, id: u32) -> Self {
         DrawFace {
-            axis: dir / 2,
             ua: (dir / 2 + 1) % 3,
             va: (dir / 2 + 2) % 3,
             origin,
@@ -320,7 +318,6 @@ impl DrawFace {
         // Flat shade × texel brightness in [0.9, 1.1) (noise byte / 255 · 0.2 + 0.9).
         let s = SHADE[dir as usize];
         DrawFace {
-            axis: dir / 2,
             ua: (dir / 2 + 1) % 3,
             va: (dir / 2 + 2) % 3,
             origin,
@@ -938,10 +935,10 @@ fn project4(c: &[[f32; 3]; 4], w: f32, h: f32, kx: f32, ky: f32) -> Option<(f32,
                 let v = _mm_max_ps(v, _mm_movehl_ps(v, v));
                 _mm_cvtss_f32(_mm_max_ss(v, _mm_shuffle_ps::<0b01>(v, v)))
             };
-            return Some((hmin(sx), hmax(sx), hmin(sy), hmax(sy)));
+            Some((hmin(sx), hmax(sx), hmin(sy), hmax(sy)))
         }
     }
-    #[allow(unreachable_code)]
+    #[cfg(not(target_arch = "x86_64"))]
     {
         let _ = (c, w, h, kx, ky);
         None

@@ -63,7 +63,7 @@ impl Renderer {
 
             blend_row(
                 &mut rgb[3 * row.start..3 * row.end],
-                [lr, lg, lb],
+                [&lr[..], &lg[..], &lb[..]],
                 &fogs,
                 sky,
             );
@@ -96,8 +96,7 @@ impl Renderer {
             let fc = &self.faces[wf as usize];
             let d = self.ray(j, i);
             let (t, behind, len) = (self.wdepth[k], self.depth[k], ray_len(d));
-            let a = fc.axis as usize;
-            let (ua, va) = ((a + 1) % 3, (a + 2) % 3);
+            let (ua, va) = (fc.ua as usize, fc.va as usize);
             let tu = ((t * d[ua] - fc.origin[0]) * 16.0) as i32 & 15;
             let tv = ((t * d[va] - fc.origin[1]) * 16.0) as i32 & 15;
             let lit = fc.colour(atlas, tu, tv);
@@ -121,7 +120,7 @@ impl Renderer {
 /// this blend can produce (finite, below 2³¹: lit and sky colours are at most 255 and
 /// `fog` is in [0, 1]).
 #[inline]
-fn blend_row(out: &mut [u8], lit: [&mut Vec<f32>; 3], fog: &[f32], sky: [f32; 3]) {
+fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
     let n = fog.len();
     let [r, g, b] = lit;
     let mut i = 0;

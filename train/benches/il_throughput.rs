@@ -11,7 +11,7 @@ use std::time::Instant;
 use tch::{nn, Device, Kind, Tensor};
 use train::il::adamw::AdamW;
 use train::il::data::Batch;
-use train::il::run_batch;
+use train::il::{run_batch, AuxHeads};
 use train::model::Rocket2;
 
 fn batch(cfg: &ModelConfig, b: i64, l: i64) -> Batch {
@@ -27,6 +27,7 @@ fn batch(cfg: &ModelConfig, b: i64, l: i64) -> Batch {
         label_buttons: Tensor::randint(8641, [b, l], (Kind::Int64, Device::Cpu)),
         label_camera: Tensor::randint(121, [b, l], (Kind::Int64, Device::Cpu)),
         aux: Tensor::rand([b, l, 7], (Kind::Float, Device::Cpu)).round(),
+        scene: None,
         valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),
         steps: (b * l) as usize,
     }
@@ -57,13 +58,14 @@ fn main() {
             opt.zero_grad();
             let m = run_batch(
                 &model,
-                None,
+                &AuxHeads::none(),
                 &cfg,
                 &data,
                 Device::Cpu,
                 true,
                 &Default::default(),
-            );
+            )
+            .expect("no aux heads, no scene labels needed");
             opt.clip_grad_norm(1.0);
             opt.step(1e-4);
             assert!(m.loss.is_finite(), "{kind:?}: loss {}", m.loss);

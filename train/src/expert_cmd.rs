@@ -298,6 +298,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     let config = DemoConfig {
         image_size: a.size,
         shard_frames: a.shard_frames,
+        scene: a.size % rocket_tasks::demo::SCENE_CELL == 0,
         ..DemoConfig::default()
     };
     let writer = DemoWriter::create(&a.out, config.clone(), source)?;

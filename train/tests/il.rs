@@ -14,8 +14,13 @@ use train::il::{self, IlOptions, Metrics};
 use train::model::{PolicyInput, PolicyState, Rocket2};
 use voxel_sim::pixel_env::ObsConfig;
 
-/// A small demonstration set: 10 easy tasks of 80 steps, the expert with perturbations.
+/// A small demonstration set: 10 easy tasks of 80 steps, the expert with perturbations, with
+/// scene labels.
 fn demos(dir: &Path) {
+    demos_with(dir, true)
+}
+
+fn demos_with(dir: &Path, scene: bool) {
     let config = SynthConfig {
         seed: 5,
         difficulties: vec![Difficulty::Easy],
@@ -28,6 +33,7 @@ fn demos(dir: &Path) {
         DemoConfig {
             image_size: 64,
             shard_frames: 300,
+            scene,
             ..DemoConfig::default()
         },
         Default::default(),
@@ -63,6 +69,7 @@ fn demos(dir: &Path) {
             .iter()
             .all(|g| g[0] >= 0 && (g[0] + g[1]) as usize <= s.len()));
         assert!(s.label_camera.iter().all(|&c| (c as usize) < 121));
+        assert_eq!(s.scene.len(), if scene { s.len() * 64 } else { 0 });
     }
     assert_eq!(frames, m.frames);
     assert!(
@@ -461,4 +468,139 @@ fn patch_head_learns_where_the_target_is_and_stays_out_of_the_checkpoint() {
     std::fs::remove_file(resumed.join(il::PATCH_HEAD_FILE)).unwrap();
     let e = format!("{:#}", il::train(&opts(&resumed, 30), true).unwrap_err());
     assert!(e.contains(il::PATCH_HEAD_FILE), "{e}");
+}
+
+/// `--scene-weight`: the scene labels are every object of the frame, the training-only scene
+/// head learns them (in the perception stage on the view ViT alone, and beside imitation),
+/// stays out of the checkpoint, and a set without labels is refused by name.
+#[test]
+fn scene_head_learns_the_frames_classes_and_needs_labelled_data() {
+    use rocket_tasks::demo::{SCENE_CLASSES, SCENE_OBJECTS};
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("demos");
+    demos(&data);
+    tch::set_num_threads(2);
+
+    // The labels: 8×8 cells of 64-px frames; the target shows in its own frames' labels.
+    let set = DemoSet::open(&data).unwrap();
+    let (mut frames, mut labelled, mut with_object) = (0usize, 0usize, 0usize);
+    for i in 0..set.manifest.shards.len() {
+        let sh = set.shard(i).unwrap();
+        for (f, cells) in sh.scene.chunks_exact(64).enumerate() {
+            frames += 1;
+            let all = cells.iter().fold(0u64, |a, &c| a | c);
+            assert_eq!(all >> SCENE_CLASSES, 0, "a class past {SCENE_CLASSES}");
+            labelled += usize::from(all != 0);
+            // A frame that shows the target shows one of the task-object classes.
+            if sh.aux[f * 7] > 0.5 {
+                assert!(
+                    all & SCENE_OBJECTS != 0,
+                    "frame {f} shows the target but no object class"
+                );
+                with_object += 1;
+            }
+        }
+    }
+    assert!(
+        labelled * 10 >= frames * 9,
+        "{labelled} of {frames} frames have labels"
+    );
+    assert!(with_object > 100, "{with_object} frames show the target");
+
+    let mean =
+        |m: &[Metrics], f: fn(&Metrics) -> f64| m.iter().map(f).sum::<f64>() / m.len() as f64;
+    // The perception stage with the scene loss alone trains the view ViT and nothing else.
+    let perc = |out: &Path, steps: u64, lr: f64| IlOptions {
+        stage: il::Stage::Perception,
+        scene_weight: 0.05,
+        lr,
+        ..options(&data, out, steps)
+    };
+    let p = tmp.path().join("perception");
+    il::train(&perc(&p, 150, 2e-3), false).unwrap();
+    let h = history(&p);
+    let (first, last) = (
+        mean(&h[..2], |m| m.scene),
+        mean(&h[h.len() - 2..], |m| m.scene),
+    );
+    let f1 = mean(&h[h.len() - 3..], |m| m.scene_f1);
+    eprintln!("scene loss {first:.2} → {last:.2}, object F1 {f1:.3}");
+    assert!(last < 0.5 * first, "scene loss {first:.3} → {last:.3}");
+    assert!(f1 > 0.2, "object-class F1 {f1:.3}");
+    assert!(h.iter().all(|m| m.bc == 0.0 && m.patch == 0.0));
+    let p0 = tmp.path().join("perception0");
+    il::train(&perc(&p0, 1, 1e-12), false).unwrap();
+    let (wa, w0) = (
+        weights(&p.join("checkpoint.safetensors")),
+        weights(&p0.join("checkpoint.safetensors")),
+    );
+    let moved = |prefix: &str| {
+        wa.iter()
+            .zip(&w0)
+            .filter(|((n, _), _)| n.starts_with(prefix))
+            .map(|((_, a), (_, b))| (a - b).abs().max().double_value(&[]))
+            .fold(0f64, f64::max)
+    };
+    assert!(moved("view_backbone.") > 1e-3, "the view ViT did not train");
+    for still in [
+        "view_resampler.",
+        "mask_backbone.",
+        "recurrent.",
+        "pi_head.",
+    ] {
+        assert_eq!(
+            moved(still),
+            0.0,
+            "{still} moved in the scene-only perception stage"
+        );
+    }
+    let head: Vec<String> = weights(&p.join(il::PATCH_HEAD_FILE))
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect();
+    assert_eq!(head, ["aux_scene_head.bias", "aux_scene_head.weight"]);
+
+    // Imitation from it with the scene loss beside BC: the head comes along, both train, and
+    // the checkpoint loads strictly into a fresh model.
+    let run = tmp.path().join("policy");
+    il::train(
+        &IlOptions {
+            init: Some(p.clone()),
+            scene_weight: 0.05,
+            ..options(&data, &run, 60)
+        },
+        false,
+    )
+    .unwrap();
+    let h = history(&run);
+    assert!(h.iter().all(|m| m.scene > 0.0 && m.bc > 0.0));
+    let start = mean(&h[..1], |m| m.scene);
+    assert!(
+        start < first,
+        "--init carried the scene head: {start:.3} against a fresh {first:.3}"
+    );
+    let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+    let mut vs = nn::VarStore::new(Device::Cpu);
+    let _m = Rocket2::new(&vs, &cfg);
+    checkpoint::load_into(
+        &mut vs,
+        &checkpoint::StateDict::read(run.join("checkpoint.safetensors")).unwrap(),
+    )
+    .unwrap();
+
+    // A set recorded without scene labels is refused, by name.
+    let bare = tmp.path().join("bare");
+    demos_with(&bare, false);
+    let e = format!(
+        "{:#}",
+        il::train(
+            &IlOptions {
+                scene_weight: 0.05,
+                ..options(&bare, &tmp.path().join("refused"), 5)
+            },
+            false
+        )
+        .unwrap_err()
+    );
+    assert!(e.contains("bare") && e.contains("scene"), "{e}");
 }

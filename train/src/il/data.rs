@@ -18,7 +18,7 @@
 use anyhow::{bail, Context, Result};
 use export::vpt::{agent_to_env, AgentAction, NUM_BINARY_KEYS};
 use rocket_rng::Xoshiro256StarStar;
-use rocket_tasks::demo::{DemoSet, FrameFile, Shard, AUX_DIM};
+use rocket_tasks::demo::{DemoSet, FrameFile, Shard, AUX_DIM, SCENE_CELL};
 use tch::{Device, Kind, Tensor};
 
 /// Every `VAL_EVERY`-th task (by id) is held out for validation.
@@ -49,6 +49,10 @@ pub struct Demos {
     train: Vec<Window>,
     val: Vec<Window>,
     pub frames: usize,
+    /// Scene cells a frame ((S/8)²) when every set carries the `scene` labels, else `None`
+    /// (the first set without them is named in `no_scene`).
+    pub scene_cells: Option<usize>,
+    pub no_scene: Option<std::path::PathBuf>,
 }
 
 /// A batch: B windows of L steps.
@@ -68,6 +72,8 @@ pub struct Batch {
     pub label_camera: Tensor,
     /// (B, L, 7) f32 aux targets.
     pub aux: Tensor,
+    /// (B, L, (S/8)²) i64 scene-cell class bit sets, when the data has them.
+    pub scene: Option<Tensor>,
     /// (B, L) f32: 1 on real steps, 0 on padding.
     pub valid: Tensor,
     /// Real steps in the batch.
@@ -103,6 +109,13 @@ impl Demos {
                 );
             }
         }
+        let no_scene = sets
+            .iter()
+            .find(|(_, set)| !set.manifest.config.scene)
+            .map(|(d, _)| d.to_path_buf());
+        let scene_cells = no_scene
+            .is_none()
+            .then(|| (s / SCENE_CELL) * (s / SCENE_CELL));
         let mut shards = Vec::new();
         let (mut train, mut val) = (Vec::new(), Vec::new());
         let mut frames = 0;
@@ -176,6 +189,8 @@ impl Demos {
             train,
             val,
             frames,
+            scene_cells,
+            no_scene,
         })
     }
 
@@ -248,6 +263,8 @@ impl Demos {
         let mut label_camera = vec![60i64; b * l];
         let mut aux = vec![0f32; b * l * AUX_DIM];
         let mut valid = vec![0f32; b * l];
+        let cells = self.scene_cells.unwrap_or(0);
+        let mut scene = vec![0i64; b * l * cells];
         let mut steps = 0;
         for (i, &(w, off)) in picks.iter().enumerate() {
             let ld = &self.shards[w.shard];
@@ -275,6 +292,12 @@ impl Demos {
                 label_camera[j] = i64::from(sh.label_camera[f]);
                 aux[j * AUX_DIM..(j + 1) * AUX_DIM]
                     .copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
+                for (d, &c) in scene[j * cells..(j + 1) * cells]
+                    .iter_mut()
+                    .zip(&sh.scene[f * cells..(f + 1) * cells])
+                {
+                    *d = c as i64; // classes < 64 - 1: bit 63 stays clear
+                }
                 valid[j] = 1.0;
             }
             steps += n;
@@ -294,6 +317,9 @@ impl Demos {
             label_buttons: t(Tensor::from_slice(&label_buttons), &[bi, li]),
             label_camera: t(Tensor::from_slice(&label_camera), &[bi, li]),
             aux: t(Tensor::from_slice(&aux), &[bi, li, AUX_DIM as i64]),
+            scene: self
+                .scene_cells
+                .map(|c| t(Tensor::from_slice(&scene), &[bi, li, c as i64])),
             valid: t(Tensor::from_slice(&valid), &[bi, li]).to_kind(Kind::Float),
             steps,
         })
@@ -316,6 +342,7 @@ impl Batch {
             label_buttons: n(&self.label_buttons),
             label_camera: n(&self.label_camera),
             aux: n(&self.aux),
+            scene: self.scene.as_ref().map(n),
             valid,
             steps,
         }

@@ -23,7 +23,17 @@
 //!   BCE with logits, summed over the patches and over time, averaged over the batch. The
 //!   head is training-only: it lives in its own store (`RUN/patch_head.safetensors`), so
 //!   `checkpoint.safetensors` keeps exactly the reference keys and `export` is unchanged.
-//! * `--stage perception` trains that patch loss alone, on the perception path only (view
+//! * `--scene-weight W` (ours; 0 by default: off) adds a dense, *unconditioned* perception
+//!   target that only a simulator gives: a linear head on the view ViT's own patch features
+//!   of every frame predicts which scene classes (`rocket_tasks::demo::scene_class`: block
+//!   types, mob kinds, arrows) show in that patch, multi-label, from the id buffer of the
+//!   frame (the demonstrations' `scene` tensor). Every object of the frame is labelled, not
+//!   just the target: ~36 × 45 labels a frame. BCE with logits, summed over the patches, the
+//!   classes and time, averaged over the batch. Its head is training-only too (the same
+//!   `RUN/patch_head.safetensors`, key `aux_scene_head`). Its metric `scene_f1` is the F1
+//!   at logit 0 over the (patch, class) pairs of the task-object classes
+//!   (`rocket_tasks::demo::SCENE_OBJECTS`).
+//! * `--stage perception` trains the patch and/or scene losses alone, on the perception path only (view
 //!   and mask ViTs, their token projections, the resampler, the patch head): no recurrent
 //!   stack, no BC, so frames are cheap and batches can be large. Its run directory is an
 //!   ordinary one, and `il --init` from it (stage `policy`, the default) starts imitation
@@ -62,7 +72,7 @@ pub const BC_WEIGHT: f64 = 0.01;
 pub const EXIST_WEIGHT: f64 = 0.01;
 pub const POINT_WEIGHT: f64 = 0.1;
 pub const BBOX_WEIGHT: f64 = 0.1;
-/// The training-only patch head's file in a run directory.
+/// The training-only aux heads' file in a run directory (patch and scene heads).
 pub const PATCH_HEAD_FILE: &str = "patch_head.safetensors";
 /// The weights of the loss terms: ROCKET-2's by default ([`LossWeights::default`]), with the
 /// patch term (ours) off.
@@ -74,6 +84,8 @@ pub struct LossWeights {
     pub bbox: f64,
     /// The per-patch target term (`--patch-weight`); 0: no patch head.
     pub patch: f64,
+    /// The per-patch scene-class term (`--scene-weight`); 0: no scene head.
+    pub scene: f64,
 }
 
 impl Default for LossWeights {
@@ -84,6 +96,7 @@ impl Default for LossWeights {
             point: POINT_WEIGHT,
             bbox: BBOX_WEIGHT,
             patch: 0.0,
+            scene: 0.0,
         }
     }
 }
@@ -108,7 +121,8 @@ pub enum Stage {
     /// The policy: BC and every aux loss, through the whole model (tBPTT).
     #[default]
     Policy,
-    /// Perception pre-training: the patch loss alone, on the perception path of each frame.
+    /// Perception pre-training: the patch and/or scene losses alone, on the perception path
+    /// of each frame (the view ViT alone when only the scene loss is on).
     Perception,
 }
 
@@ -168,8 +182,15 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub patch_weight: f64,
-    /// `policy`: imitation, the whole model. `perception`: the patch loss alone on the
-    /// perception path (needs --patch-weight above 0); `il --init` from such a run.
+    /// Weight of the dense per-patch scene-class loss (a training-only head on the view
+    /// ViT's patch features, labels from the frames' id buffers: the demonstrations' `scene`
+    /// tensor; see the module docs). 0 turns it off.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub scene_weight: f64,
+    /// `policy`: imitation, the whole model. `perception`: the patch and/or scene losses
+    /// alone on the perception path (needs --patch-weight or --scene-weight above 0);
+    /// `il --init` from such a run.
     #[arg(long, value_enum, default_value_t = Stage::Policy)]
     #[serde(default)]
     pub stage: Stage,
@@ -210,6 +231,7 @@ impl Default for IlOptions {
             clip: 1.0,
             aux_scale: 1.0,
             patch_weight: 0.0,
+            scene_weight: 0.0,
             stage: Stage::Policy,
             seed: 0,
             log_every: 10,
@@ -278,6 +300,10 @@ pub struct ChunkLoss {
     pub patch: f64,
     /// (frames where the highest patch logit is a target patch, visible frames counted).
     pub patch_hit: (f64, f64),
+    /// The scene-class loss (0 without a scene head).
+    pub scene: f64,
+    /// (true positives, false positives, false negatives) on the task-object classes.
+    pub scene_counts: (f64, f64, f64),
     /// (correct, counted) for the button and the camera heads.
     pub buttons: (f64, f64),
     pub camera: (f64, f64),
@@ -336,14 +362,81 @@ fn patch_loss(logits: &Tensor, b: &Batch) -> (Tensor, (f64, f64)) {
     )
 }
 
+/// Per-patch scene-class targets (…, N, C) f32 from scene-cell bit sets (…, cells) i64
+/// (`rocket_tasks::demo::scene_cells`, row-major cells of `SCENE_CELL` pixels): a class is
+/// on in a patch when any cell the patch covers shows it. `grid` patches a side; the cell
+/// grid must be a multiple of it.
+pub fn scene_targets(scene: &Tensor, grid: i64) -> Tensor {
+    use rocket_tasks::demo::SCENE_CLASSES;
+    let c = SCENE_CLASSES as i64;
+    let pow: Vec<i64> = (0..c).map(|k| 1i64 << k).collect();
+    let pow = Tensor::from_slice(&pow).to_device(scene.device());
+    let mut lead = scene.size();
+    let cells = lead.pop().expect("a cell dimension");
+    let gc = (cells as f64).sqrt().round() as i64;
+    let f = gc / grid;
+    let on = scene
+        .unsqueeze(-1)
+        .bitwise_and_tensor(&pow)
+        .ne(0)
+        .to_kind(Kind::Float); // (…, cells, C)
+    let mut shape = lead.clone();
+    shape.extend_from_slice(&[grid, f, grid, f, c]);
+    let k = lead.len() as i64;
+    let pooled = on.reshape(shape.as_slice()).amax([k + 1, k + 3], false);
+    let mut out = lead;
+    out.extend_from_slice(&[grid * grid, c]);
+    pooled.reshape(out.as_slice())
+}
+
+/// The scene loss of scene logits (B, T, N, C) against [`scene_targets`] of the batch
+/// (summed over patches, classes and time, averaged over the batch), and (tp, fp, fn) at
+/// logit 0 on the task-object classes.
+fn scene_loss(logits: &Tensor, b: &Batch) -> Result<(Tensor, (f64, f64, f64))> {
+    use rocket_tasks::demo::{SCENE_CLASSES, SCENE_OBJECTS};
+    let Some(scene) = &b.scene else {
+        bail!("the scene loss needs demonstrations with scene labels");
+    };
+    let logits = logits.to_kind(Kind::Float);
+    let grid = (logits.size()[2] as f64).sqrt().round() as i64;
+    let target = scene_targets(scene, grid);
+    let loss = logits
+        .binary_cross_entropy_with_logits::<Tensor>(&target, None, None, tch::Reduction::None)
+        .sum_dim_intlist([-1, -2].as_slice(), false, Kind::Float);
+    let loss = (loss * &b.valid).sum(Kind::Float) / b.valid.size()[0] as f64;
+    let objects: Vec<f32> = (0..SCENE_CLASSES)
+        .map(|k| ((SCENE_OBJECTS >> k) & 1) as f32)
+        .collect();
+    let mask = Tensor::from_slice(&objects).to_device(logits.device())
+        * b.valid.unsqueeze(-1).unsqueeze(-1);
+    let pred = logits.gt(0.0).to_kind(Kind::Float);
+    let sum = |t: Tensor| (t * &mask).sum(Kind::Float).double_value(&[]);
+    let tp = sum(&pred * &target);
+    let fp = sum(&pred * (1.0 - &target));
+    let fn_ = sum((1.0 - &pred) * &target);
+    Ok((loss, (tp, fp, fn_)))
+}
+
+/// F1 of (tp, fp, fn) counts; 0 when there is nothing to count.
+pub fn f1(c: (f64, f64, f64)) -> f64 {
+    let d = 2.0 * c.0 + c.1 + c.2;
+    if d > 0.0 {
+        2.0 * c.0 / d
+    } else {
+        0.0
+    }
+}
+
 /// The weighted loss of a chunk (see the module docs); `patch_logits` (B, T, N) are the
-/// patch head's outputs when [`LossWeights::patch`] is on.
+/// patch head's outputs when [`LossWeights::patch`] is on, `scene_logits` (B, T, N, C) the
+/// scene head's when [`LossWeights::scene`] is.
 pub fn chunk_loss(
     out: &PolicyOutput,
     patch_logits: Option<&Tensor>,
+    scene_logits: Option<&Tensor>,
     b: &Batch,
     w: &LossWeights,
-) -> ChunkLoss {
+) -> Result<ChunkLoss> {
     let valid = &b.valid;
     let nb = valid.size()[0] as f64;
     let lb = out
@@ -377,6 +470,13 @@ pub fn chunk_loss(
         patch_v = patch.double_value(&[]);
         patch_hit = hit;
     }
+    let (mut scene_v, mut scene_counts) = (0.0, (0.0, 0.0, 0.0));
+    if let Some(logits) = scene_logits {
+        let (scene, counts) = scene_loss(logits, b)?;
+        total += &scene * w.scene;
+        scene_v = scene.double_value(&[]);
+        scene_counts = counts;
+    }
     let acc = |logp: &Tensor, label: &Tensor, mask: &Tensor| -> (f64, f64) {
         let hit = logp.argmax(-1, false).eq_tensor(label).to_kind(Kind::Float) * mask;
         (
@@ -384,26 +484,59 @@ pub fn chunk_loss(
             mask.sum(Kind::Float).double_value(&[]),
         )
     };
-    ChunkLoss {
+    Ok(ChunkLoss {
         bc: bc.double_value(&[]),
         exist: exist.double_value(&[]),
         point: point.double_value(&[]),
         bbox: bbox.double_value(&[]),
         patch: patch_v,
         patch_hit,
+        scene: scene_v,
+        scene_counts,
         buttons: acc(&out.buttons_logp, &b.label_buttons, valid),
         camera: acc(&out.camera_logp, &b.label_camera, &cam_mask),
         total,
+    })
+}
+
+/// The training-only aux heads (see the module docs), in their own store.
+pub struct AuxHeads {
+    /// hiddim → 1 on the resampler's patch tokens (`--patch-weight`).
+    pub patch: Option<nn::Linear>,
+    /// view ViT width → scene classes on the view ViT's patch features (`--scene-weight`).
+    pub scene: Option<nn::Linear>,
+}
+
+impl AuxHeads {
+    /// No heads.
+    pub fn none() -> Self {
+        AuxHeads {
+            patch: None,
+            scene: None,
+        }
+    }
+
+    /// The heads whose weights in `w` are on, in `vs`.
+    pub fn new(vs: &nn::VarStore, cfg: &ModelConfig, w: &LossWeights) -> Self {
+        AuxHeads {
+            patch: (w.patch > 0.0).then(|| patch_head(vs, cfg.hiddim())),
+            scene: (w.scene > 0.0).then(|| scene_head(vs, cfg.file.view_backbone.embed_dim)),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.patch.is_none() && self.scene.is_none()
     }
 }
 
-/// Forward one chunk with the carried memory; with a patch head, also its logits (B, T, N).
+/// Forward one chunk with the carried memory; with a patch head, also its logits (B, T, N),
+/// with a scene head its logits (B, T, N, C).
 pub fn forward_chunk(
     model: &Rocket2,
-    patch_head: Option<&nn::Linear>,
+    heads: &AuxHeads,
     b: &Batch,
     state: &mut PolicyState,
-) -> (PolicyOutput, Option<Tensor>) {
+) -> (PolicyOutput, Option<Tensor>, Option<Tensor>) {
     use tch::nn::Module;
     let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
     let input = PolicyInput {
@@ -412,13 +545,37 @@ pub fn forward_chunk(
         prev_buttons: &b.prev_buttons,
         prev_camera: &b.prev_camera,
     };
-    match patch_head {
-        None => (model.forward(&input, &cross, state), None),
-        Some(head) => {
-            let (out, patches) = model.forward_with_patches(&input, &cross, state);
-            (out, Some(head.forward(&patches).squeeze_dim(-1)))
-        }
+    if heads.is_empty() {
+        return (model.forward(&input, &cross, state), None, None);
     }
+    let (out, patches, feats) = model.forward_with_patches(&input, &cross, state);
+    let patch = heads
+        .patch
+        .as_ref()
+        .map(|h| h.forward(&patches).squeeze_dim(-1));
+    let scene = heads
+        .scene
+        .as_ref()
+        .map(|h| scene_logits(h, &feats, &b.image));
+    (out, patch, scene)
+}
+
+/// The scene head on view features (B·T, N, D) of frames (B, T, …) → (B, T, N, C).
+fn scene_logits(head: &nn::Linear, feats: &Tensor, image: &Tensor) -> Tensor {
+    use tch::nn::Module;
+    let (b, t) = (image.size()[0], image.size()[1]);
+    let n = feats.size()[1];
+    head.forward(feats).view([b, t, n, -1])
+}
+
+/// The training-only scene head (view width → scene classes) under `aux_scene_head`.
+pub fn scene_head(vs: &nn::VarStore, view_dim: usize) -> nn::Linear {
+    nn::linear(
+        vs.root() / "aux_scene_head",
+        view_dim as i64,
+        rocket_tasks::demo::SCENE_CLASSES as i64,
+        Default::default(),
+    )
 }
 
 /// The training-only per-patch target head (hiddim → 1) under `aux_patch_head` of its own
@@ -430,6 +587,27 @@ pub fn patch_head(vs: &nn::VarStore, hiddim: usize) -> nn::Linear {
         1,
         Default::default(),
     )
+}
+
+/// Copies into `vs` the variables that `sd` holds with the same shape, leaving the others as
+/// initialised (a head the earlier run did not have); an error if none matches.
+fn load_present(vs: &nn::VarStore, sd: &checkpoint::StateDict) -> Result<()> {
+    let mut n = 0;
+    tch::no_grad(|| {
+        for (name, var) in vs.variables() {
+            if let Some(t) = sd.tensors.get(&name) {
+                if t.size() == var.size() {
+                    let mut var = var.shallow_clone();
+                    var.copy_(&t.to_device(var.device()).to_kind(var.kind()));
+                    n += 1;
+                }
+            }
+        }
+    });
+    if n == 0 {
+        bail!("none of this run's aux-head variables is in the file");
+    }
+    Ok(())
 }
 
 /// Detach the memory between chunks (tBPTT).
@@ -456,6 +634,12 @@ pub struct Metrics {
     pub patch: f64,
     #[serde(default)]
     pub patch_hit: f64,
+    /// The scene-class loss and its F1 on the task-object classes (0 without
+    /// `--scene-weight`).
+    #[serde(default)]
+    pub scene: f64,
+    #[serde(default)]
+    pub scene_f1: f64,
     pub button_acc: f64,
     pub camera_acc: f64,
     pub lr: f64,
@@ -465,16 +649,16 @@ pub struct Metrics {
 }
 
 /// Runs the batch through the model chunk by chunk; with `train`, accumulates gradients.
-/// `patch_head` is needed when `w.patch` is on and ignored otherwise.
+/// A head of `heads` counts only when its weight in `w` is on.
 pub fn run_batch(
     model: &Rocket2,
-    patch_head: Option<&nn::Linear>,
+    heads: &AuxHeads,
     cfg: &ModelConfig,
     b: &Batch,
     device: Device,
     train: bool,
     w: &LossWeights,
-) -> Metrics {
+) -> Result<Metrics> {
     let t_len = b.valid.size()[1];
     let chunk = (cfg.file.timesteps as i64).min(t_len);
     let mut state =
@@ -482,13 +666,22 @@ pub fn run_batch(
     let mut m = Metrics::default();
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
     let (mut ph, mut pn) = (0.0, 0.0);
-    let patch_head = patch_head.filter(|_| w.patch > 0.0);
+    let mut sc = (0.0, 0.0, 0.0);
+    // The same parameters (shallow clones), for the heads whose weight is on.
+    let share = |h: &nn::Linear| nn::Linear {
+        ws: h.ws.shallow_clone(),
+        bs: h.bs.as_ref().map(Tensor::shallow_clone),
+    };
+    let heads = AuxHeads {
+        patch: heads.patch.as_ref().filter(|_| w.patch > 0.0).map(share),
+        scene: heads.scene.as_ref().filter(|_| w.scene > 0.0).map(share),
+    };
     let mut t0 = 0;
     while t0 < t_len {
         let len = chunk.min(t_len - t0);
         let c = b.chunk(t0, len);
-        let (out, patch_logits) = forward_chunk(model, patch_head, &c, &mut state);
-        let l = chunk_loss(&out, patch_logits.as_ref(), &c, w);
+        let (out, patch_logits, scene_logits) = forward_chunk(model, &heads, &c, &mut state);
+        let l = chunk_loss(&out, patch_logits.as_ref(), scene_logits.as_ref(), &c, w)?;
         if train {
             l.total.backward();
         }
@@ -500,6 +693,10 @@ pub fn run_batch(
         m.patch += l.patch;
         ph += l.patch_hit.0;
         pn += l.patch_hit.1;
+        m.scene += l.scene;
+        sc.0 += l.scene_counts.0;
+        sc.1 += l.scene_counts.1;
+        sc.2 += l.scene_counts.2;
         bh += l.buttons.0;
         bn += l.buttons.1;
         ch += l.camera.0;
@@ -510,35 +707,49 @@ pub fn run_batch(
     m.button_acc = bh / bn.max(1.0);
     m.camera_acc = ch / cn.max(1.0);
     m.patch_hit = ph / pn.max(1.0);
-    m
+    m.scene_f1 = f1(sc);
+    Ok(m)
 }
 
 /// A batch of `--stage perception`: every frame of every window through the perception path
-/// alone (goal encoding, view tokens, the resampler's patch tokens, the patch head), the
-/// patch loss summed over patches and frames, averaged over the windows; with `train`,
-/// accumulates gradients.
+/// alone. With a patch head: goal encoding, view tokens, the resampler's patch tokens, the
+/// patch head; with only a scene head: the view ViT and the scene head, nothing else. Each
+/// loss is summed over patches (and classes) and frames, averaged over the windows; with
+/// `train`, accumulates gradients.
 pub fn perception_batch(
     model: &Rocket2,
-    patch_head: &nn::Linear,
+    heads: &AuxHeads,
     b: &Batch,
     train: bool,
     w: &LossWeights,
-) -> Metrics {
+) -> Result<Metrics> {
     use tch::nn::Module;
-    let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
-    let (_, patches) = model.view_tokens_and_patches(&b.image, &cross);
-    let logits = patch_head.forward(&patches).squeeze_dim(-1);
-    let (patch, (hit, seen)) = patch_loss(&logits, b);
-    let total = &patch * w.patch;
+    let mut m = Metrics::default();
+    let mut total = Tensor::zeros([], (Kind::Float, b.valid.device()));
+    let feats = match &heads.patch {
+        Some(ph) => {
+            let cross = model.encode_goal(&b.goal_image, &b.goal_mask);
+            let (_, patches, feats) = model.view_tokens_patches_features(&b.image, &cross);
+            let logits = ph.forward(&patches).squeeze_dim(-1);
+            let (patch, (hit, seen)) = patch_loss(&logits, b);
+            total += &patch * w.patch;
+            m.patch = patch.double_value(&[]);
+            m.patch_hit = hit / seen.max(1.0);
+            feats
+        }
+        None => model.view_features(&b.image),
+    };
+    if let Some(sh) = &heads.scene {
+        let (scene, counts) = scene_loss(&scene_logits(sh, &feats, &b.image), b)?;
+        total += &scene * w.scene;
+        m.scene = scene.double_value(&[]);
+        m.scene_f1 = f1(counts);
+    }
     if train {
         total.backward();
     }
-    Metrics {
-        loss: total.double_value(&[]),
-        patch: patch.double_value(&[]),
-        patch_hit: hit / seen.max(1.0),
-        ..Metrics::default()
-    }
+    m.loss = total.double_value(&[]);
+    Ok(m)
 }
 
 /// Appends one JSON line to `path` (created if missing).
@@ -611,11 +822,18 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             opts.patch_weight
         );
     }
-    if opts.stage == Stage::Perception && opts.patch_weight <= 0.0 {
-        bail!("--stage perception trains the patch loss alone: give --patch-weight above 0");
+    if !(opts.scene_weight.is_finite() && opts.scene_weight >= 0.0) {
+        bail!(
+            "--scene-weight {}: expected a finite weight of at least 0",
+            opts.scene_weight
+        );
+    }
+    if opts.stage == Stage::Perception && opts.patch_weight <= 0.0 && opts.scene_weight <= 0.0 {
+        bail!("--stage perception trains the patch and/or scene losses alone: give --patch-weight or --scene-weight above 0");
     }
     let weights = LossWeights {
         patch: opts.patch_weight,
+        scene: opts.scene_weight,
         ..LossWeights::with_aux_scale(opts.aux_scale)
     };
     let device = parse_device(&opts.device)?;
@@ -632,14 +850,30 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             cfg.image_size()
         );
     }
+    if weights.scene > 0.0 {
+        if let Some(d) = &demos.no_scene {
+            bail!(
+                "--scene-weight: --data {} has no scene labels (its demos.json has no `\"scene\": true`; record it again with the current `rocket-train expert`)",
+                d.display()
+            );
+        }
+        let (s, p) = (cfg.image_size(), cfg.file.view_backbone.patch_size);
+        let cell = rocket_tasks::demo::SCENE_CELL;
+        if s % cell != 0 || p % cell != 0 {
+            bail!(
+                "--scene-weight: --config {} has {s}-pixel frames and {p}-pixel patches; scene labels need both to be multiples of {cell}",
+                opts.config
+            );
+        }
+    }
     std::fs::create_dir_all(opts.out.join("plots"))
         .with_context(|| format!("creating {}", opts.out.display()))?;
     tch::manual_seed(opts.seed as i64);
     let mut vs = nn::VarStore::new(device);
     let model = Rocket2::new(&vs, &cfg);
-    // The patch head's own store, so the checkpoint keeps only the reference keys.
+    // The aux heads' own store, so the checkpoint keeps only the reference keys.
     let mut head_vs = nn::VarStore::new(device);
-    let head = (weights.patch > 0.0).then(|| patch_head(&head_vs, cfg.hiddim()));
+    let heads = AuxHeads::new(&head_vs, &cfg, &weights);
     let mut opt = AdamW::new_stores(&[&vs, &head_vs], opts.weight_decay)?;
     let head_path = opts.out.join(PATCH_HEAD_FILE);
     let state_path = opts.out.join("train_state.json");
@@ -651,10 +885,10 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         })?;
         let sd = checkpoint::StateDict::read(opts.out.join("checkpoint.safetensors"))?;
         checkpoint::load_into(&mut vs, &sd)?;
-        if head.is_some() {
+        if !heads.is_empty() {
             let hd = checkpoint::StateDict::read(&head_path).with_context(|| {
                 format!(
-                    "--resume with --patch-weight: reading {}",
+                    "--resume with --patch-weight / --scene-weight: reading {}",
                     head_path.display()
                 )
             })?;
@@ -686,12 +920,12 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                     opts.config
                 )
             })?;
-            // A run with a patch head (a perception stage) hands it on.
+            // A run with aux heads (a perception stage) hands on those this run also has.
             let from = init.join(PATCH_HEAD_FILE);
-            if head.is_some() && init.is_dir() && from.exists() {
+            if !heads.is_empty() && init.is_dir() && from.exists() {
                 let hd = checkpoint::StateDict::read(&from)
                     .with_context(|| format!("--init {}", init.display()))?;
-                checkpoint::load_into(&mut head_vs, &hd)
+                load_present(&head_vs, &hd)
                     .with_context(|| format!("--init {}", from.display()))?;
             }
         }
@@ -714,14 +948,14 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     let mut window_frames = 0u64;
     let mut history: Vec<Metrics> = plot::read_history(&opts.out.join("metrics.jsonl"));
     // One batch of the chosen stage (a perception stage always has its head: checked above).
-    let batch_step = |b: &Batch, train: bool| match (opts.stage, head.as_ref()) {
-        (Stage::Perception, Some(h)) => perception_batch(&model, h, b, train, &weights),
-        _ => run_batch(&model, head.as_ref(), &cfg, b, device, train, &weights),
+    let batch_step = |b: &Batch, train: bool| match opts.stage {
+        Stage::Perception => perception_batch(&model, &heads, b, train, &weights),
+        Stage::Policy => run_batch(&model, &heads, &cfg, b, device, train, &weights),
     };
     while step < opts.steps {
         let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
         opt.zero_grad();
-        let mut m = batch_step(&b, true);
+        let mut m = batch_step(&b, true)?;
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
         m.grad_norm = opt.clip_grad_norm(opts.clip);
         opt.step(lr);
@@ -738,8 +972,8 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             append_jsonl(&opts.out.join("metrics.jsonl"), &m)?;
             bar.set_message(if opts.stage == Stage::Perception {
                 format!(
-                    "loss {:.4} patch {:.2} hit {:.2} {:.0} frames/s",
-                    m.loss, m.patch, m.patch_hit, m.frames_per_s
+                    "loss {:.4} patch {:.2} hit {:.2} scene {:.2} f1 {:.2} {:.0} frames/s",
+                    m.loss, m.patch, m.patch_hit, m.scene, m.scene_f1, m.frames_per_s
                 )
             } else {
                 format!(
@@ -757,7 +991,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 ..Metrics::default()
             };
             for vb in &val {
-                let r = batch_step(vb, false);
+                let r = batch_step(vb, false)?;
                 let k = 1.0 / val.len() as f64;
                 v.loss += r.loss * k;
                 v.bc += r.bc * k;
@@ -766,6 +1000,8 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 v.bbox += r.bbox * k;
                 v.patch += r.patch * k;
                 v.patch_hit += r.patch_hit * k;
+                v.scene += r.scene * k;
+                v.scene_f1 += r.scene_f1 * k;
                 v.button_acc += r.button_acc * k;
                 v.camera_acc += r.camera_acc * k;
             }
@@ -780,7 +1016,13 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 options: opts.clone(),
                 frames_seen,
             };
-            save_run(&opts.out, &vs, head.as_ref().map(|_| &head_vs), &opt, &st)?;
+            save_run(
+                &opts.out,
+                &vs,
+                (!heads.is_empty()).then_some(&head_vs),
+                &opt,
+                &st,
+            )?;
         }
         bar.set_position(step);
     }
@@ -791,6 +1033,47 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scene_targets_or_the_cells_of_each_patch() {
+        use rocket_tasks::demo::SCENE_CLASSES;
+        // 2 frames of a 12×12 cell grid (96 px), 6×6 patches of 2×2 cells; random bit sets.
+        let mut rng = Xoshiro256StarStar::new(9);
+        let cells: Vec<i64> = (0..2 * 144)
+            .map(|_| (rng.next_u64() & ((1u64 << SCENE_CLASSES) - 1) & rng.next_u64()) as i64)
+            .collect();
+        let t = scene_targets(&Tensor::from_slice(&cells).view([1, 2, 144]), 6);
+        assert_eq!(t.size(), [1, 2, 36, SCENE_CLASSES as i64]);
+        let got: Vec<f32> = Vec::try_from(t.flatten(0, -1)).unwrap();
+        for f in 0..2 {
+            for py in 0..6 {
+                for px in 0..6 {
+                    let mut want = 0u64;
+                    for (dy, dx) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        want |= cells[f * 144 + (2 * py + dy) * 12 + 2 * px + dx] as u64;
+                    }
+                    for c in 0..SCENE_CLASSES {
+                        let g = got[((f * 36) + py * 6 + px) * SCENE_CLASSES + c];
+                        assert_eq!(
+                            g,
+                            ((want >> c) & 1) as f32,
+                            "frame {f} patch ({py},{px}) class {c}"
+                        );
+                    }
+                }
+            }
+        }
+        // Patches of one cell: the bits themselves.
+        let t = scene_targets(&Tensor::from_slice(&cells[..144]).view([144]), 12);
+        let got: Vec<f32> = Vec::try_from(t.flatten(0, -1)).unwrap();
+        for (i, &c) in cells[..144].iter().enumerate() {
+            for k in 0..SCENE_CLASSES {
+                assert_eq!(got[i * SCENE_CLASSES + k], ((c as u64 >> k) & 1) as f32);
+            }
+        }
+        assert_eq!(f1((0.0, 0.0, 0.0)), 0.0);
+        assert!((f1((3.0, 1.0, 2.0)) - 6.0 / 9.0).abs() < 1e-12);
+    }
 
     #[test]
     fn aux_scale_multiplies_the_aux_weights_only() {

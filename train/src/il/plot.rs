@@ -218,6 +218,13 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
             points: pts(val, |m| m.patch_hit),
         });
     }
+    if train.iter().chain(val).any(|m| m.scene > 0.0) {
+        acc.push(Series {
+            name: "VAL SCENE F1",
+            colour: [148, 103, 189],
+            points: pts(val, |m| m.scene_f1),
+        });
+    }
     chart(
         &dir.join("accuracy.png"),
         "HEAD ACCURACY",

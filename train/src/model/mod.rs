@@ -350,10 +350,23 @@ impl Rocket2 {
     /// token after it has attended to the goal's cross tokens. Training-only aux heads read
     /// them (`il --patch-weight`); the policy itself uses only the view tokens.
     pub fn view_tokens_and_patches(&self, image: &Tensor, cross: &Tensor) -> (Tensor, Tensor) {
+        let (view, patches, _) = self.view_tokens_patches_features(image, cross);
+        (view, patches)
+    }
+
+    /// As [`Rocket2::view_tokens_and_patches`], also returning the view ViT's own patch
+    /// features of the frames, (B·T, N, D) ([`Rocket2::view_features`]): what the
+    /// training-only scene head (`il --scene-weight`) reads.
+    pub fn view_tokens_patches_features(
+        &self,
+        image: &Tensor,
+        cross: &Tensor,
+    ) -> (Tensor, Tensor, Tensor) {
         let (b, t) = (image.size()[0], image.size()[1]);
         let nv = self.cfg.num_view_tokens() as i64;
         let h = self.cfg.hiddim() as i64;
-        let obs = Self::updim(&self.updim_obs, &self.view_features(image)); // (B·T, N, H)
+        let feats = self.view_features(image); // (B·T, N, D)
+        let obs = Self::updim(&self.updim_obs, &feats); // (B·T, N, H)
         let n = obs.size()[1];
         let cross = if cross.dim() == 4 {
             cross.reshape([b * t, n, h])
@@ -369,6 +382,7 @@ impl Rocket2 {
         (
             out.narrow(1, 0, nv).view([b, t, nv, h]),
             out.narrow(1, nv, n).view([b, t, n, h]),
+            feats,
         )
     }
 
@@ -449,18 +463,19 @@ impl Rocket2 {
         self.forward_tokens(&self.step_tokens(&view, input), state)
     }
 
-    /// As [`Rocket2::forward`], also returning the patch tokens of
-    /// [`Rocket2::view_tokens_and_patches`].
+    /// As [`Rocket2::forward`], also returning the resampler's patch tokens and the view
+    /// ViT's patch features of [`Rocket2::view_tokens_patches_features`].
     pub fn forward_with_patches(
         &self,
         input: &PolicyInput,
         cross: &Tensor,
         state: &mut PolicyState,
-    ) -> (PolicyOutput, Tensor) {
-        let (view, patches) = self.view_tokens_and_patches(input.image, cross);
+    ) -> (PolicyOutput, Tensor, Tensor) {
+        let (view, patches, feats) = self.view_tokens_patches_features(input.image, cross);
         (
             self.forward_tokens(&self.step_tokens(&view, input), state),
             patches,
+            feats,
         )
     }
 

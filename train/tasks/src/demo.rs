@@ -21,6 +21,7 @@
 //! | `episodes` | i64 | (E, 6) | start, length, task id, obj_id, success (0/1), family index |
 //! | `goal_images`, `goal_masks` | u8 | (G, S, S, 3), (G, S, S) | goal views and their 0/1 target masks |
 //! | `segments` | i64 | (K, 5) | start, length, goal view index, obj_id, kind (0: the task's own goal view; 1: backward-relabelled) |
+//! | `scene` | u64 | (N, (S/8)²) | only in sets with `config.scene`: per 8×8-pixel cell of each frame (row-major), the bit set of the [`scene_class`]es its id-buffer pixels show, every object of the frame and not just the target (the dense labels of `il --scene-weight`) |
 //!
 //! **Segments** are what training samples from: a run of frames with one goal. Each episode
 //! gives one with the task's goal view O_g and mask M_g, rendered from the task record
@@ -42,6 +43,25 @@ pub const DEMO_FORMAT: &str = "rocket-demos-v1";
 pub const MANIFEST_FILE: &str = "demos.json";
 /// Length of a per-frame aux target.
 pub const AUX_DIM: usize = 7;
+/// Side of a `scene` label cell, pixels.
+pub const SCENE_CELL: usize = 8;
+/// Scene classes: block types by their `Block` discriminant (1..=26; 0 is air, never drawn),
+/// mobs at [`SCENE_MOB_BASE`] + their `MobKind::ALL` index, arrows at [`SCENE_ARROW`].
+pub const SCENE_CLASSES: usize = 45;
+pub const SCENE_MOB_BASE: u32 = 32;
+pub const SCENE_ARROW: u32 = 44;
+/// The scene classes the task synthesizer draws entities from (its blocks and every mob
+/// kind), as a bit set: what `il`'s `scene_f1` is measured on.
+pub const SCENE_OBJECTS: u64 = {
+    let blocks = crate::synth::BLOCKS;
+    let mut m = 0u64;
+    let mut i = 0;
+    while i < blocks.len() {
+        m |= 1 << (blocks[i] as u32);
+        i += 1;
+    }
+    m | (((1u64 << voxel_sim::mob::MobKind::ALL.len()) - 1) << SCENE_MOB_BASE)
+};
 
 /// Why a demonstration set could not be written or read. Names the file and what was wrong.
 #[derive(Debug, thiserror::Error)]
@@ -74,6 +94,10 @@ pub struct DemoConfig {
     pub relabel: bool,
     /// Shortest relabelled segment, frames.
     pub min_relabel_len: usize,
+    /// Whether shards carry the `scene` tensor (per-cell class sets; sets written before it
+    /// existed have none).
+    #[serde(default)]
+    pub scene: bool,
 }
 
 impl Default for DemoConfig {
@@ -83,6 +107,7 @@ impl Default for DemoConfig {
             shard_frames: 16_384,
             relabel: true,
             min_relabel_len: 16,
+            scene: false,
         }
     }
 }
@@ -133,6 +158,42 @@ pub struct EpisodeRecord {
     pub goal: (Vec<u8>, Vec<u8>),
     /// The relabelled goal: the frame index used and the target's mask in it.
     pub relabel: Option<(usize, Vec<u8>)>,
+    /// `steps.len()` × (S/8)² [`scene_cells`] bit sets (empty: not recorded; a set with
+    /// `config.scene` needs them).
+    pub scene: Vec<u64>,
+}
+
+/// The scene class of an id-buffer pixel (see [`SCENE_CLASSES`]); `None` for sky.
+pub fn scene_class(id: u32, mobs: &[voxel_sim::mob::Mob]) -> Option<u32> {
+    use voxel_sim::render::PixelId;
+    match PixelId::decode(id) {
+        PixelId::Sky => None,
+        PixelId::Block { block, .. } => Some(block as u32),
+        PixelId::Entity(i) => mobs.get(i as usize).map(|m| {
+            let k = voxel_sim::mob::MobKind::ALL
+                .iter()
+                .position(|&k| k == m.kind)
+                .unwrap_or(0);
+            SCENE_MOB_BASE + k as u32
+        }),
+        PixelId::Projectile(_) => Some(SCENE_ARROW),
+    }
+}
+
+/// Per [`SCENE_CELL`]-pixel cell of a `size`×`size` id buffer (row-major cells), the bit set
+/// of the scene classes its pixels show. `size` must be a multiple of the cell.
+pub fn scene_cells(ids: &[u32], size: usize, mobs: &[voxel_sim::mob::Mob]) -> Vec<u64> {
+    let g = size / SCENE_CELL;
+    let mut cells = vec![0u64; g * g];
+    for (y, row) in ids.chunks_exact(size).enumerate().take(g * SCENE_CELL) {
+        let base = (y / SCENE_CELL) * g;
+        for (x, &id) in row.iter().enumerate().take(g * SCENE_CELL) {
+            if let Some(c) = scene_class(id, mobs) {
+                cells[base + x / SCENE_CELL] |= 1u64 << c;
+            }
+        }
+    }
+    cells
 }
 
 /// The aux target of one frame: the target's pixels in the agent's own id buffer.
@@ -189,6 +250,7 @@ struct ShardBuf {
     perturbed: Vec<u8>,
     reward: Vec<f32>,
     aux: Vec<f32>,
+    scene: Vec<u64>,
     episodes: Vec<i64>,
     goal_images: Vec<u8>,
     goal_masks: Vec<u8>,
@@ -276,9 +338,23 @@ impl DemoWriter {
                 ),
             });
         }
+        let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+        if self.manifest.config.scene && (s % SCENE_CELL != 0 || ep.scene.len() != n * cells) {
+            return Err(DemoError::Format {
+                path: self.dir.clone(),
+                message: format!(
+                    "episode of task {}: the set records scene labels, expected {n} × {cells} cells of {SCENE_CELL} px at {s}×{s}, got {}",
+                    ep.task_id,
+                    ep.scene.len()
+                ),
+            });
+        }
         let b = &mut self.buf;
         let start = b.frames() as i64;
         b.frames.extend_from_slice(&ep.frames);
+        if self.manifest.config.scene {
+            b.scene.extend_from_slice(&ep.scene);
+        }
         for st in &ep.steps {
             b.label_buttons.push(i32::from(st.label.buttons));
             b.label_camera.push(st.label.camera);
@@ -338,7 +414,7 @@ impl DemoWriter {
             path: path.clone(),
             message: m,
         };
-        let tensors: Vec<(&str, Dtype, Vec<usize>, &[u8])> = vec![
+        let mut tensors: Vec<(&str, Dtype, Vec<usize>, &[u8])> = vec![
             ("frames", Dtype::U8, vec![n, s, s, 3], &b.frames),
             (
                 "label_buttons",
@@ -362,6 +438,10 @@ impl DemoWriter {
             ("goal_masks", Dtype::U8, vec![g, s, s], &b.goal_masks),
             ("segments", Dtype::I64, vec![k, 5], bytes_of(&b.segments)),
         ];
+        if self.manifest.config.scene {
+            let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+            tensors.push(("scene", Dtype::U64, vec![n, cells], bytes_of(&b.scene)));
+        }
         let mut views = Vec::with_capacity(tensors.len());
         for (name, dtype, shape, data) in tensors {
             let v = TensorView::new(dtype, shape, data).map_err(|e| fmt(format!("{name}: {e}")))?;
@@ -407,6 +487,8 @@ pub struct Shard {
     pub perturbed: Vec<u8>,
     pub reward: Vec<f32>,
     pub aux: Vec<f32>,
+    /// (N, (S/8)²) scene-cell bit sets; empty when the set has none (`config.scene` off).
+    pub scene: Vec<u64>,
     /// (E, 6), see the module docs.
     pub episodes: Vec<[i64; 6]>,
     pub goal_images: Vec<u8>,
@@ -515,6 +597,12 @@ impl DemoSet {
             perturbed: t("perturbed", Dtype::U8, &[n])?,
             reward: pod(&t("reward", Dtype::F32, &[n])?),
             aux: pod(&t("aux", Dtype::F32, &[n, AUX_DIM])?),
+            scene: if self.manifest.config.scene {
+                let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+                pod(&t("scene", Dtype::U64, &[n, cells])?)
+            } else {
+                Vec::new()
+            },
             episodes: episodes
                 .chunks_exact(6)
                 .map(|c| c.try_into().expect("6"))
@@ -742,6 +830,7 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
     // at least `min_len` frames up to it.
     let mut relabel: Option<(usize, Vec<u8>)> = None;
     let mut steps = Vec::new();
+    let mut scene = Vec::new();
     let mut success = false;
     expert.reset();
     const MIN_PIXELS: u32 = 6;
@@ -751,6 +840,9 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
         let ids = obs.ids.expect("TaskEnv draws ids");
         let mobs = &env.env().mobs;
         let aux = aux_target(task, mobs, ids, size);
+        if size % SCENE_CELL == 0 {
+            scene.extend(scene_cells(ids, size, mobs));
+        }
         let t = steps.len();
         if aux[0] > 0.0 && t + 1 >= min_len {
             let mask = target_mask(task, mobs, ids);
@@ -786,5 +878,42 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
         steps,
         goal: (goal.rgb.clone(), goal.mask.clone()),
         relabel,
+        scene,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voxel_sim::render::{block_id, entity_id, projectile_id};
+    use voxel_sim::Block;
+
+    #[test]
+    fn scene_cells_set_each_cells_classes_from_the_id_buffer() {
+        // A 16×16 id buffer: 2×2 cells of 8 px, sky except what is drawn below.
+        let mut ids = vec![0u32; 16 * 16];
+        ids[3 * 16 + 2] = block_id(Block::Chest, 1, 2, 3); // cell (0, 0)
+        ids[3 * 16 + 5] = block_id(Block::Stone, 9, 9, 9); // cell (0, 0)
+        ids[2 * 16 + 8] = block_id(Block::Lava, 0, 0, 0); // cell (0, 1): x = 8 starts it
+        ids[15 * 16 + 15] = entity_id(0); // cell (1, 1): mobs[0]
+        ids[9 * 16] = projectile_id(0); // cell (1, 0)
+        let mob = voxel_sim::mob::Mob::new(voxel_sim::mob::MobKind::Pig, [0.5, 64.0, 0.5]);
+        let cells = scene_cells(&ids, 16, std::slice::from_ref(&mob));
+        let pig = SCENE_MOB_BASE + 2; // MobKind::ALL[2]
+        assert_eq!(
+            cells,
+            [
+                (1 << Block::Chest as u32) | (1 << Block::Stone as u32),
+                1 << Block::Lava as u32,
+                1 << SCENE_ARROW,
+                1 << pig,
+            ]
+        );
+        assert!(SCENE_OBJECTS & (1 << Block::Chest as u32) != 0);
+        assert!(SCENE_OBJECTS & (1 << pig) != 0);
+        assert_eq!(SCENE_OBJECTS & (1 << Block::Stone as u32), 0);
+        assert_eq!(SCENE_OBJECTS >> SCENE_CLASSES, 0);
+        // An entity index past the mob list (a stale id) has no class, not a panic.
+        assert_eq!(scene_class(entity_id(5), &[]), None);
+    }
 }

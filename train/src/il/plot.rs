@@ -54,17 +54,25 @@ pub fn chart(
     log_y: bool,
 ) -> Result<()> {
     let mut img = RgbImage::from_pixel(W, H, Rgb([255, 255, 255]));
-    let f = |y: f64| if log_y { y.max(1e-12).log10() } else { y };
+    // On a log axis a value ≤ 0 has no place: it is left out of the range and not drawn
+    // (a term that is zero throughout, such as BC in a perception stage, draws nothing
+    // instead of stretching the axis down to 1e-12).
+    let f = |y: f64| match log_y {
+        true if y > 0.0 => y.log10(),
+        true => f64::NAN,
+        false => y,
+    };
     let pts = series.iter().flat_map(|s| s.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in pts {
-        if !(x.is_finite() && y.is_finite()) {
+        let fy = f(y);
+        if !(x.is_finite() && fy.is_finite()) {
             continue;
         }
         x0 = x0.min(x);
         x1 = x1.max(x);
-        y0 = y0.min(f(y));
-        y1 = y1.max(f(y));
+        y0 = y0.min(fy);
+        y1 = y1.max(fy);
     }
     if x0 > x1 {
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
@@ -125,7 +133,7 @@ pub fn chart(
     for s in series {
         for w in s.points.windows(2) {
             let (a, b) = (w[0], w[1]);
-            if a.1.is_finite() && b.1.is_finite() {
+            if f(a.1).is_finite() && f(b.1).is_finite() {
                 line(&mut img, (px(a.0), py(a.1)), (px(b.0), py(b.1)), s.colour);
                 line(
                     &mut img,
@@ -135,8 +143,10 @@ pub fn chart(
                 );
             }
         }
-        if s.points.len() == 1 {
-            let (x, y) = s.points[0];
+        if let [(x, y)] = s.points[..] {
+            if !f(y).is_finite() {
+                continue;
+            }
             for d in -2..=2 {
                 line(
                     &mut img,
@@ -161,32 +171,40 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
     let pts = |h: &[Metrics], f: fn(&Metrics) -> f64| -> Vec<(f64, f64)> {
         h.iter().map(|m| (m.step as f64, f(m))).collect()
     };
+    let mut loss = vec![
+        Series {
+            name: "TRAIN",
+            colour: [31, 119, 180],
+            points: pts(train, |m| m.loss),
+        },
+        Series {
+            name: "VAL",
+            colour: [214, 39, 40],
+            points: pts(val, |m| m.loss),
+        },
+        Series {
+            name: "BC/100",
+            colour: [44, 160, 44],
+            points: pts(train, |m| m.bc / 100.0),
+        },
+        Series {
+            name: "POINT+BOX",
+            colour: [148, 103, 189],
+            points: pts(train, |m| m.point + m.bbox),
+        },
+    ];
+    if train.iter().chain(val).any(|m| m.scene > 0.0) {
+        loss.push(Series {
+            name: "SCENE/100",
+            colour: [140, 86, 75],
+            points: pts(train, |m| m.scene / 100.0),
+        });
+    }
     chart(
         &dir.join("loss.png"),
         "IL LOSS (WEIGHTED TOTAL, BC NLL, AUX)",
         "STEP",
-        &[
-            Series {
-                name: "TRAIN",
-                colour: [31, 119, 180],
-                points: pts(train, |m| m.loss),
-            },
-            Series {
-                name: "VAL",
-                colour: [214, 39, 40],
-                points: pts(val, |m| m.loss),
-            },
-            Series {
-                name: "BC/100",
-                colour: [44, 160, 44],
-                points: pts(train, |m| m.bc / 100.0),
-            },
-            Series {
-                name: "POINT+BOX",
-                colour: [148, 103, 189],
-                points: pts(train, |m| m.point + m.bbox),
-            },
-        ],
+        &loss,
         true,
     )?;
     let mut acc = vec![
@@ -232,4 +250,59 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
         &acc,
         false,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixels of colour `c` in `img`.
+    fn count(img: &RgbImage, c: [u8; 3]) -> usize {
+        img.pixels().filter(|p| p.0 == c).count()
+    }
+
+    #[test]
+    fn a_log_axis_leaves_out_zeros_instead_of_stretching_to_them() {
+        let dir = std::env::temp_dir().join(format!("plot-zero-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.png");
+        let ramp: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 10.0 - 0.1 * i as f64)).collect();
+        let zeros: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 0.0)).collect();
+        let red = [214, 39, 40];
+        let green = [44, 160, 44];
+        let series = [
+            Series {
+                name: "A",
+                colour: red,
+                points: ramp,
+            },
+            Series {
+                name: "Z",
+                colour: green,
+                points: zeros,
+            },
+        ];
+        chart(&path, "T", "STEP", &series, true).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        // The ramp spans the plot's full height: from 10 to 5.1 over the axis, so its top
+        // and bottom rows are within a few pixels of the plot area's edges.
+        let rows: Vec<u32> = img
+            .enumerate_pixels()
+            .filter(|(x, _, p)| *x as i64 > LEFT && p.0 == red)
+            .map(|(_, y, _)| y)
+            .collect();
+        let (top, bottom) = (*rows.iter().min().unwrap(), *rows.iter().max().unwrap());
+        assert!(top as i64 <= TOP + 3, "ramp top at row {top}");
+        assert!(
+            bottom as i64 >= H as i64 - BOTTOM - 3,
+            "ramp bottom at row {bottom}"
+        );
+        // The all-zero series draws only its legend swatch (16 px × 1 row).
+        assert!(
+            count(&img, green) <= 17,
+            "{} green pixels",
+            count(&img, green)
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

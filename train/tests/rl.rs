@@ -13,6 +13,15 @@ use train::rl::normalize::EwmaNormalizer;
 use train::rl::replay_forward::{chunk, chunk_cross, forward_chunk, initial_state, GoalBank};
 use train::rl::rollout::{Rollout, RolloutConfig, TaskSampler};
 
+/// libtorch's generator is global to the process, and the test harness runs this file's
+/// tests on parallel threads: without this lock one test's `manual_seed` and the weights it
+/// then draws interleave with another's, and which model a test gets depends on timing.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn torch_rng() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn config(prev_action: bool) -> ModelConfig {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -88,6 +97,7 @@ fn replay_worst(
 
 #[test]
 fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
+    let _rng = torch_rng();
     let config_s = SynthConfig {
         seed: 21,
         mix: vec![(Family::Approach, 1.0), (Family::Break, 1.0)],
@@ -251,6 +261,7 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
 /// positive once the policy has moved.
 #[test]
 fn a_ppo_update_follows_the_advantages() {
+    let _rng = torch_rng();
     use train::rl::ppo::{advantages, Learner, PpoConfig};
     let config_s = SynthConfig {
         seed: 8,
@@ -380,6 +391,7 @@ fn a_ppo_update_follows_the_advantages() {
 /// exactly.
 #[test]
 fn an_env_panic_loses_no_other_envs_data() {
+    let _rng = torch_rng();
     let config_s = SynthConfig {
         seed: 13,
         mix: vec![(Family::Approach, 1.0)],

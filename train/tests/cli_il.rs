@@ -72,7 +72,10 @@ fn expert_il_and_eval_bad_inputs_give_clear_errors() {
         ),
         (
             &["il", "--data", s, "--out", o, "--stage", "perception"],
-            &["--stage perception", "--patch-weight or --scene-weight above 0"],
+            &[
+                "--stage perception",
+                "--patch-weight or --scene-weight above 0",
+            ],
         ),
         (
             &["eval", "--policy", m, "--tasks", m, "--report", o],

@@ -46,6 +46,13 @@ pub struct ModelConfigFile {
     pub timesteps: usize,
     pub use_prev_action: bool,
     pub num_view_tokens: usize,
+    /// No memory across steps: every step is an episode start of its own, so the policy acts
+    /// on the current frame and the goal alone. `Rocket2` masks the memory at every step and
+    /// `EdgeModel::step` invalidates it before every step, so the two agree. A remedy for
+    /// the copycat failure of behaviour cloning from observation histories (the frames before
+    /// the current one give away the expert's last action); docs/TRAINING.md §3 (run 12).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub memoryless: bool,
     pub view_backbone: VitConfig,
     pub mask_backbone: VitConfig,
 }
@@ -109,6 +116,10 @@ pub const PRESETS: &[(&str, &str)] = &[
     (
         "rocket2-tiny-96",
         include_str!("../../configs/models/rocket2-tiny-96.toml"),
+    ),
+    (
+        "rocket2-tiny-96-nomem",
+        include_str!("../../configs/models/rocket2-tiny-96-nomem.toml"),
     ),
 ];
 

@@ -501,6 +501,9 @@ impl EdgeModel {
     /// The recurrent step on `st`'s last vision output.
     pub fn step<'s>(&self, st: &'s mut EpisodeState) -> Result<StepOutput<'s>, PolicyError> {
         self.check(st)?;
+        if self.cfg.file.memoryless {
+            st.forget();
+        }
         run(&self.step, &st.step_bindings[st.parity])?;
         st.parity ^= 1;
         st.steps += 1;
@@ -559,6 +562,18 @@ impl EpisodeState {
 
     fn goal_mask_mut(&mut self) -> &mut [u8] {
         self.goal_mask.try_extract_tensor_mut::<u8>().expect("u8").1
+    }
+
+    /// Invalidates the memory the next step reads (a memoryless model's every step): the
+    /// step graph masks invalid slots, so K and V need no clearing.
+    fn forget(&mut self) {
+        for b in self.mem[self.parity].iter_mut() {
+            b.valid
+                .try_extract_tensor_mut::<bool>()
+                .expect("bool tensor")
+                .1
+                .fill(false);
+        }
     }
 
     fn clear_memory(&mut self) {

@@ -31,7 +31,11 @@ fn both_models(cfg: &ModelConfig) -> (tempfile::TempDir, EdgeModel, nn::VarStore
 }
 
 fn lockstep(preset: &str, steps: usize) {
-    let cfg = ModelConfig::preset(preset).unwrap();
+    lockstep_with(ModelConfig::preset(preset).unwrap(), steps)
+}
+
+fn lockstep_with(cfg: ModelConfig, steps: usize) {
+    let preset = cfg.file.name.clone();
     let window_steps = cfg.file.mem_len;
     assert!(steps >= 2 * window_steps, "run at least twice the window");
     let (_dir, onnx, _vs, model) = both_models(&cfg);
@@ -109,6 +113,17 @@ fn tch_and_onnx_runtime_agree_for_twice_the_window_cpu_small() {
 #[test]
 fn tch_and_onnx_runtime_agree_for_twice_the_window_rocket2_window() {
     lockstep("rocket2-window", 9);
+}
+
+/// A memoryless model (`memoryless = true`): tch masks the memory at every step, the runtime
+/// invalidates it before every step; were either to keep it, the log-probabilities would
+/// part after the first step.
+#[test]
+fn tch_and_onnx_runtime_agree_for_a_memoryless_model() {
+    let mut cfg = ModelConfig::preset("rocket2-window").unwrap();
+    cfg.file.memoryless = true;
+    cfg.file.name = "rocket2-window-memoryless".into();
+    lockstep_with(cfg, 9);
 }
 
 /// `edge-run --cfg-scale K` against the training model's classifier-free guidance: two

@@ -107,6 +107,20 @@ fn weights(path: &Path) -> Vec<(String, Tensor)> {
     v
 }
 
+/// The largest |Δ| between two runs' checkpoints over the weights whose key starts with
+/// `prefix` (0 when none moved).
+fn max_change(a: &Path, b: &Path, prefix: &str) -> f64 {
+    let (wa, wb) = (
+        weights(&a.join("checkpoint.safetensors")),
+        weights(&b.join("checkpoint.safetensors")),
+    );
+    wa.iter()
+        .zip(&wb)
+        .filter(|((n, _), _)| n.starts_with(prefix))
+        .map(|((_, x), (_, y))| (x - y).abs().max().double_value(&[]))
+        .fold(0f64, f64::max)
+}
+
 #[test]
 fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
     let tmp = tempfile::tempdir().unwrap();
@@ -423,17 +437,7 @@ fn patch_head_learns_where_the_target_is_and_stays_out_of_the_checkpoint() {
     assert!(h.iter().all(|m| m.bc == 0.0));
     let p0 = tmp.path().join("perception0");
     il::train(&perc(&p0, 1, 1e-12), false).unwrap();
-    let (wa, w0) = (
-        weights(&p.join("checkpoint.safetensors")),
-        weights(&p0.join("checkpoint.safetensors")),
-    );
-    let moved = |prefix: &str| {
-        wa.iter()
-            .zip(&w0)
-            .filter(|((n, _), _)| n.starts_with(prefix))
-            .map(|((_, a), (_, b))| (a - b).abs().max().double_value(&[]))
-            .fold(0f64, f64::max)
-    };
+    let moved = |prefix: &str| max_change(&p, &p0, prefix);
     assert!(moved("view_backbone.") > 1e-3, "the view ViT did not train");
     assert!(
         moved("view_resampler.") > 1e-3,
@@ -530,17 +534,7 @@ fn scene_head_learns_the_frames_classes_and_needs_labelled_data() {
     assert!(h.iter().all(|m| m.bc == 0.0 && m.patch == 0.0));
     let p0 = tmp.path().join("perception0");
     il::train(&perc(&p0, 1, 1e-12), false).unwrap();
-    let (wa, w0) = (
-        weights(&p.join("checkpoint.safetensors")),
-        weights(&p0.join("checkpoint.safetensors")),
-    );
-    let moved = |prefix: &str| {
-        wa.iter()
-            .zip(&w0)
-            .filter(|((n, _), _)| n.starts_with(prefix))
-            .map(|((_, a), (_, b))| (a - b).abs().max().double_value(&[]))
-            .fold(0f64, f64::max)
-    };
+    let moved = |prefix: &str| max_change(&p, &p0, prefix);
     assert!(moved("view_backbone.") > 1e-3, "the view ViT did not train");
     for still in [
         "view_resampler.",

@@ -35,6 +35,7 @@ fn tiny(
         timesteps: 4,
         use_prev_action: prev,
         num_view_tokens: nv,
+        memoryless: false,
         view_backbone: vit(16, 3),
         mask_backbone: vit(8, 1),
     };
@@ -64,6 +65,16 @@ fn episode(cfg: &ModelConfig, b: i64, t: i64, seed: i64) -> Episode {
 }
 
 impl Episode {
+    /// The whole episode as the model's input.
+    fn input(&self) -> PolicyInput<'_> {
+        PolicyInput {
+            image: &self.image,
+            obj_id: &self.obj_id,
+            prev_buttons: &self.buttons,
+            prev_camera: &self.camera,
+        }
+    }
+
     /// The model's forward pass on step `i` alone (T = 1), carrying `state`.
     fn step(
         &self,
@@ -120,12 +131,7 @@ fn stepping_matches_whole(
     let _g = tch::no_grad_guard();
     let ep = episode(&cfg, 2, t, seed);
     let cross = model.encode_goal(&ep.goal, &ep.mask);
-    let input = PolicyInput {
-        image: &ep.image,
-        obj_id: &ep.obj_id,
-        prev_buttons: &ep.buttons,
-        prev_camera: &ep.camera,
-    };
+    let input = ep.input();
     let mut s_full = PolicyState::initial(&cfg, 2, Device::Cpu);
     let full = model.forward(&input, &cross, &mut s_full);
     let mut s_step = PolicyState::initial(&cfg, 2, Device::Cpu);
@@ -171,6 +177,78 @@ proptest! {
 #[test]
 fn stepping_equals_the_whole_sequence_for_a_one_step_window_and_episode() {
     stepping_matches_whole((16, 2), 1, 1, false, 1, 0.0, 0).unwrap();
+}
+
+/// A memoryless model (`memoryless = true`) acts on each step alone: its whole-chunk forward
+/// equals every step run from a fresh state, and carrying the state changes nothing. The
+/// same weights with memory give other outputs after the first step (so the comparison can
+/// fail).
+#[test]
+fn a_memoryless_model_acts_on_each_step_alone() {
+    let with_memory = tiny(32, 4, 2, 2, false, 3);
+    let mut cfg = with_memory.clone();
+    cfg.file.memoryless = true;
+    let (vs, model) = build(&cfg);
+    let mut vs_mem = nn::VarStore::new(Device::Cpu);
+    let model_mem = Rocket2::new(&vs_mem, &with_memory);
+    vs_mem.copy(&vs).unwrap();
+    let _g = tch::no_grad_guard();
+    let t = 6;
+    let ep = episode(&cfg, 2, t, 11);
+    let cross = model.encode_goal(&ep.goal, &ep.mask);
+    let input = ep.input();
+    let whole = model.forward(
+        &input,
+        &cross,
+        &mut PolicyState::initial(&cfg, 2, Device::Cpu),
+    );
+    let whole_mem = model_mem.forward(
+        &input,
+        &cross,
+        &mut PolicyState::initial(&with_memory, 2, Device::Cpu),
+    );
+    let mut carried = PolicyState::initial(&cfg, 2, Device::Cpu);
+    let mut parted = 0.0f64;
+    for i in 0..t {
+        let sl = |x: &Tensor| x.narrow(1, i, 1);
+        let fresh = ep.step(
+            &model,
+            &cross,
+            &mut PolicyState::initial(&cfg, 2, Device::Cpu),
+            i,
+        );
+        let stepped = ep.step(&model, &cross, &mut carried, i);
+        for (what, a, b, c) in [
+            (
+                "buttons",
+                &fresh.buttons_logp,
+                &whole.buttons_logp,
+                &stepped.buttons_logp,
+            ),
+            (
+                "camera",
+                &fresh.camera_logp,
+                &whole.camera_logp,
+                &stepped.camera_logp,
+            ),
+            ("value", &fresh.vpred, &whole.vpred, &stepped.vpred),
+        ] {
+            assert!(
+                max_excess(a, &sl(b)) <= 0.0,
+                "{what}, step {i}: whole chunk"
+            );
+            assert!(max_excess(a, c) <= 0.0, "{what}, step {i}: carried state");
+        }
+        let d = (&fresh.buttons_logp - sl(&whole_mem.buttons_logp))
+            .abs()
+            .max()
+            .double_value(&[]);
+        if i == 0 {
+            assert!(d < 1e-4, "step 0 has no memory either way: {d}");
+        }
+        parted = parted.max(d);
+    }
+    assert!(parted > 1e-3, "memory made no difference ({parted})");
 }
 
 #[test]
@@ -356,12 +434,7 @@ fn classifier_free_guidance_mixes_with_a_separate_memory() {
     let ep = episode(&cfg, 1, 3, 11);
     let cross = model.encode_goal(&ep.goal, &ep.mask);
     let uncond = model.unconditioned_goal(1);
-    let input = PolicyInput {
-        image: &ep.image,
-        obj_id: &ep.obj_id,
-        prev_buttons: &ep.buttons,
-        prev_camera: &ep.camera,
-    };
+    let input = ep.input();
     let (mut c, mut u) = (
         PolicyState::initial(&cfg, 1, Device::Cpu),
         PolicyState::initial(&cfg, 1, Device::Cpu),
@@ -402,12 +475,7 @@ fn cpu_small_preset_trains_with_the_view_backbone_frozen() {
     Rocket2::freeze_view_backbone(&vs);
     let ep = episode(&cfg, 2, 3, 5);
     let cross = model.encode_goal(&ep.goal, &ep.mask);
-    let input = PolicyInput {
-        image: &ep.image,
-        obj_id: &ep.obj_id,
-        prev_buttons: &ep.buttons,
-        prev_camera: &ep.camera,
-    };
+    let input = ep.input();
     let out = model.forward(
         &input,
         &cross,

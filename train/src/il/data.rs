@@ -18,7 +18,7 @@
 use anyhow::{bail, Context, Result};
 use export::vpt::{agent_to_env, AgentAction, NUM_BINARY_KEYS};
 use rocket_rng::Xoshiro256StarStar;
-use rocket_tasks::demo::{DemoSet, FrameFile, Shard, AUX_DIM, SCENE_CELL};
+use rocket_tasks::demo::{scene_cell_count, DemoSet, FrameFile, Shard, AUX_DIM};
 use tch::{Device, Kind, Tensor};
 
 /// Every `VAL_EVERY`-th task (by id) is held out for validation.
@@ -113,9 +113,7 @@ impl Demos {
             .iter()
             .find(|(_, set)| !set.manifest.config.scene)
             .map(|(d, _)| d.to_path_buf());
-        let scene_cells = no_scene
-            .is_none()
-            .then(|| (s / SCENE_CELL) * (s / SCENE_CELL));
+        let scene_cells = no_scene.is_none().then(|| scene_cell_count(s));
         let mut shards = Vec::new();
         let (mut train, mut val) = (Vec::new(), Vec::new());
         let mut frames = 0;

@@ -533,7 +533,8 @@ impl AuxHeads {
 /// with a scene head its logits (B, T, N, C).
 pub fn forward_chunk(
     model: &Rocket2,
-    heads: &AuxHeads,
+    patch_head: Option<&nn::Linear>,
+    scene_head: Option<&nn::Linear>,
     b: &Batch,
     state: &mut PolicyState,
 ) -> (PolicyOutput, Option<Tensor>, Option<Tensor>) {
@@ -545,18 +546,12 @@ pub fn forward_chunk(
         prev_buttons: &b.prev_buttons,
         prev_camera: &b.prev_camera,
     };
-    if heads.is_empty() {
+    if patch_head.is_none() && scene_head.is_none() {
         return (model.forward(&input, &cross, state), None, None);
     }
     let (out, patches, feats) = model.forward_with_patches(&input, &cross, state);
-    let patch = heads
-        .patch
-        .as_ref()
-        .map(|h| h.forward(&patches).squeeze_dim(-1));
-    let scene = heads
-        .scene
-        .as_ref()
-        .map(|h| scene_logits(h, &feats, &b.image));
+    let patch = patch_head.map(|h| h.forward(&patches).squeeze_dim(-1));
+    let scene = scene_head.map(|h| scene_logits(h, &feats, &b.image));
     (out, patch, scene)
 }
 
@@ -667,20 +662,15 @@ pub fn run_batch(
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
     let (mut ph, mut pn) = (0.0, 0.0);
     let mut sc = (0.0, 0.0, 0.0);
-    // The same parameters (shallow clones), for the heads whose weight is on.
-    let share = |h: &nn::Linear| nn::Linear {
-        ws: h.ws.shallow_clone(),
-        bs: h.bs.as_ref().map(Tensor::shallow_clone),
-    };
-    let heads = AuxHeads {
-        patch: heads.patch.as_ref().filter(|_| w.patch > 0.0).map(share),
-        scene: heads.scene.as_ref().filter(|_| w.scene > 0.0).map(share),
-    };
+    // The heads whose weight is on.
+    let patch_head = heads.patch.as_ref().filter(|_| w.patch > 0.0);
+    let scene_head = heads.scene.as_ref().filter(|_| w.scene > 0.0);
     let mut t0 = 0;
     while t0 < t_len {
         let len = chunk.min(t_len - t0);
         let c = b.chunk(t0, len);
-        let (out, patch_logits, scene_logits) = forward_chunk(model, &heads, &c, &mut state);
+        let (out, patch_logits, scene_logits) =
+            forward_chunk(model, patch_head, scene_head, &c, &mut state);
         let l = chunk_loss(&out, patch_logits.as_ref(), scene_logits.as_ref(), &c, w)?;
         if train {
             l.total.backward();

@@ -425,6 +425,15 @@ impl Rocket2 {
     ) -> PolicyOutput {
         let (b, t, n, h) = tokens.size4().unwrap();
         let mut x = tokens.reshape([b, t * n, h]); // time-major token order
+
+        // A memoryless model: every step starts an episode of its own.
+        let every_step;
+        let first = if self.cfg.file.memoryless {
+            every_step = Tensor::ones([b, t], (Kind::Bool, self.device));
+            Some(&every_step)
+        } else {
+            first
+        };
         let seg = first.map(|f| {
             f.to_device(self.device)
                 .to_kind(Kind::Int64)

@@ -180,11 +180,16 @@ pub fn scene_class(id: u32, mobs: &[voxel_sim::mob::Mob]) -> Option<u32> {
     }
 }
 
+/// The number of [`SCENE_CELL`]-pixel cells of a `size`×`size` frame (whole cells only).
+pub fn scene_cell_count(size: usize) -> usize {
+    (size / SCENE_CELL) * (size / SCENE_CELL)
+}
+
 /// Per [`SCENE_CELL`]-pixel cell of a `size`×`size` id buffer (row-major cells), the bit set
 /// of the scene classes its pixels show. `size` must be a multiple of the cell.
 pub fn scene_cells(ids: &[u32], size: usize, mobs: &[voxel_sim::mob::Mob]) -> Vec<u64> {
     let g = size / SCENE_CELL;
-    let mut cells = vec![0u64; g * g];
+    let mut cells = vec![0u64; scene_cell_count(size)];
     for (y, row) in ids.chunks_exact(size).enumerate().take(g * SCENE_CELL) {
         let base = (y / SCENE_CELL) * g;
         for (x, &id) in row.iter().enumerate().take(g * SCENE_CELL) {
@@ -338,7 +343,7 @@ impl DemoWriter {
                 ),
             });
         }
-        let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+        let cells = scene_cell_count(s);
         if self.manifest.config.scene && (s % SCENE_CELL != 0 || ep.scene.len() != n * cells) {
             return Err(DemoError::Format {
                 path: self.dir.clone(),
@@ -439,7 +444,7 @@ impl DemoWriter {
             ("segments", Dtype::I64, vec![k, 5], bytes_of(&b.segments)),
         ];
         if self.manifest.config.scene {
-            let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+            let cells = scene_cell_count(s);
             tensors.push(("scene", Dtype::U64, vec![n, cells], bytes_of(&b.scene)));
         }
         let mut views = Vec::with_capacity(tensors.len());
@@ -598,7 +603,7 @@ impl DemoSet {
             reward: pod(&t("reward", Dtype::F32, &[n])?),
             aux: pod(&t("aux", Dtype::F32, &[n, AUX_DIM])?),
             scene: if self.manifest.config.scene {
-                let cells = (s / SCENE_CELL) * (s / SCENE_CELL);
+                let cells = scene_cell_count(s);
                 pod(&t("scene", Dtype::U64, &[n, cells])?)
             } else {
                 Vec::new()

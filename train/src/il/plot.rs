@@ -263,9 +263,8 @@ mod tests {
 
     #[test]
     fn a_log_axis_leaves_out_zeros_instead_of_stretching_to_them() {
-        let dir = std::env::temp_dir().join(format!("plot-zero-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("c.png");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
         let ramp: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 10.0 - 0.1 * i as f64)).collect();
         let zeros: Vec<(f64, f64)> = (0..50).map(|i| (i as f64, 0.0)).collect();
         let red = [214, 39, 40];
@@ -303,6 +302,5 @@ mod tests {
             "{} green pixels",
             count(&img, green)
         );
-        std::fs::remove_dir_all(&dir).ok();
     }
 }

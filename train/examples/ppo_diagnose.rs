@@ -73,6 +73,7 @@ fn main() -> Res<()> {
             fragment_len: 32,
             seed: 6,
             deadline: None,
+            progress_reward: 0.0,
         },
         &cfg,
         Device::Cpu,

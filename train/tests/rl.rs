@@ -148,7 +148,8 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
                 envs: 3,
                 fragment_len: len,
                 seed: 4,
-                deadline: deadline,
+                deadline,
+                progress_reward: 0.0,
             },
             &cfg,
             Device::Cpu,
@@ -303,6 +304,7 @@ fn a_ppo_update_follows_the_advantages() {
             fragment_len: 16,
             seed: 6,
             deadline: None,
+            progress_reward: 0.0,
         },
         &cfg,
         Device::Cpu,
@@ -413,6 +415,7 @@ fn an_env_panic_loses_no_other_envs_data() {
             fragment_len: len,
             seed: 2,
             deadline: None,
+            progress_reward: 0.0,
         },
         &cfg,
         Device::Cpu,
@@ -457,5 +460,123 @@ fn an_env_panic_loses_no_other_envs_data() {
     println!(
         "{} fragments after the fault replay within {worst:.1e}",
         refs.len()
+    );
+}
+
+/// `[reward] progress`: the rollout adds `progress · (d − d')` to a step's outcome reward,
+/// d and d' the eye-to-target distance before and after the step (clamped to ±1 block a
+/// step). Two lockstep rollouts of one seed and model, with and without it, take the same
+/// actions; the difference of their rewards is checked against the distances of an
+/// independent replay of each env's episodes in a fresh `TaskEnv`.
+#[test]
+fn the_progress_reward_is_the_distance_closed_on_the_target() {
+    let _rng = torch_rng();
+    use rocket_tasks::vpt::from_env;
+    use rocket_tasks::TaskEnv;
+    use voxel_sim::pixel_env::ObsConfig;
+    let config_s = SynthConfig {
+        seed: 12,
+        mix: vec![(Family::Approach, 1.0), (Family::MeleeHunt, 1.0)],
+        ..SynthConfig::default()
+    };
+    let (mut tasks, _) = synthesize(&config_s, 6, 2, &()).unwrap();
+    for t in tasks.iter_mut() {
+        t.time_limit = 24;
+    }
+    let cfg = config(false);
+    tch::manual_seed(9);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let model = Rocket2::new(&vs, &cfg);
+    let norm = EwmaNormalizer::new(0.99);
+    let diffs: Vec<(Difficulty, f64)> = Difficulty::ALL.iter().map(|&d| (d, 1.0)).collect();
+    let mix = [(Family::Approach, 1.0), (Family::MeleeHunt, 1.0)];
+    let collect = |progress: f32| -> Vec<Fragment> {
+        let mut sampler = TaskSampler::new(&tasks, &mix, &diffs, 3).unwrap();
+        let mut roll = Rollout::new(
+            RolloutConfig {
+                worker: 0,
+                envs: 2,
+                fragment_len: 12,
+                seed: 5,
+                deadline: None,
+                progress_reward: progress,
+            },
+            &cfg,
+            Device::Cpu,
+        )
+        .unwrap();
+        let mut frags = Vec::new();
+        while frags.len() < 8 {
+            frags.extend(
+                roll.tick(&model, None, 0, &mut sampler, &norm)
+                    .unwrap()
+                    .fragments,
+            );
+        }
+        frags.truncate(8);
+        frags
+    };
+    let c = 0.5f32;
+    let (plain, shaped) = (collect(0.0), collect(c));
+    let mut env = TaskEnv::new(ObsConfig {
+        width: cfg.image_size(),
+        height: cfg.image_size(),
+        ids: false,
+    });
+    let (mut moved, mut checked) = (0usize, 0usize);
+    for e in 0..2u32 {
+        let of = |fs: &[Fragment]| -> Vec<Fragment> {
+            let mut v: Vec<Fragment> = fs.iter().filter(|f| f.key.env == e).cloned().collect();
+            v.sort_by_key(|f| f.key.seq);
+            v
+        };
+        let (p, s) = (of(&plain), of(&shaped));
+        assert_eq!(p.len(), s.len());
+        for (fp, fs) in p.iter().zip(&s) {
+            assert_eq!(
+                fp.buttons, fs.buttons,
+                "the shaping does not change the actions"
+            );
+            assert_eq!(fp.camera, fs.camera);
+            assert_eq!(fp.flags, fs.flags);
+            for t in 0..fs.len() {
+                if fs.flags[t] & FIRST != 0 {
+                    let task = tasks.iter().find(|x| x.id as i64 == fs.task_id[t]).unwrap();
+                    env.reset(task).unwrap();
+                }
+                if fp.key.seq == 0 && t == 0 {
+                    assert!(fs.flags[0] & FIRST != 0);
+                }
+                let a = export::vpt::AgentAction {
+                    buttons: fs.buttons[t] as u16,
+                    camera: fs.camera[t] as u8,
+                };
+                let before = env.target_distance();
+                let step = env.step(&from_env(&export::vpt::agent_to_env(&a))).1;
+                let closed = match (before, env.target_distance()) {
+                    (Some(x), Some(y)) => (x - y).clamp(-1.0, 1.0) as f32,
+                    _ => 0.0,
+                };
+                assert_eq!(
+                    fp.reward[t], step.reward,
+                    "the replay reproduces the outcome"
+                );
+                let got = fs.reward[t] - fp.reward[t];
+                assert!(
+                    (got - c * closed).abs() < 1e-5,
+                    "env {e} seq {} step {t}: shaped − plain = {got}, expected {}",
+                    fs.key.seq,
+                    c * closed
+                );
+                assert!(got.abs() <= c + 1e-6);
+                moved += usize::from(closed.abs() > 1e-3);
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 8 * 12);
+    assert!(
+        moved > 10,
+        "the agent moved relative to its target on {moved} steps"
     );
 }

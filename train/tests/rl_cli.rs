@@ -181,23 +181,28 @@ fn a_killed_run_resumes_from_its_checkpoint() {
     train::checkpoint::load_into(&mut vs2, &sd).unwrap();
 }
 
-/// Every config under configs/train loads and validates, and a config written with the
-/// queue deadline's old name (`reset_deadline_ms`) still reads.
+/// Every config under configs/train and every documented run's config (docs/results/rl)
+/// loads and validates, and a config written with the queue deadline's old name
+/// (`reset_deadline_ms`) still reads.
 #[test]
 fn shipped_rl_configs_load() {
     use train::rl::run::RlConfig;
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/train");
-    let mut n = 0;
-    for e in std::fs::read_dir(&dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "toml") {
-            let c = RlConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
-            c.validate().unwrap();
-            assert!(c.batch_deadline_ms.is_some(), "{}", p.display());
-            n += 1;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (mut n, mut shaped) = (0, 0);
+    for dir in ["configs/train", "docs/results/rl"] {
+        for e in std::fs::read_dir(root.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                let c = RlConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+                c.validate().unwrap();
+                assert!(c.batch_deadline_ms.is_some(), "{}", p.display());
+                shaped += usize::from(c.reward.progress > 0.0);
+                n += 1;
+            }
         }
     }
-    assert!(n >= 4, "{n} configs");
+    assert!(n >= 8, "{n} configs");
+    assert!(shaped >= 1, "a run config with a progress reward");
     let tmp = tempfile::tempdir().unwrap();
     let p = tmp.path().join("old.toml");
     std::fs::write(
@@ -215,6 +220,8 @@ fn bad_rl_configs_name_the_key() {
         ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 0\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n", "`envs`"),
         ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[families]\nfishing = 1.0\n", "families.fishing"),
         ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[ppo]\nclipp = 0.1\n", "clipp"),
+        ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[reward]\nprogress = -0.5\n", "reward.progress"),
+        ("model = \"rocket2-tiny\"\niterations = 1\nenvs = 1\nfragment_len = 4\nfragments_per_update = 1\ncheckpoint_every = 1\nseed = 0\n[reward]\nshaping = 0.5\n", "shaping"),
     ];
     for (text, needle) in cases {
         let p = tmp.path().join("c.toml");

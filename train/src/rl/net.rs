@@ -1089,6 +1089,7 @@ pub fn worker_main(a: &WorkerArgs) -> Result<()> {
             fragment_len: c.fragment_len,
             seed: a.seed ^ 0x9E37_79B9_7F4A_7C15 ^ u64::from(id),
             deadline: c.batch_deadline_ms.map(Duration::from_millis),
+            progress_reward: c.reward.progress,
         },
         &mcfg,
         device,

@@ -111,6 +111,11 @@ pub struct RolloutConfig {
     /// without them (`None`: wait for every env, i.e. lockstep). A tick with no env ready
     /// always waits for the first.
     pub deadline: Option<std::time::Duration>,
+    /// The progress reward per block closed on the target (`[reward] progress`; 0: none):
+    /// a step's reward is its outcome plus `progress_reward · (d − d')`, the eye-to-target
+    /// distance before and after the step, each step's change clamped to ±1 block (a
+    /// step moves the agent ≤ 0.3); no shaping on a step where the target is gone.
+    pub progress_reward: f32,
 }
 
 /// A finished episode, for the metrics.
@@ -141,9 +146,9 @@ enum Phase {
 /// when the reset failed or panicked).
 type ResetResult = (TaskEnv, GoalRenderer, Option<rocket_tasks::GoalView>);
 
-/// What a step thread hands back: the env and the step (`None` when it panicked or its
-/// reward is not finite).
-type StepResult = (TaskEnv, Option<TaskStep>);
+/// What a step thread hands back: the env, the step and the blocks it closed on the target
+/// (`None` when it panicked or its reward is not finite).
+type StepResult = (TaskEnv, Option<(TaskStep, f32)>);
 
 /// The work a slot's env is doing off the tick's thread.
 enum Job {
@@ -480,9 +485,15 @@ impl Rollout {
                         std::thread::sleep(d);
                     }
                     assert!(!fault, "injected env fault");
-                    env.step(&action).1
+                    let before = env.target_distance();
+                    let st = env.step(&action).1;
+                    let closed = match (before, env.target_distance()) {
+                        (Some(a), Some(b)) => (a - b).clamp(-1.0, 1.0) as f32,
+                        _ => 0.0,
+                    };
+                    (st, closed)
                 }));
-                let step = stepped.ok().filter(|st| st.reward.is_finite());
+                let step = stepped.ok().filter(|(st, _)| st.reward.is_finite());
                 (env, step)
             })));
             slot.phase = Phase::Stepping;
@@ -573,7 +584,7 @@ impl Rollout {
                     reset[k] = true;
                 }
                 Job::Step(h) => {
-                    let step = match h.join() {
+                    let (step, closed) = match h.join() {
                         Ok((env, Some(st))) => {
                             slot.env = Some(env);
                             st
@@ -590,10 +601,11 @@ impl Rollout {
                     } else if step.truncated {
                         flags |= TRUNCATED;
                     }
-                    f.reward.push(step.reward);
+                    let reward = step.reward + self.cfg.progress_reward * closed;
+                    f.reward.push(reward);
                     f.flags.push(flags);
                     slot.t += 1;
-                    slot.ret += step.reward;
+                    slot.ret += reward;
                     slot.success |= step.success;
                     out.steps += 1;
                     slot.phase = Phase::Running;

@@ -63,6 +63,26 @@ pub struct RlConfig {
     pub ppo: PpoConfig,
     #[serde(default)]
     pub replay: ReplayConfig,
+    /// Reward shaping on top of the task's binary outcome; default none (the paper's).
+    #[serde(default, skip_serializing_if = "RewardConfig::is_default")]
+    pub reward: RewardConfig,
+}
+
+/// `[reward]`: optional shaping on top of the task's outcome reward (1 on success).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// A progress reward per block the agent's eye closes on the target's box
+    /// ([`rocket_tasks::TaskEnv::target_distance`], privileged): potential-based with
+    /// Φ = −progress · distance, so it sums to `progress · (d₀ − d_T)` over an episode and a
+    /// loop earns nothing. 0 (the default) turns it off.
+    pub progress: f32,
+}
+
+impl RewardConfig {
+    fn is_default(&self) -> bool {
+        *self == RewardConfig::default()
+    }
 }
 
 impl RlConfig {
@@ -87,6 +107,12 @@ impl RlConfig {
         }
         if self.checkpoint_every == 0 {
             bail!("`checkpoint_every` must be at least 1");
+        }
+        if !(self.reward.progress.is_finite() && self.reward.progress >= 0.0) {
+            bail!(
+                "`reward.progress` must be finite and non-negative (got {})",
+                self.reward.progress
+            );
         }
         self.family_mix()?;
         self.difficulty_mix()?;
@@ -342,6 +368,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 fragment_len: c.fragment_len,
                 seed: rng.next_u64(),
                 deadline: c.batch_deadline_ms.map(std::time::Duration::from_millis),
+                progress_reward: c.reward.progress,
             },
             &mcfg,
             a.device,

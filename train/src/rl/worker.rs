@@ -177,6 +177,7 @@ pub fn worker_main(spec_path: &Path, id: u32, seed: u64) -> Result<()> {
             fragment_len: c.fragment_len,
             seed: seed ^ 0x9E37_79B9_7F4A_7C15,
             deadline: c.batch_deadline_ms.map(Duration::from_millis),
+            progress_reward: c.reward.progress,
         },
         &mcfg,
         device,

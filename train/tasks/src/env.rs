@@ -261,26 +261,46 @@ fn outcome(task: &Task, events: &[Event], env: &Env, ids: &[u32]) -> (bool, bool
     (success, wrong)
 }
 
-/// The approach rule: near the target's box and the target in the agent's frame.
-fn approached(task: &Task, env: &Env, ids: &[u32]) -> bool {
-    let bounds = match task.target {
+/// The target's box now: `None` once a target block is gone (broken) or a target mob is
+/// (killed, despawned).
+fn target_bounds(task: &Task, env: &Env) -> Option<Aabb> {
+    match task.target {
         Target::Block { block, pos } => {
             if env.world.get_loaded(pos[0], pos[1], pos[2]) != Some(block) {
-                return false;
+                return None;
             }
             let (min, max) = block.bounds_at(pos[0], pos[1], pos[2]);
-            Aabb { min, max }
+            Some(Aabb { min, max })
         }
-        Target::Mob { uid, .. } => match env.mob(uid) {
-            Some(m) => m.body.aabb(),
-            None => return false,
-        },
-    };
+        Target::Mob { uid, .. } => env.mob(uid).map(|m| m.body.aabb()),
+    }
+}
+
+/// The squared distance from the agent's eye to the nearest point of `bounds`.
+fn eye_distance2(env: &Env, bounds: &Aabb) -> f64 {
     let eye = env.player.eye();
-    let d2: f64 = (0..3)
+    (0..3)
         .map(|i| (eye[i] - eye[i].clamp(bounds.min[i], bounds.max[i])).powi(2))
-        .sum();
-    if d2 > APPROACH_DISTANCE * APPROACH_DISTANCE {
+        .sum()
+}
+
+impl TaskEnv {
+    /// Privileged: the distance in blocks from the agent's eye to the nearest point of the
+    /// target's box (the approach rule's distance); `None` before the first reset and once
+    /// the target is gone. The RL rollout's optional progress reward reads it.
+    pub fn target_distance(&self) -> Option<f64> {
+        let task = self.task.as_ref()?;
+        let b = target_bounds(task, &self.pe.env)?;
+        Some(eye_distance2(&self.pe.env, &b).sqrt())
+    }
+}
+
+/// The approach rule: near the target's box and the target in the agent's frame.
+fn approached(task: &Task, env: &Env, ids: &[u32]) -> bool {
+    let Some(bounds) = target_bounds(task, env) else {
+        return false;
+    };
+    if eye_distance2(env, &bounds) > APPROACH_DISTANCE * APPROACH_DISTANCE {
         return false;
     }
     let Some(id) = target_pixel_id(&task.target, &env.mobs) else {

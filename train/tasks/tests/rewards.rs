@@ -109,6 +109,7 @@ fn breaking_or_killing_the_wrong_entity_gives_nothing_and_the_episode_goes_on() 
         height: 32,
         ids: true,
     });
+    assert_eq!(env.target_distance(), None, "no task yet");
     env.reset(t).unwrap();
     let target = *t.target_entity().unwrap();
     let other = *t
@@ -147,9 +148,16 @@ fn breaking_or_killing_the_wrong_entity_gives_nothing_and_the_episode_goes_on() 
     assert!(wrong.wrong_target);
     assert_eq!(wrong.reward, 0.0);
     assert!(!wrong.terminated && !wrong.truncated && !env.done());
+    // The privileged distance the RL progress reward reads: from the eye to the target's
+    // box, small beside it, gone with the block.
+    let far = env.target_distance().expect("the target block stands");
+    stand_facing(&mut env, target.cell(), target.centre());
+    let near = env.target_distance().unwrap();
+    assert!(near < 2.0, "beside the target: {near} blocks (from {far})");
     let right = mine(&mut env, target);
     assert_eq!(right.reward, 1.0);
     assert!(right.success && right.terminated && !right.wrong_target);
+    assert_eq!(env.target_distance(), None, "the target block is broken");
 
     // Melee: kill another mob of the task first.
     let tasks = common::family_tasks(Family::MeleeHunt, 60, 9);

@@ -95,19 +95,35 @@ fn replay_worst(
     worst
 }
 
+/// `n` synthesized tasks of the families `mix` (equal weights) from `seed`, task `i` with the
+/// time limit `limit(i)` (`None`: the synthesizer's).
+fn tasks_of(
+    seed: u64,
+    mix: &[Family],
+    n: usize,
+    limit: impl Fn(usize) -> Option<u32>,
+) -> Vec<rocket_tasks::Task> {
+    let config_s = SynthConfig {
+        seed,
+        mix: mix.iter().map(|&f| (f, 1.0)).collect(),
+        ..SynthConfig::default()
+    };
+    let (mut tasks, _) = synthesize(&config_s, n as u64, 2, &()).unwrap();
+    for (i, t) in tasks.iter_mut().enumerate() {
+        if let Some(l) = limit(i) {
+            t.time_limit = l;
+        }
+    }
+    tasks
+}
+
 #[test]
 fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
     let _rng = torch_rng();
-    let config_s = SynthConfig {
-        seed: 21,
-        mix: vec![(Family::Approach, 1.0), (Family::Break, 1.0)],
-        ..SynthConfig::default()
-    };
-    let (mut tasks, _) = synthesize(&config_s, 6, 2, &()).unwrap();
     // Short episodes: truncations and episode starts fall inside fragments.
-    for (i, t) in tasks.iter_mut().enumerate() {
-        t.time_limit = 5 + 3 * i as u32;
-    }
+    let tasks = tasks_of(21, &[Family::Approach, Family::Break], 6, |i| {
+        Some(5 + 3 * i as u32)
+    });
     // Lockstep with and without the previous-action input; the asynchronous queue with a
     // zero deadline (ticks run on whichever envs are ready); and the queue with a deadline
     // of 5 ms and one env whose steps now and then take 60 ms longer (ticks run without
@@ -264,15 +280,7 @@ fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
 fn a_ppo_update_follows_the_advantages() {
     let _rng = torch_rng();
     use train::rl::ppo::{advantages, Learner, PpoConfig};
-    let config_s = SynthConfig {
-        seed: 8,
-        mix: vec![(Family::Approach, 1.0)],
-        ..SynthConfig::default()
-    };
-    let (mut tasks, _) = synthesize(&config_s, 4, 2, &()).unwrap();
-    for t in tasks.iter_mut() {
-        t.time_limit = 12;
-    }
+    let tasks = tasks_of(8, &[Family::Approach], 4, |_| Some(12));
     let cfg = config(false);
     tch::manual_seed(5);
     let vs = nn::VarStore::new(Device::Cpu);
@@ -394,12 +402,7 @@ fn a_ppo_update_follows_the_advantages() {
 #[test]
 fn an_env_panic_loses_no_other_envs_data() {
     let _rng = torch_rng();
-    let config_s = SynthConfig {
-        seed: 13,
-        mix: vec![(Family::Approach, 1.0)],
-        ..SynthConfig::default()
-    };
-    let (tasks, _) = synthesize(&config_s, 4, 2, &()).unwrap();
+    let tasks = tasks_of(13, &[Family::Approach], 4, |_| None);
     let cfg = config(false);
     tch::manual_seed(7);
     let vs = nn::VarStore::new(Device::Cpu);
@@ -474,15 +477,7 @@ fn the_progress_reward_is_the_distance_closed_on_the_target() {
     use rocket_tasks::vpt::from_env;
     use rocket_tasks::TaskEnv;
     use voxel_sim::pixel_env::ObsConfig;
-    let config_s = SynthConfig {
-        seed: 12,
-        mix: vec![(Family::Approach, 1.0), (Family::MeleeHunt, 1.0)],
-        ..SynthConfig::default()
-    };
-    let (mut tasks, _) = synthesize(&config_s, 6, 2, &()).unwrap();
-    for t in tasks.iter_mut() {
-        t.time_limit = 24;
-    }
+    let tasks = tasks_of(12, &[Family::Approach, Family::MeleeHunt], 6, |_| Some(24));
     let cfg = config(false);
     tch::manual_seed(9);
     let vs = nn::VarStore::new(Device::Cpu);

@@ -147,7 +147,7 @@ enum Phase {
 type ResetResult = (TaskEnv, GoalRenderer, Option<rocket_tasks::GoalView>);
 
 /// What a step thread hands back: the env, the step and the blocks it closed on the target
-/// (`None` when it panicked or its reward is not finite).
+/// (`None` when it panicked or its reward or progress is not finite).
 type StepResult = (TaskEnv, Option<(TaskStep, f32)>);
 
 /// The work a slot's env is doing off the tick's thread.
@@ -493,7 +493,9 @@ impl Rollout {
                     };
                     (st, closed)
                 }));
-                let step = stepped.ok().filter(|(st, _)| st.reward.is_finite());
+                let step = stepped
+                    .ok()
+                    .filter(|(st, closed)| st.reward.is_finite() && closed.is_finite());
                 (env, step)
             })));
             slot.phase = Phase::Stepping;

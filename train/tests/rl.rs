@@ -117,6 +117,26 @@ fn tasks_of(
     tasks
 }
 
+/// Ticks `roll` (policy version 0) until it has cut at least `n` fragments.
+fn fragments(
+    roll: &mut Rollout,
+    model: &Rocket2,
+    reference: Option<&Rocket2>,
+    sampler: &mut TaskSampler,
+    norm: &EwmaNormalizer,
+    n: usize,
+) -> Vec<Fragment> {
+    let mut frags = Vec::new();
+    while frags.len() < n {
+        frags.extend(
+            roll.tick(model, reference, 0, sampler, norm)
+                .unwrap()
+                .fragments,
+        );
+    }
+    frags
+}
+
 #[test]
 fn replaying_a_fragment_from_its_stored_memory_reproduces_the_worker() {
     let _rng = torch_rng();
@@ -318,14 +338,7 @@ fn a_ppo_update_follows_the_advantages() {
         Device::Cpu,
     )
     .unwrap();
-    let mut frags = Vec::new();
-    while frags.len() < 8 {
-        frags.extend(
-            roll.tick(&model, Some(&reference), 0, &mut sampler, &norm)
-                .unwrap()
-                .fragments,
-        );
-    }
+    let mut frags = fragments(&mut roll, &model, Some(&reference), &mut sampler, &norm, 8);
     // A synthetic reward: +1 for every step whose camera class is below the middle, −1 else.
     for f in &mut frags {
         for t in 0..f.len() {
@@ -500,14 +513,7 @@ fn the_progress_reward_is_the_distance_closed_on_the_target() {
             Device::Cpu,
         )
         .unwrap();
-        let mut frags = Vec::new();
-        while frags.len() < 8 {
-            frags.extend(
-                roll.tick(&model, None, 0, &mut sampler, &norm)
-                    .unwrap()
-                    .fragments,
-            );
-        }
+        let mut frags = fragments(&mut roll, &model, None, &mut sampler, &norm, 8);
         frags.truncate(8);
         frags
     };

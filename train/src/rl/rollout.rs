@@ -479,15 +479,18 @@ impl Rollout {
             // takes its result.
             let fault = std::mem::take(&mut slot.fault);
             let delay = slot.delay.take();
+            let shaped = self.cfg.progress_reward != 0.0;
             slot.job = Some(Job::Step(std::thread::spawn(move || {
                 let stepped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     if let Some(d) = delay {
                         std::thread::sleep(d);
                     }
                     assert!(!fault, "injected env fault");
-                    let before = env.target_distance();
+                    // The distances only when the progress reward is on.
+                    let distance = |env: &TaskEnv| shaped.then(|| env.target_distance()).flatten();
+                    let before = distance(&env);
                     let st = env.step(&action).1;
-                    let closed = match (before, env.target_distance()) {
+                    let closed = match (before, distance(&env)) {
                         (Some(a), Some(b)) => (a - b).clamp(-1.0, 1.0) as f32,
                         _ => 0.0,
                     };

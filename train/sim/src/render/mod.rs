@@ -77,6 +77,7 @@ use std::collections::HashMap;
 
 mod entities;
 mod mesh;
+mod scan;
 mod shade;
 
 use entities::box_outside_frustum;
@@ -412,8 +413,11 @@ pub struct Renderer {
     /// `row_base[a][j] + col_k[a][i]` on axis `a` (see [`Renderer::ray`]). Two short tables
     /// instead of per-pixel direction, reciprocal and length buffers keep a renderer's
     /// per-frame memory to its z-buffer and face buffer (many renderers share a cache).
+    /// (`col_k` has [`scan::PAD`] entries of slack past the last column.)
     row_base: [Vec<f32>; 3],
     col_k: [Vec<f32>; 3],
+    /// z-buffer (ray parameter, = view depth) and winning face per pixel, row-major, each
+    /// with [`scan::PAD`] elements of slack past the last pixel.
     pub(crate) depth: Vec<f32>,
     pub(crate) face_of: Vec<u32>,
     pub(crate) faces: Vec<DrawFace>,
@@ -439,6 +443,8 @@ pub struct Renderer {
 impl Renderer {
     pub fn new(camera: Camera) -> Self {
         let n = camera.width * camera.height;
+        // The per-pixel buffers the face scan reads in 8-lane blocks carry its slack.
+        let np = n + scan::PAD;
         Renderer {
             camera,
             render_distance: 4,
@@ -451,15 +457,15 @@ impl Renderer {
                 vec![0.0; camera.height],
             ],
             col_k: [
-                vec![0.0; camera.width],
-                vec![0.0; camera.width],
-                vec![0.0; camera.width],
+                vec![0.0; camera.width + scan::PAD],
+                vec![0.0; camera.width + scan::PAD],
+                vec![0.0; camera.width + scan::PAD],
             ],
-            depth: vec![0.0; n],
-            face_of: vec![0; n],
+            depth: vec![0.0; np],
+            face_of: vec![0; np],
             faces: Vec::new(),
-            wdepth: vec![0.0; n],
-            wface: vec![NO_FACE; n],
+            wdepth: vec![0.0; np],
+            wface: vec![NO_FACE; np],
             water_drawn: false,
             quads: Vec::new(),
             order: Vec::new(),
@@ -644,7 +650,7 @@ impl Renderer {
         let (w, h) = (self.camera.width, self.camera.height);
         let n = w * h;
         assert_eq!(ids.len(), n, "id buffer is W·H");
-        if self.depth.len() != n {
+        if self.depth.len() != n + scan::PAD {
             *self = Renderer {
                 render_distance: self.render_distance,
                 ..Renderer::new(self.camera)
@@ -742,6 +748,8 @@ impl Renderer {
                 let nx = (2.0 * (i as f64 + 0.5) / w as f64 - 1.0) as f32;
                 nx * k
             }));
+            // The face scan's slack past the last column (masked lanes read it).
+            self.col_k[a].resize(w + scan::PAD, 0.0);
             self.row_base[a].clear();
             self.row_base[a].extend((0..h).map(|j| {
                 let ny = 1.0 - 2.0 * (j as f64 + 0.5) / h as f64;
@@ -753,7 +761,11 @@ impl Renderer {
     /// The ray direction of the pixel in column `i` of row `j` (`d · forward = 1`).
     #[inline(always)]
     pub(crate) fn ray(&self, j: usize, i: usize) -> [f32; 3] {
-        [0, 1, 2].map(|a| self.row_base[a][j] + self.col_k[a][i])
+        [
+            self.row_base[0][j] + self.col_k[0][i],
+            self.row_base[1][j] + self.col_k[1][i],
+            self.row_base[2][j] + self.col_k[2][i],
+        ]
     }
 
     /// Pixel range `(x0, x1, y0, y1)` (half-open) whose centres may lie in the quad with
@@ -842,12 +854,19 @@ impl Renderer {
         let v = [rel(va, bmin[va]), rel(va, bmax[va])];
 
         // Screen rectangle of the face, clipped to the near plane. Corners in view space: the
-        // images of the world axes are the columns of `basis`.
+        // images of the world axes are the columns of `basis`. Written out lane by lane (an
+        // array `map` here was an out-of-line call per face in the profile); the same
+        // operations in the same order as `c0[i] = plane·ba[i] + u0·bu[i] + v0·bv[i]`.
         let col = |a: usize| [basis[0][a], basis[1][a], basis[2][a]];
         let (ba, bu, bv) = (col(axis), col(ua), col(va));
-        let c0 = [0, 1, 2].map(|i| plane * ba[i] + u[0] * bu[i] + v[0] * bv[i]);
-        let eu = [0, 1, 2].map(|i| (u[1] - u[0]) * bu[i]);
-        let ev = [0, 1, 2].map(|i| (v[1] - v[0]) * bv[i]);
+        let c0 = [
+            plane * ba[0] + u[0] * bu[0] + v[0] * bv[0],
+            plane * ba[1] + u[0] * bu[1] + v[0] * bv[1],
+            plane * ba[2] + u[0] * bu[2] + v[0] * bv[2],
+        ];
+        let (su, sv) = (u[1] - u[0], v[1] - v[0]);
+        let eu = [su * bu[0], su * bu[1], su * bu[2]];
+        let ev = [sv * bv[0], sv * bv[1], sv * bv[2]];
         // Round the rectangle: (u0,v0) (u1,v0) (u1,v1) (u0,v1).
         let corners = [
             c0,
@@ -861,41 +880,21 @@ impl Renderer {
         ];
         let (px0, px1, py0, py1) = self.screen_rect(&corners, th, tv)?;
 
-        let k = self.faces.len() as u32;
-        let wu = self.camera.width;
-        let cols = px0..px1;
-        let (ka, ku, kv) = (
-            &self.col_k[axis][cols.clone()],
-            &self.col_k[ua][cols.clone()],
-            &self.col_k[va][cols],
-        );
-        let mut hit = false;
-        for py in py0..py1 {
-            let (ba, bu, bv) = (
-                self.row_base[axis][py],
-                self.row_base[ua][py],
-                self.row_base[va][py],
-            );
-            let span = py * wu + px0..py * wu + px1;
-            let (depth, face_of) = (&mut self.depth[span.clone()], &mut self.face_of[span]);
-            // Branch-free (selects, not branches) so that it vectorises; the same float
-            // operations in the same order as the scalar test, so the same pixels win.
-            let pixels = depth.iter_mut().zip(face_of.iter_mut());
-            for ((d, f), ((&ca, &cu), &cv)) in pixels.zip(ka.iter().zip(ku).zip(kv)) {
-                let t = plane * (1.0 / (ba + ca));
-                let hu = t * (bu + cu);
-                let hv = t * (bv + cv);
-                let win = (t > NEAR)
-                    & (t < *d)
-                    & (hu >= u[0])
-                    & (hu <= u[1])
-                    & (hv >= v[0])
-                    & (hv <= v[1]);
-                *d = if win { t } else { *d };
-                *f = if win { k } else { *f };
-                hit |= win;
-            }
-        }
+        let test = scan::FaceTest {
+            plane,
+            u,
+            v,
+            k: self.faces.len() as u32,
+            near: NEAR,
+        };
+        let target = scan::ScanTarget {
+            depth: &mut self.depth,
+            face_of: &mut self.face_of,
+            width: self.camera.width,
+            rows: [axis, ua, va].map(|a| &self.row_base[a][..]),
+            cols: [axis, ua, va].map(|a| &self.col_k[a][..]),
+        };
+        let hit = scan::scan(target, &test, (px0, px1, py0, py1));
         hit.then_some([u[0], v[0]])
     }
 }

@@ -84,7 +84,7 @@ impl Renderer {
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
         let mut sky_row = (usize::MAX, [0.0f32; 3]);
-        for (k, &wf) in self.wface.iter().enumerate() {
+        for (k, &wf) in self.wface[..w * self.camera.height].iter().enumerate() {
             if wf == NO_FACE {
                 continue;
             }

@@ -1,6 +1,7 @@
 //! Env steps per second of `PixelVecEnv` (step + 224×224 RGB + ids per env) with all cores,
 //! the rate a training rollout sees: `cargo run -p voxel-sim --release --example
-//! pixel_vec_rate [-- ENVS THREADS]` (default 16 envs, one thread per core).
+//! pixel_vec_rate [-- ENVS THREADS]` (default 16 envs, one thread per core). `PORTABLE=1`
+//! runs the renderer's portable kernels instead of its AVX2 ones (identical frames).
 use std::time::Instant;
 use voxel_sim::pixel_env::{ObsConfig, PixelVecEnv};
 use voxel_sim::{Action, EnvConfig};
@@ -20,6 +21,10 @@ fn main() {
         ..ObsConfig::default()
     };
     let mut v = PixelVecEnv::new(&seeds, cfg, obs, threads);
+    let portable = std::env::var("PORTABLE").is_ok_and(|s| s == "1");
+    for e in &mut v.envs {
+        e.renderer.set_portable(portable);
+    }
     let act = |i: usize, k: usize| Action {
         forward: true,
         jump: (i + k) % 9 == 0,
@@ -42,7 +47,8 @@ fn main() {
     let s = t.elapsed().as_secs_f64();
     let rate = (steps * envs) as f64 / s;
     println!(
-        "{envs} envs on {threads} threads, 224x224 RGB+ID: {rate:.0} env steps/s ({:.0} per thread)",
+        "{envs} envs on {threads} threads, 224x224 RGB+ID{}: {rate:.0} env steps/s ({:.0} per thread)",
+        if portable { " (portable kernels)" } else { "" },
         rate / threads as f64
     );
 }

@@ -49,6 +49,9 @@ impl Tile {
 /// The atlas: `BLOCKS × 6` tiles of 256 RGB texels.
 pub struct Atlas {
     pub texels: Vec<[u8; 3]>,
+    /// The same texels as `r | g << 8 | b << 16`, one `u32` each: what the renderer's
+    /// vectorised shading gathers, eight texels a load.
+    pub packed: Vec<u32>,
 }
 
 impl Atlas {
@@ -436,5 +439,9 @@ fn build() -> Atlas {
             }
         }
     }
-    Atlas { texels }
+    let packed = texels
+        .iter()
+        .map(|&[r, g, b]| r as u32 | (g as u32) << 8 | (b as u32) << 16)
+        .collect();
+    Atlas { texels, packed }
 }

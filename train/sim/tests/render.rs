@@ -609,3 +609,98 @@ fn after_edits_anywhere_a_warm_renderer_draws_what_a_cold_one_does() {
         assert_eq!(rgb_w, rgb_c, "edit {k} at ({x}, {}, {z})", top + dy);
     }
 }
+
+/// The 8-lane kernels (face depth test, shading) draw exactly what the portable ones do:
+/// every byte of RGB and every id, over frames with terrain, trees, water, mobs, arrows and
+/// edits, looking up, level and down, and over the car's room (untextured faces). On a CPU
+/// without AVX2 both renderers run the portable kernels and the test only checks determinism.
+#[test]
+fn the_simd_kernels_draw_exactly_what_the_portable_ones_do() {
+    #[cfg(target_arch = "x86_64")]
+    eprintln!("avx2: {}", std::arch::is_x86_feature_detected!("avx2"));
+    let config = EnvConfig {
+        mobs: 12,
+        hostile_mobs: 3,
+        ..EnvConfig::default()
+    };
+    let (w, h) = (96, 80);
+    let mut kinds = [0usize; 4]; // sky, block, entity, water pixels seen
+    for seed in [3u64, 8] {
+        let mut env = Env::new(seed, config);
+        env.give(voxel_sim::Item::Bow, 1);
+        env.give(voxel_sim::Item::Arrow, 64);
+        env.give(voxel_sim::Item::Block(Block::Planks), 64);
+        let (mut fast, mut portable) = (
+            Renderer::new(Camera::minerl(w, h)),
+            Renderer::new(Camera::minerl(w, h)),
+        );
+        portable.set_portable(true);
+        let (mut rgb_a, mut ids_a) = (vec![0u8; 3 * w * h], vec![0u32; w * h]);
+        let (mut rgb_b, mut ids_b) = (rgb_a.clone(), ids_a.clone());
+        let mut rng = Rng::new(seed);
+        for step in 0..150 {
+            let mut hotbar = [false; 9];
+            hotbar[(step / 40) % 2] = step % 40 == 0;
+            env.step(&Action {
+                forward: rng.below(4) != 0,
+                jump: rng.below(8) == 0,
+                attack: rng.below(4) == 0,
+                use_: rng.below(6) == 0,
+                hotbar,
+                camera: [
+                    rng.range_f64(-8.0, 8.0) as f32,
+                    rng.range_f64(-20.0, 20.0) as f32,
+                ],
+                ..Action::noop()
+            });
+            let view = View::of_body(&env.player.body);
+            let (mobs, arrows) = (&env.mobs, env.projectiles());
+            fast.render_with_arrows(&env.world, &view, mobs, arrows, &mut rgb_a, &mut ids_a);
+            portable.render_with_arrows(&env.world, &view, mobs, arrows, &mut rgb_b, &mut ids_b);
+            assert!(rgb_a == rgb_b, "seed {seed} step {step}: RGB differs");
+            assert!(ids_a == ids_b, "seed {seed} step {step}: ids differ");
+            for &id in &ids_a {
+                let k = match PixelId::decode(id) {
+                    PixelId::Sky => 0,
+                    PixelId::Block {
+                        block: Block::Water,
+                        ..
+                    } => 3,
+                    PixelId::Block { .. } => 1,
+                    _ => 2,
+                };
+                kinds[k] += 1;
+            }
+        }
+    }
+    assert!(
+        kinds.iter().all(|&n| n > 0),
+        "sky, block, entity, water pixels: {kinds:?}"
+    );
+
+    use voxel_sim::room::{car_camera, CarPose, Layout, Room};
+    let (w, h) = (160, 90);
+    let (mut fast, mut portable) = (
+        Renderer::new(car_camera(w, h)),
+        Renderer::new(car_camera(w, h)),
+    );
+    portable.set_portable(true);
+    let (mut rgb_a, mut ids_a) = (vec![0u8; 3 * w * h], vec![0u32; w * h]);
+    let (mut rgb_b, mut ids_b) = (rgb_a.clone(), ids_a.clone());
+    for i in 0..12 {
+        let room = Room::new(if i % 2 == 0 {
+            Layout::Easy
+        } else {
+            Layout::Hard
+        });
+        let pose = CarPose {
+            x: 0.5 * (i % 7) as f64,
+            y: 0.3 * (i % 5) as f64 - 0.6,
+            yaw: 0.37 * i as f64,
+            pitch: 0.0,
+        };
+        fast.render_room(&room, &pose, &mut rgb_a, &mut ids_a);
+        portable.render_room(&room, &pose, &mut rgb_b, &mut ids_b);
+        assert!(rgb_a == rgb_b && ids_a == ids_b, "room frame {i} differs");
+    }
+}

@@ -435,6 +435,10 @@ pub struct Renderer {
     /// Row scratch of the shading pass: lit colour per channel and fog factor.
     lit_row: [Vec<f32>; 3],
     fog_row: Vec<f32>,
+    /// This frame's faces as columns for the 8-lane shading path.
+    face_lanes: shade::FaceLanes,
+    /// Run the portable kernels even where the CPU has AVX2 ([`Renderer::set_portable`]).
+    portable: bool,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
     pub rgb: Vec<u8>,
     pub ids: Vec<u32>,
@@ -472,6 +476,8 @@ impl Renderer {
             wet: Vec::new(),
             lit_row: [Vec::new(), Vec::new(), Vec::new()],
             fog_row: Vec::new(),
+            face_lanes: shade::FaceLanes::default(),
+            portable: false,
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -481,6 +487,13 @@ impl Renderer {
     /// sky colour there.
     pub fn far(&self) -> f32 {
         (self.render_distance * CHUNK) as f32
+    }
+
+    /// Runs the portable kernels (face depth test and shading) even where the CPU has AVX2,
+    /// or (`false`, the default) the 8-lane ones where it has. The frames are bit-identical
+    /// either way; this is for tests that check so and for benchmarks of the difference.
+    pub fn set_portable(&mut self, portable: bool) {
+        self.portable = portable;
     }
 
     /// Number of cached chunk meshes (for tests of the cache).
@@ -653,6 +666,7 @@ impl Renderer {
         if self.depth.len() != n + scan::PAD {
             *self = Renderer {
                 render_distance: self.render_distance,
+                portable: self.portable,
                 ..Renderer::new(self.camera)
             };
         }
@@ -891,10 +905,14 @@ impl Renderer {
             depth: &mut self.depth,
             face_of: &mut self.face_of,
             width: self.camera.width,
-            rows: [axis, ua, va].map(|a| &self.row_base[a][..]),
-            cols: [axis, ua, va].map(|a| &self.col_k[a][..]),
+            rows: [&self.row_base[axis], &self.row_base[ua], &self.row_base[va]],
+            cols: [&self.col_k[axis], &self.col_k[ua], &self.col_k[va]],
         };
-        let hit = scan::scan(target, &test, (px0, px1, py0, py1));
+        let hit = if self.portable {
+            scan::scan_scalar(target, &test, (px0, px1, py0, py1))
+        } else {
+            scan::scan(target, &test, (px0, px1, py0, py1))
+        };
         hit.then_some([u[0], v[0]])
     }
 }

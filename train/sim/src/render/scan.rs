@@ -95,8 +95,8 @@ pub(crate) fn scan_scalar(
         &cols[2][span],
     );
     let mut hit = false;
-    for py in py0..py1 {
-        let (ba, bu, bv) = (rows[0][py], rows[1][py], rows[2][py]);
+    let row_terms = rows[0].iter().zip(rows[1]).zip(rows[2]);
+    for (py, ((&ba, &bu), &bv)) in row_terms.enumerate().take(py1).skip(py0) {
         let span = py * width + px0..py * width + px1;
         let (depth, face_of) = (&mut depth[span.clone()], &mut face_of[span]);
         // Branch-free (selects, not branches) so that it vectorises.
@@ -149,8 +149,9 @@ unsafe fn scan_avx2(
     let (dp, fp) = (depth.as_mut_ptr(), face_of.as_mut_ptr().cast::<f32>());
     let (ca, cu, cv) = (cols[0].as_ptr(), cols[1].as_ptr(), cols[2].as_ptr());
     let mut any = _mm256_setzero_ps();
-    for py in py0..py1 {
-        let (ba, bu, bv) = (splat(rows[0][py]), splat(rows[1][py]), splat(rows[2][py]));
+    let row_terms = rows[0].iter().zip(rows[1]).zip(rows[2]);
+    for (py, ((&ba, &bu), &bv)) in row_terms.enumerate().take(py1).skip(py0) {
+        let (ba, bu, bv) = (splat(ba), splat(bu), splat(bv));
         let row = py * width;
         let mut x = px0;
         while x < px1 {
@@ -188,24 +189,33 @@ mod tests {
 
     /// A tiny deterministic generator for the test's inputs.
     fn lcg(s: &mut u64) -> f32 {
-        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*s >> 40) as f32) / (1u64 << 24) as f32
     }
 
     /// Both forms, over random faces, rectangles and z-buffers (with NaN and infinite rays
-    /// among them), write the same depth and face bits and report the same hit.
+    /// among them), write the same depth and face bits and report the same hit. The tables
+    /// are on a dyadic grid (ray components multiples of 1/8 with a power-of-two axis term,
+    /// bounds multiples of 1/8), so hits fall exactly on face edges and on the z-buffer's
+    /// value often: the inclusive and strict comparisons are exercised at equality.
     #[test]
     fn the_avx2_form_matches_the_scalar_form_bit_for_bit() {
         let (w, h) = (37usize, 23usize);
         let mut s = 7u64;
+        let grid = |s: &mut u64, n: f32| ((lcg(s) * n) as i32) as f32 / 8.0;
         let mut cols: [Vec<f32>; 3] =
-            [0, 1, 2].map(|_| (0..w + PAD).map(|_| lcg(&mut s) * 2.0 - 1.0).collect());
-        let rows: [Vec<f32>; 3] = [0, 1, 2].map(|_| (0..h).map(|_| lcg(&mut s) * 2.0).collect());
+            [0, 1, 2].map(|_| (0..w + PAD).map(|_| grid(&mut s, 17.0) - 1.0).collect());
+        cols[0].iter_mut().for_each(|c| *c = 0.0);
+        let mut rows: [Vec<f32>; 3] =
+            [0, 1, 2].map(|_| (0..h).map(|_| grid(&mut s, 17.0) - 1.0).collect());
+        rows[0] = (0..h).map(|j| [0.5, 1.0, 2.0][j % 3]).collect();
         cols[0][3] = f32::NAN;
         cols[1][5] = f32::INFINITY;
-        cols[0][9] = -rows[0][0]; // a ray parallel to the plane: t infinite
+        cols[0][9] = -1.0; // a ray parallel to the plane in rows with axis term 1: t infinite
         let n = w * h + PAD;
-        let depth0: Vec<f32> = (0..n).map(|_| 0.5 + lcg(&mut s) * 4.0).collect();
+        let depth0: Vec<f32> = (0..n).map(|_| 0.5 + grid(&mut s, 32.0)).collect();
         let face0: Vec<u32> = (0..n as u32).collect();
         let mut wins = 0;
         for trial in 0..400 {
@@ -213,10 +223,10 @@ mod tests {
             let x1 = (x0 + 1 + (lcg(&mut s) * 20.0) as usize).min(w);
             let y0 = (lcg(&mut s) * h as f32) as usize;
             let y1 = (y0 + 1 + (lcg(&mut s) * 9.0) as usize).min(h);
-            let u = [lcg(&mut s) - 0.5, lcg(&mut s) + 0.5];
-            let v = [lcg(&mut s) - 0.8, lcg(&mut s) + 0.2];
+            let u = [grid(&mut s, 8.0) - 1.0, grid(&mut s, 8.0)];
+            let v = [grid(&mut s, 8.0) - 1.0, grid(&mut s, 8.0)];
             let test = FaceTest {
-                plane: lcg(&mut s) * 3.0 + 0.1,
+                plane: [0.5, 1.0, 2.0, 3.0][trial as usize % 4],
                 u,
                 v,
                 k: 0x8000_0000 | trial,

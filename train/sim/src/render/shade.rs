@@ -12,7 +12,7 @@ impl Renderer {
     /// sky's with fog 0; each pixel's arithmetic is the one-pass form's, in the same order.
     pub(crate) fn shade(&mut self, rgb: &mut [u8], ids: &mut [u32]) {
         let (w, h) = (self.camera.width, self.camera.height);
-        let atlas = &texture::atlas().texels[..];
+        let atlas = texture::atlas();
         let fog_end = self.far();
         let fog_start = 0.6 * fog_end;
         let fog_k = 1.0 / (fog_end - fog_start);
@@ -22,6 +22,11 @@ impl Renderer {
             l.resize(w, 0.0);
         }
         fogs.resize(w, 0.0);
+        let mut lanes = std::mem::take(&mut self.face_lanes);
+        let simd = self.simd_lit();
+        if simd {
+            lanes.fill(&self.faces);
+        }
         let [cx, cy, cz] = &self.col_k;
         for j in 0..h {
             let row = j * w..(j + 1) * w;
@@ -36,40 +41,49 @@ impl Renderer {
                 *f = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
             }
 
-            let [lr, lg, lb] = &mut lit;
+            let ctx = LitRow {
+                r: self,
+                atlas,
+                base,
+                sky,
+                depth,
+                face_of,
+            };
             let ids = &mut ids[row.clone()];
-            for i in 0..w {
-                let (k, t) = (face_of[i], depth[i]);
-                let c = if k == NO_FACE {
-                    ids[i] = 0;
-                    fogs[i] = 0.0;
-                    sky
-                } else if k >= QUAD_BIT {
-                    let q = &self.quads[(k & !QUAD_BIT) as usize];
-                    ids[i] = q.id;
-                    let d = [base[0] + cx[i], base[1] + cy[i], base[2] + cz[i]];
-                    quad_colour(q, d, t)
-                } else {
-                    let fc = &self.faces[k as usize];
-                    ids[i] = fc.id;
-                    let (ua, va) = (fc.ua as usize, fc.va as usize);
-                    let (du, dv) = (base[ua] + self.col_k[ua][i], base[va] + self.col_k[va][i]);
-                    let tu = ((t * du - fc.origin[0]) * 16.0) as i32 & 15;
-                    let tv = ((t * dv - fc.origin[1]) * 16.0) as i32 & 15;
-                    fc.colour(atlas, tu, tv)
-                };
-                (lr[i], lg[i], lb[i]) = (c[0], c[1], c[2]);
+            let mut done = 0;
+            #[cfg(target_arch = "x86_64")]
+            if simd {
+                // SAFETY: `simd_lit` checked for AVX2; the rows have `w` entries each.
+                done = unsafe { ctx.blocks_avx2(&lanes, &mut lit, &mut fogs, ids) };
+            }
+            for i in done..w {
+                let c = ctx.pixel(i, &mut ids[i], &mut fogs[i]);
+                (lit[0][i], lit[1][i], lit[2][i]) = (c[0], c[1], c[2]);
             }
 
             blend_row(
                 &mut rgb[3 * row.start..3 * row.end],
-                [&lr[..], &lg[..], &lb[..]],
+                [&lit[0][..], &lit[1][..], &lit[2][..]],
                 &fogs,
                 sky,
             );
         }
         self.lit_row = lit;
         self.fog_row = fogs;
+        self.face_lanes = lanes;
+    }
+
+    /// Whether the shading pass takes its 8-lane path (AVX2 present and not switched off
+    /// by [`Renderer::set_portable`]).
+    fn simd_lit(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            !self.portable && std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
     }
 
     /// Blends the water pass over the shaded frame: where a water surface lies in front of
@@ -193,4 +207,196 @@ pub(super) const ZENITH: [f32; 3] = [120.0, 167.0, 255.0];
 pub(super) fn sky_colour(d: [f32; 3]) -> [f32; 3] {
     let e = (d[1] / ray_len(d)).clamp(0.0, 1.0);
     [0, 1, 2].map(|c| HORIZON[c] + (ZENITH[c] - HORIZON[c]) * e)
+}
+
+/// The faces of a frame as columns, what the 8-lane shading path gathers by face index:
+/// `tex_axis` is the face's atlas offset times 4 plus its axis (or −1 for a face without a
+/// texture, which that path leaves to [`LitRow::pixel`]), then its texel origin, flat shade
+/// and id.
+#[derive(Debug, Default)]
+pub(super) struct FaceLanes {
+    tex_axis: Vec<i32>,
+    ou: Vec<f32>,
+    ov: Vec<f32>,
+    shade: Vec<f32>,
+    id: Vec<u32>,
+}
+
+impl FaceLanes {
+    fn fill(&mut self, faces: &[DrawFace]) {
+        self.tex_axis.clear();
+        self.ou.clear();
+        self.ov.clear();
+        self.shade.clear();
+        self.id.clear();
+        for f in faces {
+            // `ua = (axis + 1) % 3`.
+            let axis = (f.ua as i32 + 2) % 3;
+            let textured = f.tex != NO_TEX && f.tex < (1 << 29);
+            self.tex_axis.push(if textured {
+                (f.tex as i32) << 2 | axis
+            } else {
+                -1
+            });
+            self.ou.push(f.origin[0]);
+            self.ov.push(f.origin[1]);
+            self.shade.push(f.shade);
+            self.id.push(f.id);
+        }
+    }
+}
+
+/// One row of the shading pass: what every pixel's colour reads.
+struct LitRow<'a> {
+    r: &'a Renderer,
+    atlas: &'a Atlas,
+    base: [f32; 3],
+    sky: [f32; 3],
+    depth: &'a [f32],
+    face_of: &'a [u32],
+}
+
+impl LitRow<'_> {
+    /// The lit colour of pixel `i` of the row (before fog), setting its id (and its fog to
+    /// 0 for the sky): the portable form, and the reference the 8-lane path equals.
+    #[inline(always)]
+    fn pixel(&self, i: usize, id: &mut u32, fog: &mut f32) -> [f32; 3] {
+        let (k, t, base) = (self.face_of[i], self.depth[i], self.base);
+        let col_k = &self.r.col_k;
+        if k == NO_FACE {
+            *id = 0;
+            *fog = 0.0;
+            self.sky
+        } else if k >= QUAD_BIT {
+            let q = &self.r.quads[(k & !QUAD_BIT) as usize];
+            *id = q.id;
+            let d = [
+                base[0] + col_k[0][i],
+                base[1] + col_k[1][i],
+                base[2] + col_k[2][i],
+            ];
+            quad_colour(q, d, t)
+        } else {
+            let fc = &self.r.faces[k as usize];
+            *id = fc.id;
+            let (ua, va) = (fc.ua as usize, fc.va as usize);
+            let (du, dv) = (base[ua] + col_k[ua][i], base[va] + col_k[va][i]);
+            let tu = ((t * du - fc.origin[0]) * 16.0) as i32 & 15;
+            let tv = ((t * dv - fc.origin[1]) * 16.0) as i32 & 15;
+            fc.colour(&self.atlas.texels, tu, tv)
+        }
+    }
+
+    /// The row's whole 8-pixel blocks; returns how many pixels it did (the caller does the
+    /// rest with [`LitRow::pixel`]). A block whose pixels all show textured block faces is
+    /// done in eight lanes: the face's columns and the texel gathered by index, then the
+    /// operations of [`LitRow::pixel`] in the same order (the truncating conversion equals
+    /// `as i32` for every texel coordinate a frame can hold: they are within the view
+    /// distance, far below 2³¹). An all-sky block is filled; any other block (mob parts,
+    /// untextured faces, a mix with the sky) goes pixel by pixel.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2; `lit`, `fogs` and `ids` must hold the row (`face_of.len()`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn blocks_avx2(
+        &self,
+        lanes: &FaceLanes,
+        lit: &mut [Vec<f32>; 3],
+        fogs: &mut [f32],
+        ids: &mut [u32],
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let w = self.face_of.len();
+        assert!(
+            self.depth.len() == w
+                && ids.len() == w
+                && fogs.len() == w
+                && lit.iter().all(|l| l.len() == w)
+                && self.r.col_k.iter().all(|c| c.len() >= w)
+        );
+        let nfaces = lanes.tex_axis.len() as i32;
+        let ntex = self.atlas.packed.len() as i32;
+        let (ta_p, ou_p, ov_p) = (
+            lanes.tex_axis.as_ptr(),
+            lanes.ou.as_ptr(),
+            lanes.ov.as_ptr(),
+        );
+        let (sh_p, id_p) = (lanes.shade.as_ptr(), lanes.id.as_ptr().cast::<i32>());
+        let atlas_p = self.atlas.packed.as_ptr().cast::<i32>();
+        let col = [0, 1, 2].map(|a| self.r.col_k[a].as_ptr());
+        let base = self.base.map(|b| _mm256_set1_ps(b));
+        let (none, sixteen, fifteen, byte) = (
+            _mm256_set1_epi32(-1),
+            _mm256_set1_ps(16.0),
+            _mm256_set1_epi32(15),
+            _mm256_set1_epi32(255),
+        );
+        let (zero, one) = (_mm256_setzero_si256(), _mm256_set1_epi32(1));
+        let mut i = 0;
+        while i + 8 <= w {
+            let k = _mm256_loadu_si256(self.face_of.as_ptr().add(i).cast());
+            let hi = _mm256_srli_epi32::<30>(k);
+            let block = _mm256_testz_si256(hi, hi) == 1
+                && _mm256_movemask_epi8(_mm256_cmpgt_epi32(k, _mm256_set1_epi32(nfaces - 1))) == 0;
+            let ta = if block {
+                _mm256_i32gather_epi32::<4>(ta_p, k)
+            } else {
+                none
+            };
+            if !block || _mm256_movemask_epi8(_mm256_cmpeq_epi32(ta, none)) != 0 {
+                let sky = _mm256_movemask_epi8(_mm256_cmpeq_epi32(k, none)) == -1;
+                for p in i..i + 8 {
+                    let c = if sky {
+                        (ids[p], fogs[p]) = (0, 0.0);
+                        self.sky
+                    } else {
+                        self.pixel(p, &mut ids[p], &mut fogs[p])
+                    };
+                    (lit[0][p], lit[1][p], lit[2][p]) = (c[0], c[1], c[2]);
+                }
+                i += 8;
+                continue;
+            }
+            let axis = _mm256_and_si256(ta, _mm256_set1_epi32(3));
+            let tex = _mm256_srli_epi32::<2>(ta);
+            let t = _mm256_loadu_ps(self.depth.as_ptr().add(i));
+            let d = [0, 1, 2].map(|a| _mm256_add_ps(base[a], _mm256_loadu_ps(col[a].add(i))));
+            let is0 = _mm256_castsi256_ps(_mm256_cmpeq_epi32(axis, zero));
+            let is1 = _mm256_castsi256_ps(_mm256_cmpeq_epi32(axis, one));
+            // (ua, va) = (1, 2), (2, 0), (0, 1) for axes 0, 1, 2.
+            let du = _mm256_blendv_ps(_mm256_blendv_ps(d[0], d[2], is1), d[1], is0);
+            let dv = _mm256_blendv_ps(_mm256_blendv_ps(d[1], d[0], is1), d[2], is0);
+            let ou = _mm256_i32gather_ps::<4>(ou_p, k);
+            let ov = _mm256_i32gather_ps::<4>(ov_p, k);
+            let texel = |d: __m256, o: __m256| {
+                let x = _mm256_mul_ps(_mm256_sub_ps(_mm256_mul_ps(t, d), o), sixteen);
+                _mm256_and_si256(_mm256_cvttps_epi32(x), fifteen)
+            };
+            let (tu, tv) = (texel(du, ou), texel(dv, ov));
+            let at = _mm256_add_epi32(tex, _mm256_or_si256(tu, _mm256_slli_epi32::<4>(tv)));
+            if _mm256_movemask_epi8(_mm256_cmpgt_epi32(at, _mm256_set1_epi32(ntex - 1))) != 0 {
+                // Never for a face the renderer built; the checked path then reports it.
+                for p in i..i + 8 {
+                    let c = self.pixel(p, &mut ids[p], &mut fogs[p]);
+                    (lit[0][p], lit[1][p], lit[2][p]) = (c[0], c[1], c[2]);
+                }
+                i += 8;
+                continue;
+            }
+            let c = _mm256_i32gather_epi32::<4>(atlas_p, at);
+            let shade = _mm256_i32gather_ps::<4>(sh_p, k);
+            let channel = |c: __m256i| _mm256_mul_ps(_mm256_cvtepi32_ps(c), shade);
+            let r = channel(_mm256_and_si256(c, byte));
+            let g = channel(_mm256_and_si256(_mm256_srli_epi32::<8>(c), byte));
+            let b = channel(_mm256_srli_epi32::<16>(c));
+            _mm256_storeu_ps(lit[0].as_mut_ptr().add(i), r);
+            _mm256_storeu_ps(lit[1].as_mut_ptr().add(i), g);
+            _mm256_storeu_ps(lit[2].as_mut_ptr().add(i), b);
+            let id = _mm256_i32gather_epi32::<4>(id_p, k);
+            _mm256_storeu_si256(ids.as_mut_ptr().add(i).cast(), id);
+            i += 8;
+        }
+        i
+    }
 }

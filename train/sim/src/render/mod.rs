@@ -75,6 +75,7 @@ use crate::world::{Chunk, World, CHUNK, HEIGHT};
 use crate::worldgen::WorldGen;
 use std::collections::HashMap;
 
+mod batch;
 mod entities;
 mod mesh;
 mod scan;
@@ -435,6 +436,8 @@ pub struct Renderer {
     /// Row scratch of the shading pass: lit colour per channel and fog factor.
     lit_row: [Vec<f32>; 3],
     fog_row: Vec<f32>,
+    /// Scratch of the batched face setup: the faces queued since the last flush.
+    face_queue: Vec<u32>,
     /// This frame's faces as columns for the 8-lane shading path.
     face_lanes: shade::FaceLanes,
     /// Run the portable kernels even where the CPU has AVX2 ([`Renderer::set_portable`]).
@@ -476,6 +479,7 @@ impl Renderer {
             wet: Vec::new(),
             lit_row: [Vec::new(), Vec::new(), Vec::new()],
             fog_row: Vec::new(),
+            face_queue: Vec::new(),
             face_lanes: shade::FaceLanes::default(),
             portable: false,
             rgb: vec![0; 3 * n],
@@ -728,6 +732,12 @@ impl Renderer {
             if box_outside_frustum(lo, hi, basis, th, tv) {
                 return;
             }
+            #[cfg(target_arch = "x86_64")]
+            if !self.portable && std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 is present.
+                unsafe { self.draw_faces_avx2(faces, eye, basis, th, tv) };
+                return;
+            }
             for mf in faces {
                 // Cheap back-face test on the integer cell first (exact for full cubes; the
                 // few inset boxes are tested again in `draw_face`).
@@ -736,15 +746,128 @@ impl Renderer {
                 if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
                     continue;
                 }
-                let (bmin, bmax) = mf.block.bounds_at(mf.pos[0], mf.pos[1], mf.pos[2]);
-                let Some(origin) = self.draw_face(eye, bmin, bmax, mf.dir, basis, th, tv) else {
-                    continue;
-                };
-                // Only faces that won a pixel get their shading data.
-                let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
-                let light = mf.light as f32 / 255.0;
-                self.faces
-                    .push(DrawFace::block(mf.dir, origin, mf.block, light, id));
+                self.draw_mesh_face(mf, eye, basis, th, tv);
+            }
+        }
+    }
+
+    /// [`Renderer::draw_face`] for a mesh face, and its [`DrawFace`] if it won a pixel.
+    #[inline(always)]
+    fn draw_mesh_face(
+        &mut self,
+        mf: &MeshFace,
+        eye: [f64; 3],
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let (bmin, bmax) = mf.block.bounds_at(mf.pos[0], mf.pos[1], mf.pos[2]);
+        if let Some(origin) = self.draw_face(eye, bmin, bmax, mf.dir, basis, th, tv) {
+            self.push_mesh_face(mf, origin);
+        }
+    }
+
+    /// The shading data of a mesh face that won a pixel (only those get it).
+    #[inline(always)]
+    fn push_mesh_face(&mut self, mf: &MeshFace, origin: [f32; 2]) {
+        let id = block_id(mf.block, mf.pos[0], mf.pos[1], mf.pos[2]);
+        let light = mf.light as f32 / 255.0;
+        self.faces
+            .push(DrawFace::block(mf.dir, origin, mf.block, light, id));
+    }
+
+    /// The faces of a chunk mesh with their setup done eight at a time ([`batch`]); each
+    /// face is then depth-tested in the mesh's order, exactly as the one-at-a-time loop.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn draw_faces_avx2(
+        &mut self,
+        faces: &[MeshFace],
+        eye: [f64; 3],
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let size = (self.camera.width as f32, self.camera.height as f32);
+        let mut b = batch::FaceBatch::default();
+        // The faces to draw since the last flush, in mesh order: the batch's lanes and the
+        // inset boxes between them (`SMALL` set), which `draw_face` does alone.
+        const SMALL: u32 = 1 << 31;
+        let mut queue = std::mem::take(&mut self.face_queue);
+        queue.clear();
+        for (i, mf) in faces.iter().enumerate() {
+            if mf.small {
+                queue.push(i as u32 | SMALL);
+                continue;
+            }
+            let a = (mf.dir / 2) as usize;
+            let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
+            // `draw_face`'s back-face test for a full cube.
+            if (mf.dir & 1 == 1) != (eye[a] > plane) || eye[a] == plane {
+                continue;
+            }
+            b.push(i, mf, eye);
+            queue.push(i as u32);
+            if b.n == 8 {
+                let setups = b.setup_avx2(basis, th, tv, size);
+                self.draw_queue(faces, &queue, &b, &setups, eye, basis, th, tv);
+                b.n = 0;
+                queue.clear();
+            }
+        }
+        if !queue.is_empty() {
+            let setups = if b.n > 0 {
+                b.setup_avx2(basis, th, tv, size)
+            } else {
+                [batch::Setup::Empty; 8]
+            };
+            self.draw_queue(faces, &queue, &b, &setups, eye, basis, th, tv);
+        }
+        self.face_queue = queue;
+    }
+
+    /// Draws the queued faces in order: a batch lane from its setup, an inset box (bit 31
+    /// set) through `draw_face`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn draw_queue(
+        &mut self,
+        faces: &[MeshFace],
+        queue: &[u32],
+        b: &batch::FaceBatch,
+        setups: &[batch::Setup; 8],
+        eye: [f64; 3],
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) {
+        let mut lane = 0;
+        for &q in queue {
+            let mf = &faces[(q & !(1 << 31)) as usize];
+            if q >> 31 == 1 {
+                self.draw_mesh_face(mf, eye, basis, th, tv);
+                continue;
+            }
+            let l = lane;
+            lane += 1;
+            match setups[l] {
+                batch::Setup::Empty => {}
+                batch::Setup::Clip => self.draw_mesh_face(mf, eye, basis, th, tv),
+                batch::Setup::Rect(rect) => {
+                    let test = scan::FaceTest {
+                        plane: b.plane[l],
+                        u: [b.u[0][l], b.u[1][l]],
+                        v: [b.v[0][l], b.v[1][l]],
+                        k: self.faces.len() as u32,
+                        near: NEAR,
+                    };
+                    if self.scan_face((mf.dir / 2) as usize, &test, rect) {
+                        self.push_mesh_face(mf, [test.u[0], test.v[0]]);
+                    }
+                }
             }
         }
     }
@@ -901,6 +1024,14 @@ impl Renderer {
             k: self.faces.len() as u32,
             near: NEAR,
         };
+        let hit = self.scan_face(axis, &test, [px0, px1, py0, py1]);
+        hit.then_some([u[0], v[0]])
+    }
+
+    /// The depth test of a face on `axis` over pixels `[px0, px1, py0, py1]`.
+    #[inline(always)]
+    fn scan_face(&mut self, axis: usize, test: &scan::FaceTest, rect: [usize; 4]) -> bool {
+        let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
         let target = scan::ScanTarget {
             depth: &mut self.depth,
             face_of: &mut self.face_of,
@@ -908,12 +1039,12 @@ impl Renderer {
             rows: [&self.row_base[axis], &self.row_base[ua], &self.row_base[va]],
             cols: [&self.col_k[axis], &self.col_k[ua], &self.col_k[va]],
         };
-        let hit = if self.portable {
-            scan::scan_scalar(target, &test, (px0, px1, py0, py1))
+        let [px0, px1, py0, py1] = rect;
+        if self.portable {
+            scan::scan_scalar(target, test, (px0, px1, py0, py1))
         } else {
-            scan::scan(target, &test, (px0, px1, py0, py1))
-        };
-        hit.then_some([u[0], v[0]])
+            scan::scan(target, test, (px0, px1, py0, py1))
+        }
     }
 }
 

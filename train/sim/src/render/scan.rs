@@ -95,8 +95,9 @@ pub(crate) fn scan_scalar(
         &cols[2][span],
     );
     let mut hit = false;
-    let row_terms = rows[0].iter().zip(rows[1]).zip(rows[2]);
-    for (py, ((&ba, &bu), &bv)) in row_terms.enumerate().take(py1).skip(py0) {
+    #[allow(clippy::needless_range_loop)]
+    for py in py0..py1 {
+        let (ba, bu, bv) = (rows[0][py], rows[1][py], rows[2][py]);
         let span = py * width + px0..py * width + px1;
         let (depth, face_of) = (&mut depth[span.clone()], &mut face_of[span]);
         // Branch-free (selects, not branches) so that it vectorises.
@@ -149,9 +150,10 @@ unsafe fn scan_avx2(
     let (dp, fp) = (depth.as_mut_ptr(), face_of.as_mut_ptr().cast::<f32>());
     let (ca, cu, cv) = (cols[0].as_ptr(), cols[1].as_ptr(), cols[2].as_ptr());
     let mut any = _mm256_setzero_ps();
-    let row_terms = rows[0].iter().zip(rows[1]).zip(rows[2]);
-    for (py, ((&ba, &bu), &bv)) in row_terms.enumerate().take(py1).skip(py0) {
-        let (ba, bu, bv) = (splat(ba), splat(bu), splat(bv));
+    // An index loop: `enumerate().skip(py0)` would step through the rows above.
+    #[allow(clippy::needless_range_loop)]
+    for py in py0..py1 {
+        let (ba, bu, bv) = (splat(rows[0][py]), splat(rows[1][py]), splat(rows[2][py]));
         let row = py * width;
         let mut x = px0;
         while x < px1 {

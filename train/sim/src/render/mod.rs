@@ -80,6 +80,7 @@ mod entities;
 mod mesh;
 mod scan;
 mod shade;
+mod wide;
 
 use entities::box_outside_frustum;
 use shade::shade_of;

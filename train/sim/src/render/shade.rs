@@ -27,7 +27,6 @@ impl Renderer {
         if simd {
             lanes.fill(&self.faces);
         }
-        let [cx, cy, cz] = &self.col_k;
         for j in 0..h {
             let row = j * w..(j + 1) * w;
             let base = [0, 1, 2].map(|a| self.row_base[a][j]);
@@ -35,11 +34,14 @@ impl Renderer {
             let sky = sky_colour(self.ray(j, w / 2));
             let (depth, face_of) = (&self.depth[row.clone()], &self.face_of[row.clone()]);
 
-            let cols = cx.iter().zip(cy).zip(cz);
-            for ((f, &t), ((&x, &y), &z)) in fogs.iter_mut().zip(depth).zip(cols) {
-                let len = ray_len([base[0] + x, base[1] + y, base[2] + z]);
-                *f = ((t * len - fog_start) * fog_k).clamp(0.0, 1.0);
-            }
+            wide::fog_row(
+                !simd,
+                &mut fogs,
+                depth,
+                base,
+                &self.col_k,
+                (fog_start, fog_k),
+            );
 
             let ctx = LitRow {
                 r: self,

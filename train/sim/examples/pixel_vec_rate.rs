@@ -12,7 +12,10 @@ fn main() {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = args.next().and_then(Result::ok).unwrap_or(cores);
     // `SEED=S`: seeds S, S + 1, … (default 0).
-    let seed0: u64 = std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let seed0: u64 = std::env::var("SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
     let seeds: Vec<u64> = (seed0..seed0 + envs as u64).collect();
     let cfg = EnvConfig {
         mobs: 12,

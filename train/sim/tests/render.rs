@@ -704,3 +704,54 @@ fn the_simd_kernels_draw_exactly_what_the_portable_ones_do() {
         assert!(rgb_a == rgb_b && ids_a == ids_b, "room frame {i} differs");
     }
 }
+
+/// Skipping the mesh sections the z-buffer hides changes no pixel and no id (the test is
+/// conservative), and it does skip: over level, downward and upward views of generated
+/// worlds (hills, caves under the ground, water) a good share of the sections drawn without
+/// culling are skipped.
+#[test]
+fn culling_hidden_sections_changes_no_pixel_and_skips_many() {
+    let config = EnvConfig {
+        mobs: 6,
+        ..EnvConfig::default()
+    };
+    let (w, h) = (128, 96);
+    let (mut skipped, mut frames) = (0usize, 0usize);
+    for seed in [1u64, 3, 12] {
+        let mut env = Env::new(seed, config);
+        let (mut culled, mut all) = (
+            Renderer::new(Camera::minerl(w, h)),
+            Renderer::new(Camera::minerl(w, h)),
+        );
+        all.set_cull_hidden(false);
+        let (mut rgb_a, mut ids_a) = (vec![0u8; 3 * w * h], vec![0u32; w * h]);
+        let (mut rgb_b, mut ids_b) = (rgb_a.clone(), ids_a.clone());
+        let mut rng = Rng::new(seed);
+        for step in 0..120 {
+            env.step(&Action {
+                forward: true,
+                jump: rng.below(8) == 0,
+                camera: [
+                    if step % 40 < 20 { 2.0 } else { -2.0 },
+                    rng.range_f64(-10.0, 10.0) as f32,
+                ],
+                ..Action::noop()
+            });
+            let view = View::of_body(&env.player.body);
+            culled.render(&env.world, &view, &env.mobs, &mut rgb_a, &mut ids_a);
+            all.render(&env.world, &view, &env.mobs, &mut rgb_b, &mut ids_b);
+            assert!(
+                rgb_a == rgb_b && ids_a == ids_b,
+                "seed {seed} step {step} differs"
+            );
+            assert_eq!(all.hidden_sections(), 0);
+            skipped += culled.hidden_sections();
+            frames += 1;
+        }
+    }
+    eprintln!("{skipped} sections skipped over {frames} frames");
+    assert!(
+        skipped >= 10 * frames,
+        "{skipped} sections skipped over {frames} frames"
+    );
+}

@@ -52,6 +52,8 @@ impl Renderer {
             faces: Vec::new(),
             water: Vec::new(),
             y_range: (0, 0),
+            sections: Vec::new(),
+            wsections: Vec::new(),
         });
         mesh.stamps = stamps;
         build_mesh(cx, cz, &chunks, &mut mesh);
@@ -183,4 +185,27 @@ pub(super) fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh
         }
     }
     mesh.y_range = (ylo, yhi);
+    sections(&mesh.faces, &mut mesh.sections);
+    sections(&mesh.water, &mut mesh.wsections);
+}
+
+/// Splits a face list (in the build order: by `y`, then `z`, then `x`) into runs of
+/// [`SECTION`] block levels, each with the levels its faces occupy.
+fn sections(faces: &[MeshFace], out: &mut Vec<Section>) {
+    out.clear();
+    for (i, f) in faces.iter().enumerate() {
+        let y = f.pos[1];
+        match out.last_mut() {
+            Some(s) if s.ylo.div_euclid(SECTION) == y.div_euclid(SECTION) => {
+                s.end = i as u32 + 1;
+                s.yhi = s.yhi.max(y);
+            }
+            _ => out.push(Section {
+                start: i as u32,
+                end: i as u32 + 1,
+                ylo: y,
+                yhi: y,
+            }),
+        }
+    }
 }

@@ -264,6 +264,22 @@ struct Mesh {
     /// Water faces, drawn in a second, translucent pass.
     water: Vec<MeshFace>,
     y_range: (i32, i32),
+    /// `faces` and `water` in runs of [`SECTION`] block levels (contiguous, since the lists
+    /// are built level by level), culled one by one against the frustum and the z-buffer.
+    sections: Vec<Section>,
+    wsections: Vec<Section>,
+}
+
+/// Block levels per mesh section.
+const SECTION: i32 = 8;
+
+/// Faces `start..end` of a mesh list, on block levels `ylo..=yhi`.
+#[derive(Clone, Copy, Debug)]
+struct Section {
+    start: u32,
+    end: u32,
+    ylo: i32,
+    yhi: i32,
 }
 
 /// A face ready to draw, coordinates relative to the eye.
@@ -443,6 +459,10 @@ pub struct Renderer {
     face_lanes: shade::FaceLanes,
     /// Run the portable kernels even where the CPU has AVX2 ([`Renderer::set_portable`]).
     portable: bool,
+    /// Skip mesh sections the z-buffer already hides ([`Renderer::set_cull_hidden`]), and
+    /// how many the last frame skipped.
+    cull_hidden: bool,
+    hidden_sections: usize,
     /// Frame buffers filled by the [`crate::env::Observer`] implementation.
     pub rgb: Vec<u8>,
     pub ids: Vec<u32>,
@@ -483,6 +503,8 @@ impl Renderer {
             face_queue: Vec::new(),
             face_lanes: shade::FaceLanes::default(),
             portable: false,
+            cull_hidden: true,
+            hidden_sections: 0,
             rgb: vec![0; 3 * n],
             ids: vec![0; n],
         }
@@ -499,6 +521,18 @@ impl Renderer {
     /// either way; this is for tests that check so and for benchmarks of the difference.
     pub fn set_portable(&mut self, portable: bool) {
         self.portable = portable;
+    }
+
+    /// Skips (`true`, the default) the mesh sections (a chunk's faces on 8 block levels)
+    /// whose box the z-buffer already hides wherever it projects, or draws them all
+    /// (`false`). The frames are identical either way: the test is conservative.
+    pub fn set_cull_hidden(&mut self, on: bool) {
+        self.cull_hidden = on;
+    }
+
+    /// Mesh sections the last frame skipped as hidden (see [`Renderer::set_cull_hidden`]).
+    pub fn hidden_sections(&self) -> usize {
+        self.hidden_sections
     }
 
     /// Number of cached chunk meshes (for tests of the cache).
@@ -672,6 +706,7 @@ impl Renderer {
             *self = Renderer {
                 render_distance: self.render_distance,
                 portable: self.portable,
+                cull_hidden: self.cull_hidden,
                 ..Renderer::new(self.camera)
             };
         }
@@ -680,13 +715,11 @@ impl Renderer {
         let far = self.far();
         for j in 0..h {
             let b = [0, 1, 2].map(|a| self.row_base[a][j]);
-            let [cx, cy, cz] = &self.col_k;
             let row = &mut self.depth[j * w..(j + 1) * w];
-            for (((d, &x), &y), &z) in row.iter_mut().zip(cx).zip(cy).zip(cz) {
-                *d = far * (1.0 / ray_len([b[0] + x, b[1] + y, b[2] + z]));
-            }
+            wide::far_row(self.portable, row, b, &self.col_k, far);
         }
         self.face_of.fill(NO_FACE);
+        self.hidden_sections = 0;
         if self.water_drawn {
             self.wface.fill(NO_FACE);
             self.water_drawn = false;
@@ -733,24 +766,100 @@ impl Renderer {
             if box_outside_frustum(lo, hi, basis, th, tv) {
                 return;
             }
-            #[cfg(target_arch = "x86_64")]
-            if !self.portable && std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: AVX2 is present.
-                unsafe { self.draw_faces_avx2(faces, eye, basis, th, tv) };
-                return;
-            }
-            for mf in faces {
-                // Cheap back-face test on the integer cell first (exact for full cubes; the
-                // few inset boxes are tested again in `draw_face`).
-                let a = (mf.dir / 2) as usize;
-                let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
-                if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
+            let sections = if water {
+                &mesh.wsections
+            } else {
+                &mesh.sections
+            };
+            for sec in sections {
+                let (lo, hi) = (
+                    [lo[0], sec.ylo as f64 - eye[1], lo[2]],
+                    [hi[0], (sec.yhi + 1) as f64 - eye[1], hi[2]],
+                );
+                if box_outside_frustum(lo, hi, basis, th, tv) {
                     continue;
                 }
-                self.draw_mesh_face(mf, eye, basis, th, tv);
+                if self.cull_hidden && self.box_hidden(lo, hi, basis, th, tv) {
+                    self.hidden_sections += 1;
+                    continue;
+                }
+                let faces = &faces[sec.start as usize..sec.end as usize];
+                #[cfg(target_arch = "x86_64")]
+                if !self.portable && std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 is present.
+                    unsafe { self.draw_faces_avx2(faces, eye, basis, th, tv) };
+                    continue;
+                }
+                for mf in faces {
+                    // Cheap back-face test on the integer cell first (exact for full cubes;
+                    // the few inset boxes are tested again in `draw_face`).
+                    let a = (mf.dir / 2) as usize;
+                    let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
+                    if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
+                        continue;
+                    }
+                    self.draw_mesh_face(mf, eye, basis, th, tv);
+                }
             }
         }
     }
+
+    /// Whether no face inside the eye-relative box `[lo, hi]` can win a pixel: the box lies
+    /// in front of the near plane and its nearest corner is farther (with a margin far above
+    /// the float error of a hit's depth) than the z-buffer everywhere on the pixels its
+    /// corners span, or those hold no pixel centre. Then every face in it fails every depth
+    /// test (`t < depth`), so skipping it changes nothing. Boxes spanning more than
+    /// [`Renderer::HIDDEN_QUERY`] pixels are not tested (drawing them is the better bet).
+    fn box_hidden(
+        &self,
+        lo: [f64; 3],
+        hi: [f64; 3],
+        basis: &[[f32; 3]; 3],
+        th: f32,
+        tv: f32,
+    ) -> bool {
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        let (kx, ky) = (0.5 * w / th, 0.5 * h / tv);
+        let (mut x0, mut x1, mut y0, mut y1) =
+            (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
+        let mut zmin = f32::INFINITY;
+        for k in 0..8 {
+            let p = [
+                if k & 1 == 0 { lo[0] } else { hi[0] } as f32,
+                if k & 2 == 0 { lo[1] } else { hi[1] } as f32,
+                if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
+            ];
+            let v = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
+            if !(v[2] >= 2.0 * NEAR) {
+                return false;
+            }
+            zmin = zmin.min(v[2]);
+            let iz = 1.0 / v[2];
+            let (sx, sy) = (0.5 * w + v[0] * iz * kx, 0.5 * h - v[1] * iz * ky);
+            (x0, x1, y0, y1) = (x0.min(sx), x1.max(sx), y0.min(sy), y1.max(sy));
+        }
+        // A wider margin than `screen_rect`'s: the box's corners, not the face's, are
+        // projected here.
+        const EPS: f32 = 0.05;
+        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
+        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
+        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
+        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
+        if px0 >= px1 || py0 >= py1 {
+            return true;
+        }
+        if (px1 - px0) * (py1 - py0) > Self::HIDDEN_QUERY {
+            return false;
+        }
+        let wu = self.camera.width;
+        let deepest = (py0..py1)
+            .map(|py| wide::max_of(self.portable, &self.depth[py * wu + px0..py * wu + px1]))
+            .fold(f32::NEG_INFINITY, f32::max);
+        zmin > deepest * 1.001 + 1e-3
+    }
+
+    /// The most pixels [`Renderer::box_hidden`] reads for one box.
+    const HIDDEN_QUERY: usize = 4096;
 
     /// [`Renderer::draw_face`] for a mesh face, and its [`DrawFace`] if it won a pixel.
     #[inline(always)]

@@ -63,7 +63,13 @@ fn avx2(portable: bool) -> bool {
 }
 
 /// See [`far_row_body`]; the AVX2 copy unless `portable` or the CPU lacks it.
-pub(super) fn far_row(portable: bool, row: &mut [f32], b: [f32; 3], cols: &[Vec<f32>; 3], far: f32) {
+pub(super) fn far_row(
+    portable: bool,
+    row: &mut [f32],
+    b: [f32; 3],
+    cols: &[Vec<f32>; 3],
+    far: f32,
+) {
     #[cfg(target_arch = "x86_64")]
     if avx2(portable) {
         // SAFETY: AVX2 is present.
@@ -89,4 +95,40 @@ pub(super) fn fog_row(
     }
     let _ = portable;
     fog_row_body(fog, depth, b, cols, fk)
+}
+
+/// The largest value of `xs` (−∞ if empty; NaN is never the answer).
+#[inline(always)]
+fn max_of_body(xs: &[f32]) -> f32 {
+    // Eight running maxima, so that the loop vectorises (a single `fold` is a serial
+    // dependency chain the compiler must keep in order).
+    let mut m = [f32::NEG_INFINITY; 8];
+    let mut chunks = xs.chunks_exact(8);
+    for c in &mut chunks {
+        for (m, &x) in m.iter_mut().zip(c) {
+            *m = if x > *m { x } else { *m };
+        }
+    }
+    for &x in chunks.remainder() {
+        m[0] = if x > m[0] { x } else { m[0] };
+    }
+    m.iter()
+        .fold(f32::NEG_INFINITY, |a, &b| if b > a { b } else { a })
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn max_of_avx2(xs: &[f32]) -> f32 {
+    max_of_body(xs)
+}
+
+/// See [`max_of_body`]; the AVX2 copy unless `portable` or the CPU lacks it.
+pub(super) fn max_of(portable: bool, xs: &[f32]) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    if avx2(portable) {
+        // SAFETY: AVX2 is present.
+        return unsafe { max_of_avx2(xs) };
+    }
+    let _ = portable;
+    max_of_body(xs)
 }

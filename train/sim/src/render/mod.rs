@@ -830,7 +830,8 @@ impl Renderer {
                 if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
             ];
             let v = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
-            if !(v[2] >= 2.0 * NEAR) {
+            // (A NaN corner is not in front either.)
+            if v[2].is_nan() || v[2] < 2.0 * NEAR {
                 return false;
             }
             zmin = zmin.min(v[2]);

@@ -63,12 +63,16 @@ impl Renderer {
                 (lit[0][i], lit[1][i], lit[2][i]) = (c[0], c[1], c[2]);
             }
 
-            blend_row(
-                &mut rgb[3 * row.start..3 * row.end],
-                [&lit[0][..], &lit[1][..], &lit[2][..]],
-                &fogs,
-                sky,
-            );
+            let out = &mut rgb[3 * row.start..3 * row.end];
+            #[cfg(target_arch = "x86_64")]
+            if simd {
+                // SAFETY: `simd_lit` checked for AVX2 (which implies SSSE3).
+                unsafe {
+                    blend_row_ssse3(out, [&lit[0][..], &lit[1][..], &lit[2][..]], &fogs, sky)
+                };
+                continue;
+            }
+            blend_row(out, [&lit[0][..], &lit[1][..], &lit[2][..]], &fogs, sky);
         }
         self.lit_row = lit;
         self.fog_row = fogs;
@@ -167,6 +171,47 @@ fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
                 i += 4;
             }
         }
+    }
+    for i in i..n {
+        let f = fog[i];
+        out[3 * i] = (r[i] + (sky[0] - r[i]) * f) as u8;
+        out[3 * i + 1] = (g[i] + (sky[1] - g[i]) * f) as u8;
+        out[3 * i + 2] = (b[i] + (sky[2] - b[i]) * f) as u8;
+    }
+}
+
+/// [`blend_row`] with the bytes put in RGB order by one shuffle (SSSE3) and stored 12 at a
+/// time, instead of twelve byte stores: the same arithmetic, so the same bytes.
+///
+/// # Safety
+/// The CPU must have SSSE3.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "ssse3")]
+unsafe fn blend_row_ssse3(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
+    use std::arch::x86_64::*;
+    let n = fog.len();
+    let [r, g, b] = lit;
+    assert!(out.len() == 3 * n && r.len() == n && g.len() == n && b.len() == n);
+    let sv = sky.map(|c| _mm_set1_ps(c));
+    // From [r0 r1 r2 r3 g0 g1 g2 g3 b0 b1 b2 b3 · · · ·] to [r0 g0 b0 r1 g1 b1 …].
+    let order = _mm_setr_epi8(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, -1, -1, -1, -1);
+    let mut i = 0;
+    while i + 4 <= n {
+        let f = _mm_loadu_ps(fog.as_ptr().add(i));
+        let ch = |c: &[f32], k: usize| {
+            let l = _mm_loadu_ps(c.as_ptr().add(i));
+            _mm_cvttps_epi32(_mm_add_ps(l, _mm_mul_ps(_mm_sub_ps(sv[k], l), f)))
+        };
+        let (vr, vg, vb) = (ch(r, 0), ch(g, 1), ch(b, 2));
+        let rg = _mm_packs_epi32(vr, vg);
+        let b0 = _mm_packs_epi32(vb, _mm_setzero_si128());
+        let px = _mm_shuffle_epi8(_mm_packus_epi16(rg, b0), order);
+        // Twelve bytes: eight, then four.
+        let o = out.as_mut_ptr().add(3 * i);
+        _mm_storel_epi64(o.cast(), px);
+        let hi = _mm_cvtsi128_si32(_mm_srli_si128::<8>(px));
+        o.add(8).cast::<i32>().write_unaligned(hi);
+        i += 4;
     }
     for i in i..n {
         let f = fog[i];
@@ -341,11 +386,26 @@ impl LitRow<'_> {
             let hi = _mm256_srli_epi32::<30>(k);
             let block = _mm256_testz_si256(hi, hi) == 1
                 && _mm256_movemask_epi8(_mm256_cmpgt_epi32(k, _mm256_set1_epi32(nfaces - 1))) == 0;
-            let ta = if block {
-                _mm256_i32gather_epi32::<4>(ta_p, k)
-            } else {
-                none
+            // A block inside one face (common near the eye) reads its columns once.
+            let k0 = _mm256_cvtsi256_si32(k);
+            let uniform =
+                block && _mm256_movemask_epi8(_mm256_cmpeq_epi32(k, _mm256_set1_epi32(k0))) == -1;
+            let k0 = k0 as usize;
+            let gi = |p: *const i32| {
+                if uniform {
+                    _mm256_set1_epi32(*p.add(k0))
+                } else {
+                    _mm256_i32gather_epi32::<4>(p, k)
+                }
             };
+            let gf = |p: *const f32| {
+                if uniform {
+                    _mm256_set1_ps(*p.add(k0))
+                } else {
+                    _mm256_i32gather_ps::<4>(p, k)
+                }
+            };
+            let ta = if block { gi(ta_p) } else { none };
             if !block || _mm256_movemask_epi8(_mm256_cmpeq_epi32(ta, none)) != 0 {
                 let sky = _mm256_movemask_epi8(_mm256_cmpeq_epi32(k, none)) == -1;
                 for p in i..i + 8 {
@@ -369,8 +429,8 @@ impl LitRow<'_> {
             // (ua, va) = (1, 2), (2, 0), (0, 1) for axes 0, 1, 2.
             let du = _mm256_blendv_ps(_mm256_blendv_ps(d[0], d[2], is1), d[1], is0);
             let dv = _mm256_blendv_ps(_mm256_blendv_ps(d[1], d[0], is1), d[2], is0);
-            let ou = _mm256_i32gather_ps::<4>(ou_p, k);
-            let ov = _mm256_i32gather_ps::<4>(ov_p, k);
+            let ou = gf(ou_p);
+            let ov = gf(ov_p);
             let texel = |d: __m256, o: __m256| {
                 let x = _mm256_mul_ps(_mm256_sub_ps(_mm256_mul_ps(t, d), o), sixteen);
                 _mm256_and_si256(_mm256_cvttps_epi32(x), fifteen)
@@ -387,7 +447,7 @@ impl LitRow<'_> {
                 continue;
             }
             let c = _mm256_i32gather_epi32::<4>(atlas_p, at);
-            let shade = _mm256_i32gather_ps::<4>(sh_p, k);
+            let shade = gf(sh_p);
             let channel = |c: __m256i| _mm256_mul_ps(_mm256_cvtepi32_ps(c), shade);
             let r = channel(_mm256_and_si256(c, byte));
             let g = channel(_mm256_and_si256(_mm256_srli_epi32::<8>(c), byte));
@@ -395,7 +455,7 @@ impl LitRow<'_> {
             _mm256_storeu_ps(lit[0].as_mut_ptr().add(i), r);
             _mm256_storeu_ps(lit[1].as_mut_ptr().add(i), g);
             _mm256_storeu_ps(lit[2].as_mut_ptr().add(i), b);
-            let id = _mm256_i32gather_epi32::<4>(id_p, k);
+            let id = gi(id_p);
             _mm256_storeu_si256(ids.as_mut_ptr().add(i).cast(), id);
             i += 8;
         }

@@ -142,13 +142,33 @@ pub(super) fn build_mesh(cx: i32, cz: i32, chunks: &[&Chunk; 5], mesh: &mut Mesh
             .count();
         ((0.45 + 0.1 * k as f32) * 255.0) as u8
     };
+    // Whether each block byte is transparent, for the fast test below.
+    let mut clear = [false; 256];
+    for (i, t) in clear.iter_mut().enumerate() {
+        *t = Block::from_u8(i as u8).is_transparent();
+    }
     let (mut ylo, mut yhi) = (HEIGHT, -1);
     for y in 0..=top {
         for lz in 0..CHUNK {
             for lx in 0..CHUNK {
-                let b = c.get(lx, y, lz);
+                let k = Chunk::index(lx, y, lz);
+                let raw = c.blocks[k];
+                let b = Block::from_u8(raw);
                 if b == Block::Air {
                     continue;
+                }
+                // Most blocks are opaque and buried: an opaque full cell inside the chunk
+                // whose six neighbours are all opaque has no face (the loop below would
+                // find none), so skip it on a direct look at the six bytes.
+                let interior = (1..CHUNK - 1).contains(&lx)
+                    && (1..CHUNK - 1).contains(&lz)
+                    && (1..HEIGHT - 1).contains(&y);
+                if interior && !clear[raw as usize] && b.shape().is_none() {
+                    let (sz, sy) = (CHUNK as usize, (CHUNK * CHUNK) as usize);
+                    let nbs = [k - 1, k + 1, k - sy, k + sy, k - sz, k + sz];
+                    if nbs.iter().all(|&n| !clear[c.blocks[n] as usize]) {
+                        continue;
+                    }
                 }
                 let pos = [cx * CHUNK + lx, y, cz * CHUNK + lz];
                 // Blocks smaller than their cell never cull a neighbour.

@@ -150,6 +150,63 @@ unsafe fn scan_avx2(
     let (dp, fp) = (depth.as_mut_ptr(), face_of.as_mut_ptr().cast::<f32>());
     let (ca, cu, cv) = (cols[0].as_ptr(), cols[1].as_ptr(), cols[2].as_ptr());
     let mut any = _mm256_setzero_ps();
+    // The per-lane test, the same for both layouts below.
+    let test = |t: __m256, hu: __m256, hv: __m256, d: __m256, valid: __m256| {
+        // Ordered comparisons: false with a NaN, as Rust's `<`, `>=`… are.
+        let mut win = _mm256_and_ps(valid, _mm256_cmp_ps::<_CMP_GT_OQ>(t, near));
+        win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LT_OQ>(t, d));
+        win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_GE_OQ>(hu, u0));
+        win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LE_OQ>(hu, u1));
+        win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_GE_OQ>(hv, v0));
+        _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LE_OQ>(hv, v1))
+    };
+    if px1 - px0 <= 4 {
+        // A narrow face (most are: far faces span a few pixels): two rows a vector, the
+        // low four lanes row `py`, the high four row `py + 1`.
+        let pair = |lo: f32, hi: f32| _mm256_set_m128(_mm_set1_ps(hi), _mm_set1_ps(lo));
+        let half = |p: *const f32| {
+            let q = _mm_loadu_ps(p);
+            _mm256_set_m128(q, q)
+        };
+        let quad = _mm256_setr_epi32(0, 1, 2, 3, 0, 1, 2, 3);
+        let left = _mm256_set1_epi32((px1 - px0) as i32);
+        let in_row = _mm256_castsi256_ps(_mm256_cmpgt_epi32(left, quad));
+        let low_only = _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, -1, 0, 0, 0, 0));
+        let (cav, cuv, cvv) = (half(ca.add(px0)), half(cu.add(px0)), half(cv.add(px0)));
+        let mut py = py0;
+        while py < py1 {
+            let two = py + 1 < py1;
+            // Without a second row the high lanes redo row `py`, masked out.
+            let q = if two { py + 1 } else { py };
+            let (ba, bu, bv) = (
+                pair(rows[0][py], rows[0][q]),
+                pair(rows[1][py], rows[1][q]),
+                pair(rows[2][py], rows[2][q]),
+            );
+            let (r0, r1) = (py * width + px0, q * width + px0);
+            let valid = if two {
+                in_row
+            } else {
+                _mm256_and_ps(in_row, low_only)
+            };
+            let t = _mm256_mul_ps(plane, _mm256_div_ps(one, _mm256_add_ps(ba, cav)));
+            let hu = _mm256_mul_ps(t, _mm256_add_ps(bu, cuv));
+            let hv = _mm256_mul_ps(t, _mm256_add_ps(bv, cvv));
+            let d = _mm256_set_m128(_mm_loadu_ps(dp.add(r1)), _mm_loadu_ps(dp.add(r0)));
+            let f = _mm256_set_m128(_mm_loadu_ps(fp.add(r1)), _mm_loadu_ps(fp.add(r0)));
+            let win = test(t, hu, hv, d, valid);
+            let (nd, nf) = (_mm256_blendv_ps(d, t, win), _mm256_blendv_ps(f, k, win));
+            _mm_storeu_ps(dp.add(r0), _mm256_castps256_ps128(nd));
+            _mm_storeu_ps(fp.add(r0), _mm256_castps256_ps128(nf));
+            if two {
+                _mm_storeu_ps(dp.add(r1), _mm256_extractf128_ps::<1>(nd));
+                _mm_storeu_ps(fp.add(r1), _mm256_extractf128_ps::<1>(nf));
+            }
+            any = _mm256_or_ps(any, win);
+            py += 2;
+        }
+        return _mm256_movemask_ps(any) != 0;
+    }
     // An index loop: `enumerate().skip(py0)` would step through the rows above.
     #[allow(clippy::needless_range_loop)]
     for py in py0..py1 {
@@ -168,13 +225,7 @@ unsafe fn scan_avx2(
             let hv = _mm256_mul_ps(t, _mm256_add_ps(bv, _mm256_loadu_ps(cv.add(x))));
             let d = _mm256_loadu_ps(dp.add(row + x));
             let f = _mm256_loadu_ps(fp.add(row + x));
-            // Ordered comparisons: false with a NaN, as Rust's `<`, `>=`… are.
-            let mut win = _mm256_and_ps(valid, _mm256_cmp_ps::<_CMP_GT_OQ>(t, near));
-            win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LT_OQ>(t, d));
-            win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_GE_OQ>(hu, u0));
-            win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LE_OQ>(hu, u1));
-            win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_GE_OQ>(hv, v0));
-            win = _mm256_and_ps(win, _mm256_cmp_ps::<_CMP_LE_OQ>(hv, v1));
+            let win = test(t, hu, hv, d, valid);
             _mm256_storeu_ps(dp.add(row + x), _mm256_blendv_ps(d, t, win));
             // The face indices as float bit patterns: a select moves bits, it never rounds.
             _mm256_storeu_ps(fp.add(row + x), _mm256_blendv_ps(f, k, win));

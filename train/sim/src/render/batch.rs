@@ -10,6 +10,8 @@
 //! order, so the same pixels win with the same face numbers. Faces the batch does not do
 //! (inset boxes, corners behind the near plane, which need clipping) go through
 //! [`Renderer::draw_face`] in their place in that order.
+// Only the AVX2 path uses the batch.
+#![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
 use super::*;
 

@@ -211,6 +211,23 @@ impl Renderer {
     }
 }
 
+/// The eight corners of the eye-relative box `[lo, hi]` in view space (right, up, forward).
+#[inline(always)]
+pub(super) fn box_corners_in_view(
+    lo: [f64; 3],
+    hi: [f64; 3],
+    basis: &[[f32; 3]; 3],
+) -> [[f32; 3]; 8] {
+    std::array::from_fn(|k| {
+        let p = [
+            if k & 1 == 0 { lo[0] } else { hi[0] } as f32,
+            if k & 2 == 0 { lo[1] } else { hi[1] } as f32,
+            if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
+        ];
+        [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2])
+    })
+}
+
 /// Whether the eye-relative box `[lo, hi]` lies wholly outside one frustum plane.
 pub(super) fn box_outside_frustum(
     lo: [f64; 3],
@@ -220,13 +237,7 @@ pub(super) fn box_outside_frustum(
     tv: f32,
 ) -> bool {
     let mut out = [true; 5];
-    for k in 0..8 {
-        let p = [
-            if k & 1 == 0 { lo[0] } else { hi[0] } as f32,
-            if k & 2 == 0 { lo[1] } else { hi[1] } as f32,
-            if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
-        ];
-        let v = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
+    for v in box_corners_in_view(lo, hi, basis) {
         let inside = [
             v[2] >= NEAR,
             v[0] <= v[2] * th,

@@ -823,13 +823,7 @@ impl Renderer {
         let (mut x0, mut x1, mut y0, mut y1) =
             (f32::INFINITY, -f32::INFINITY, f32::INFINITY, -f32::INFINITY);
         let mut zmin = f32::INFINITY;
-        for k in 0..8 {
-            let p = [
-                if k & 1 == 0 { lo[0] } else { hi[0] } as f32,
-                if k & 2 == 0 { lo[1] } else { hi[1] } as f32,
-                if k & 4 == 0 { lo[2] } else { hi[2] } as f32,
-            ];
-            let v = [0, 1, 2].map(|b| p[0] * basis[b][0] + p[1] * basis[b][1] + p[2] * basis[b][2]);
+        for v in entities::box_corners_in_view(lo, hi, basis) {
             // (A NaN corner is not in front either.)
             if v[2].is_nan() || v[2] < 2.0 * NEAR {
                 return false;
@@ -841,14 +835,9 @@ impl Renderer {
         }
         // A wider margin than `screen_rect`'s: the box's corners, not the face's, are
         // projected here.
-        const EPS: f32 = 0.05;
-        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
-        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
-        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
-        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
-        if px0 >= px1 || py0 >= py1 {
+        let Some((px0, px1, py0, py1)) = pixel_centres((x0, x1, y0, y1), 0.05, (w, h)) else {
             return true;
-        }
+        };
         if (px1 - px0) * (py1 - py0) > Self::HIDDEN_QUERY {
             return false;
         }
@@ -942,6 +931,7 @@ impl Renderer {
 
     /// Draws the queued faces in order: a batch lane from its setup, an inset box (bit 31
     /// set) through `draw_face`.
+    #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn draw_queue(
@@ -1063,15 +1053,7 @@ impl Renderer {
         }
         // Pixels whose centre (i + ½) lies in the rectangle, with a margin far above the
         // float error of the corner projection; the per-pixel test below is the exact one.
-        const EPS: f32 = 0.01;
-        let px0 = ceil_to_index(x0 - 0.5 - EPS, w);
-        let px1 = floor_to_index(x1 + 0.5 + EPS, w);
-        let py0 = ceil_to_index(y0 - 0.5 - EPS, h);
-        let py1 = floor_to_index(y1 + 0.5 + EPS, h);
-        if px0 >= px1 || py0 >= py1 {
-            return None;
-        }
-        Some((px0, px1, py0, py1))
+        pixel_centres((x0, x1, y0, y1), 0.01, (w, h))
     }
 
     /// Draws one face of the box `[bmin, bmax]` (world coordinates) into the z-buffer as
@@ -1202,6 +1184,22 @@ fn project4(c: &[[f32; 3]; 4], w: f32, h: f32, kx: f32, ky: f32) -> Option<(f32,
         let _ = (c, w, h, kx, ky);
         None
     }
+}
+
+/// The pixels `(px0, px1, py0, py1)` (half-open) whose centres `i + ½` lie in the screen
+/// rectangle `[x0, x1] × [y0, y1]` widened by `eps` pixels, clamped to the frame `(w, h)`;
+/// `None` when there are none.
+#[inline(always)]
+fn pixel_centres(
+    (x0, x1, y0, y1): (f32, f32, f32, f32),
+    eps: f32,
+    (w, h): (f32, f32),
+) -> Option<(usize, usize, usize, usize)> {
+    let px0 = ceil_to_index(x0 - 0.5 - eps, w);
+    let px1 = floor_to_index(x1 + 0.5 + eps, w);
+    let py0 = ceil_to_index(y0 - 0.5 - eps, h);
+    let py1 = floor_to_index(y1 + 0.5 + eps, h);
+    (px0 < px1 && py0 < py1).then_some((px0, px1, py0, py1))
 }
 
 /// `ceil(x)` clamped to `[0, hi]` (no libm call: `f32::ceil` is not inlined without SSE4.1).

@@ -150,18 +150,9 @@ fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
         // SAFETY: SSE2 is always present on x86-64; every load reads 4 floats at i < n − 3
         // of slices of length n, and the stores go through a bounds-checked slice.
         unsafe {
-            let sv = sky.map(|c| _mm_set1_ps(c));
             while i + 4 <= n {
-                let f = _mm_loadu_ps(fog.as_ptr().add(i));
-                let ch = |c: &[f32], k: usize| {
-                    let l = _mm_loadu_ps(c.as_ptr().add(i));
-                    _mm_cvttps_epi32(_mm_add_ps(l, _mm_mul_ps(_mm_sub_ps(sv[k], l), f)))
-                };
-                let (vr, vg, vb) = (ch(r, 0), ch(g, 1), ch(b, 2));
-                let rg = _mm_packs_epi32(vr, vg);
-                let b0 = _mm_packs_epi32(vb, _mm_setzero_si128());
                 let mut px = [0u8; 16];
-                _mm_storeu_si128(px.as_mut_ptr().cast(), _mm_packus_epi16(rg, b0));
+                _mm_storeu_si128(px.as_mut_ptr().cast(), blend4(lit, fog, sky, i));
                 let o = &mut out[3 * i..3 * i + 12];
                 for k in 0..4 {
                     o[3 * k] = px[k];
@@ -180,6 +171,30 @@ fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
     }
 }
 
+/// Pixels `i..i + 4` of [`blend_row`] as bytes `[r0 r1 r2 r3 g0 g1 g2 g3 b0 b1 b2 b3 0 0 0 0]`.
+///
+/// # Safety
+/// `i + 4` must be at most the length of `fog` and of each of `lit` (SSE2 is part of the
+/// x86-64 baseline).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn blend4(
+    lit: [&[f32]; 3],
+    fog: &[f32],
+    sky: [f32; 3],
+    i: usize,
+) -> std::arch::x86_64::__m128i {
+    use std::arch::x86_64::*;
+    let f = _mm_loadu_ps(fog.as_ptr().add(i));
+    let ch = |c: &[f32], s: f32| {
+        let l = _mm_loadu_ps(c.as_ptr().add(i));
+        _mm_cvttps_epi32(_mm_add_ps(l, _mm_mul_ps(_mm_sub_ps(_mm_set1_ps(s), l), f)))
+    };
+    let (vr, vg, vb) = (ch(lit[0], sky[0]), ch(lit[1], sky[1]), ch(lit[2], sky[2]));
+    let rg = _mm_packs_epi32(vr, vg);
+    _mm_packus_epi16(rg, _mm_packs_epi32(vb, _mm_setzero_si128()))
+}
+
 /// [`blend_row`] with the bytes put in RGB order by one shuffle (SSSE3) and stored 12 at a
 /// time, instead of twelve byte stores: the same arithmetic, so the same bytes.
 ///
@@ -192,20 +207,11 @@ unsafe fn blend_row_ssse3(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f
     let n = fog.len();
     let [r, g, b] = lit;
     assert!(out.len() == 3 * n && r.len() == n && g.len() == n && b.len() == n);
-    let sv = sky.map(|c| _mm_set1_ps(c));
     // From [r0 r1 r2 r3 g0 g1 g2 g3 b0 b1 b2 b3 · · · ·] to [r0 g0 b0 r1 g1 b1 …].
     let order = _mm_setr_epi8(0, 4, 8, 1, 5, 9, 2, 6, 10, 3, 7, 11, -1, -1, -1, -1);
     let mut i = 0;
     while i + 4 <= n {
-        let f = _mm_loadu_ps(fog.as_ptr().add(i));
-        let ch = |c: &[f32], k: usize| {
-            let l = _mm_loadu_ps(c.as_ptr().add(i));
-            _mm_cvttps_epi32(_mm_add_ps(l, _mm_mul_ps(_mm_sub_ps(sv[k], l), f)))
-        };
-        let (vr, vg, vb) = (ch(r, 0), ch(g, 1), ch(b, 2));
-        let rg = _mm_packs_epi32(vr, vg);
-        let b0 = _mm_packs_epi32(vb, _mm_setzero_si128());
-        let px = _mm_shuffle_epi8(_mm_packus_epi16(rg, b0), order);
+        let px = _mm_shuffle_epi8(blend4(lit, fog, sky, i), order);
         // Twelve bytes: eight, then four.
         let o = out.as_mut_ptr().add(3 * i);
         _mm_storel_epi64(o.cast(), px);

@@ -276,12 +276,18 @@ pub(super) struct FaceLanes {
 }
 
 impl FaceLanes {
-    fn fill(&mut self, faces: &[DrawFace]) {
+    /// The columns of `faces`; they grow only when the face list's capacity does (a
+    /// renderer whose face list stopped growing allocates nothing here).
+    fn fill(&mut self, faces: &Vec<DrawFace>) {
+        let cap = faces.capacity();
         self.tex_axis.clear();
-        self.ou.clear();
-        self.ov.clear();
-        self.shade.clear();
+        self.tex_axis.reserve(cap);
+        for c in [&mut self.ou, &mut self.ov, &mut self.shade] {
+            c.clear();
+            c.reserve(cap);
+        }
         self.id.clear();
+        self.id.reserve(cap);
         for f in faces {
             // `ua = (axis + 1) % 3`.
             let axis = (f.ua as i32 + 2) % 3;

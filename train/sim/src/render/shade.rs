@@ -142,7 +142,7 @@ impl Renderer {
 #[inline]
 fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
     let n = fog.len();
-    let [r, g, b] = lit;
+    assert!(out.len() == 3 * n && lit.iter().all(|c| c.len() == n));
     let mut i = 0;
     #[cfg(target_arch = "x86_64")]
     {
@@ -163,7 +163,14 @@ fn blend_row(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3]) {
             }
         }
     }
-    for i in i..n {
+    blend_tail(out, lit, fog, sky, i);
+}
+
+/// Pixels `from..` of [`blend_row`], one at a time.
+#[inline(always)]
+fn blend_tail(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f32; 3], from: usize) {
+    let [r, g, b] = lit;
+    for i in from..fog.len() {
         let f = fog[i];
         out[3 * i] = (r[i] + (sky[0] - r[i]) * f) as u8;
         out[3 * i + 1] = (g[i] + (sky[1] - g[i]) * f) as u8;
@@ -219,12 +226,7 @@ unsafe fn blend_row_ssse3(out: &mut [u8], lit: [&[f32]; 3], fog: &[f32], sky: [f
         o.add(8).cast::<i32>().write_unaligned(hi);
         i += 4;
     }
-    for i in i..n {
-        let f = fog[i];
-        out[3 * i] = (r[i] + (sky[0] - r[i]) * f) as u8;
-        out[3 * i + 1] = (g[i] + (sky[1] - g[i]) * f) as u8;
-        out[3 * i + 2] = (b[i] + (sky[2] - b[i]) * f) as u8;
-    }
+    blend_tail(out, lit, fog, sky, i);
 }
 
 /// Minecraft's flat shade for a unit normal, blended by its squared components so that

@@ -785,20 +785,17 @@ impl Renderer {
                 }
                 let faces = &faces[sec.start as usize..sec.end as usize];
                 #[cfg(target_arch = "x86_64")]
-                if !self.portable && std::arch::is_x86_feature_detected!("avx2") {
+                if wide::avx2(self.portable) {
                     // SAFETY: AVX2 is present.
                     unsafe { self.draw_faces_avx2(faces, eye, basis, th, tv) };
                     continue;
                 }
                 for mf in faces {
                     // Cheap back-face test on the integer cell first (exact for full cubes;
-                    // the few inset boxes are tested again in `draw_face`).
-                    let a = (mf.dir / 2) as usize;
-                    let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
-                    if !mf.small && (mf.dir & 1 == 1) != (eye[a] >= plane) {
-                        continue;
+                    // the few inset boxes are tested in `draw_face`).
+                    if mf.small || front_facing(mf, eye) {
+                        self.draw_mesh_face(mf, eye, basis, th, tv);
                     }
-                    self.draw_mesh_face(mf, eye, basis, th, tv);
                 }
             }
         }
@@ -894,19 +891,15 @@ impl Renderer {
         let size = (self.camera.width as f32, self.camera.height as f32);
         let mut b = batch::FaceBatch::default();
         // The faces to draw since the last flush, in mesh order: the batch's lanes and the
-        // inset boxes between them (`SMALL` set), which `draw_face` does alone.
-        const SMALL: u32 = 1 << 31;
+        // inset boxes between them (`QUEUED_ALONE` set), which `draw_face` does alone.
         let mut queue = std::mem::take(&mut self.face_queue);
         queue.clear();
         for (i, mf) in faces.iter().enumerate() {
             if mf.small {
-                queue.push(i as u32 | SMALL);
+                queue.push(i as u32 | QUEUED_ALONE);
                 continue;
             }
-            let a = (mf.dir / 2) as usize;
-            let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
-            // `draw_face`'s back-face test for a full cube.
-            if (mf.dir & 1 == 1) != (eye[a] > plane) || eye[a] == plane {
+            if !front_facing(mf, eye) {
                 continue;
             }
             b.push(i, mf, eye);
@@ -929,8 +922,8 @@ impl Renderer {
         self.face_queue = queue;
     }
 
-    /// Draws the queued faces in order: a batch lane from its setup, an inset box (bit 31
-    /// set) through `draw_face`.
+    /// Draws the queued faces in order: a batch lane from its setup, an inset box
+    /// ([`QUEUED_ALONE`] set) through `draw_face`.
     #[cfg(target_arch = "x86_64")]
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
@@ -947,8 +940,8 @@ impl Renderer {
     ) {
         let mut lane = 0;
         for &q in queue {
-            let mf = &faces[(q & !(1 << 31)) as usize];
-            if q >> 31 == 1 {
+            let mf = &faces[(q & !QUEUED_ALONE) as usize];
+            if q & QUEUED_ALONE != 0 {
                 self.draw_mesh_face(mf, eye, basis, th, tv);
                 continue;
             }
@@ -1139,6 +1132,19 @@ impl Renderer {
             scan::scan(target, test, (px0, px1, py0, py1))
         }
     }
+}
+
+/// In the batched face loop's queue: a face drawn alone through `draw_face` (an inset box).
+#[cfg(target_arch = "x86_64")]
+const QUEUED_ALONE: u32 = 1 << 31;
+
+/// The back-face test of a full-cube mesh face: the eye strictly on the face's outer side
+/// (what [`Renderer::draw_face`] requires of it; an eye on the plane sees it edge-on).
+#[inline(always)]
+fn front_facing(mf: &MeshFace, eye: [f64; 3]) -> bool {
+    let a = (mf.dir / 2) as usize;
+    let plane = (mf.pos[a] + (mf.dir & 1) as i32) as f64;
+    (mf.dir & 1 == 1) == (eye[a] > plane) && eye[a] != plane
 }
 
 /// The screen bounds `(x0, x1, y0, y1)` of four view-space corners that all lie in front of

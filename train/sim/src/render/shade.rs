@@ -23,7 +23,7 @@ impl Renderer {
         }
         fogs.resize(w, 0.0);
         let mut lanes = std::mem::take(&mut self.face_lanes);
-        let simd = self.simd_lit();
+        let simd = wide::avx2(self.portable);
         if simd {
             lanes.fill(&self.faces);
         }
@@ -55,7 +55,7 @@ impl Renderer {
             let mut done = 0;
             #[cfg(target_arch = "x86_64")]
             if simd {
-                // SAFETY: `simd_lit` checked for AVX2; the rows have `w` entries each.
+                // SAFETY: `wide::avx2` checked for AVX2; the rows have `w` entries each.
                 done = unsafe { ctx.blocks_avx2(&lanes, &mut lit, &mut fogs, ids) };
             }
             for i in done..w {
@@ -66,7 +66,7 @@ impl Renderer {
             let out = &mut rgb[3 * row.start..3 * row.end];
             #[cfg(target_arch = "x86_64")]
             if simd {
-                // SAFETY: `simd_lit` checked for AVX2 (which implies SSSE3).
+                // SAFETY: `wide::avx2` checked for AVX2 (which implies SSSE3).
                 unsafe {
                     blend_row_ssse3(out, [&lit[0][..], &lit[1][..], &lit[2][..]], &fogs, sky)
                 };
@@ -77,19 +77,6 @@ impl Renderer {
         self.lit_row = lit;
         self.fog_row = fogs;
         self.face_lanes = lanes;
-    }
-
-    /// Whether the shading pass takes its 8-lane path (AVX2 present and not switched off
-    /// by [`Renderer::set_portable`]).
-    fn simd_lit(&self) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            !self.portable && std::arch::is_x86_feature_detected!("avx2")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
-        }
     }
 
     /// Blends the water pass over the shaded frame: where a water surface lies in front of

@@ -50,7 +50,10 @@ unsafe fn fog_row_avx2(
     fog_row_body(fog, depth, b, cols, fk)
 }
 
-fn avx2(portable: bool) -> bool {
+/// Whether the renderer's AVX2 kernels run: the CPU has AVX2 and the renderer was not
+/// switched to its portable ones ([`super::Renderer::set_portable`]). The one check every
+/// kernel's dispatch uses.
+pub(super) fn avx2(portable: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         !portable && std::arch::is_x86_feature_detected!("avx2")

@@ -131,6 +131,11 @@ impl<'w> Emitter<'w> {
         }
     }
 
+    /// The precision this emitter writes linear layers at.
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
     pub fn input(&mut self, name: &str, ty: DataType, dims: &[i64]) -> String {
         let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
         self.inputs.push(ValueInfoProto::tensor(name, ty, &dims));
@@ -217,17 +222,19 @@ impl<'w> Emitter<'w> {
 
     /// `x · Wᵀ (+ b)` for a PyTorch linear weight `w_key` of shape (out, in).
     pub fn linear(&mut self, x: &str, w_key: &str, b_key: Option<&str>) -> String {
-        let y = if self.precision == Precision::Int8 {
-            self.int8_matmul(x, w_key)
-        } else {
-            let w = self.weight(w_key);
-            let wt = self.op(
-                "Transpose",
-                &[&w],
-                vec![AttributeProto::ints("perm", &[1, 0])],
-            );
-            self.op("MatMul", &[x, &wt], vec![])
-        };
+        if self.precision == Precision::Int8 {
+            // The bias rides in DynamicQuantizeMatMul's output stage (input 4), not a separate
+            // pass over the output.
+            let b = b_key.map(|b| self.weight(b));
+            return self.int8_matmul(x, w_key, b.as_deref());
+        }
+        let w = self.weight(w_key);
+        let wt = self.op(
+            "Transpose",
+            &[&w],
+            vec![AttributeProto::ints("perm", &[1, 0])],
+        );
+        let y = self.op("MatMul", &[x, &wt], vec![]);
         match b_key {
             Some(b) => {
                 let b = self.weight(b);
@@ -246,8 +253,9 @@ impl<'w> Emitter<'w> {
         self.linear(x, &module.key("weight"), b.as_deref())
     }
 
-    /// Per-output-channel symmetric int8 weights + DynamicQuantizeMatMul.
-    fn int8_matmul(&mut self, x: &str, w_key: &str) -> String {
+    /// Per-output-channel symmetric int8 weights + DynamicQuantizeMatMul, `+ bias` in its
+    /// output stage when given.
+    fn int8_matmul(&mut self, x: &str, w_key: &str, bias: Option<&str>) -> String {
         let (shape, data) = self.weights.get(w_key);
         let (out, inp) = (shape[0], shape[1]);
         let mut q = vec![0i8; out * inp];
@@ -274,17 +282,15 @@ impl<'w> Emitter<'w> {
         let s = format!("{w_key}.scale");
         self.initializers
             .push(TensorProto::from_f32(s.clone(), &[out as i64], &scales));
-        let zp = format!("{w_key}.zero_point");
-        self.initializers.push(TensorProto::from_raw(
-            zp.clone(),
-            &[out as i64],
-            DataType::Int8,
-            1,
-            vec![0u8; out],
-        ));
         self.uses_ms_domain = true;
         let outname = self.fresh("dqmatmul");
-        let mut node = NodeProto::new("DynamicQuantizeMatMul", &[x, w_key, &s, &zp], &[&outname])
+        // Symmetric weights: no zero point (an absent input is zero, and MLAS then skips the
+        // per-column zero-point correction).
+        let inputs: Vec<&str> = match bias {
+            Some(b) => vec![x, w_key, &s, "", b],
+            None => vec![x, w_key, &s],
+        };
+        let mut node = NodeProto::new("DynamicQuantizeMatMul", &inputs, &[&outname])
             .with_name(outname.clone());
         node.domain = "com.microsoft".into();
         self.nodes.push(node);
@@ -305,16 +311,18 @@ impl<'w> Emitter<'w> {
         )
     }
 
-    /// Exact GELU: 0.5·x·(1 + erf(x/√2)).
+    /// Exact (erf) GELU, `(x · ½) · (1 + erf(x / √2))`: standard ONNX ops written in the
+    /// order ONNX Runtime's `GeluFusion` matches (Div by √2 → Erf → Add 1, times `Mul(x, ½)`),
+    /// so it runs as one fused `Gelu` kernel instead of five passes over the activations.
     pub fn gelu(&mut self, x: &str) -> String {
-        let inv_sqrt2 = self.const_f32("inv_sqrt2", &[], &[std::f32::consts::FRAC_1_SQRT_2]);
+        let sqrt2 = self.const_f32("sqrt2", &[], &[std::f32::consts::SQRT_2]);
         let half = self.const_f32("half", &[], &[0.5]);
         let one = self.const_f32("one", &[], &[1.0]);
-        let a = self.op("Mul", &[x, &inv_sqrt2], vec![]);
+        let a = self.op("Div", &[x, &sqrt2], vec![]);
         let e = self.op("Erf", &[&a], vec![]);
         let e1 = self.op("Add", &[&e, &one], vec![]);
-        let m = self.op("Mul", &[x, &e1], vec![]);
-        self.op("Mul", &[&m, &half], vec![])
+        let h = self.op("Mul", &[x, &half], vec![]);
+        self.op("Mul", &[&h, &e1], vec![])
     }
 
     pub fn reshape(&mut self, x: &str, shape: &[i64]) -> String {

@@ -5,7 +5,10 @@
 //! cached under target/bench-models/): vision, step and whole tick (vision + step + greedy
 //! decode) at t = 1…STEPS, the step again at t = LATE_T (memory full), the raw ONNX Runtime
 //! `Session::run` of the same step graph for our overhead, and the greedy-action agreement of
-//! int8 with f32 on the same inputs. Prints `key=value` lines for docs/BENCHMARKS.md.
+//! int8 with f32 on the same inputs: on the timing run's pseudo-random frames, and on
+//! `REAL_STEPS` (default 200) real frames, half a generated world, half the car's room
+//! (`common/real_frames.rs`), with the log-probability errors. Prints `key=value` lines for
+//! docs/BENCHMARKS.md.
 //! `EDGE_EP=cuda` (or `tensorrt`) runs the policy's graphs on that execution provider
 //! (edge-run's `--ep`; the raw-ORT line stays on the CPU) and adds `ep=…` to the lines.
 
@@ -25,6 +28,10 @@ fn median(v: &mut [f64]) -> f64 {
 #[path = "common/frame.rs"]
 mod frame;
 use frame::frame;
+#[path = "common/agreement.rs"]
+mod agreement;
+#[path = "common/real_frames.rs"]
+mod real_frames;
 
 fn model_dir(cfg: &ModelConfig, p: Precision) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -188,4 +195,38 @@ fn main() {
     println!(
         "edge_step preset={preset} int8_vs_f32_greedy_agreement buttons={same_b}/{n} camera={same_c}/{n} (each run closed-loop on its own actions; frames identical)"
     );
+
+    // The quality gate on real frames: half a walk through a generated world, half a drive
+    // through the car's room, teacher-forced (`REAL_STEPS=0` skips it).
+    let real: usize = std::env::var("REAL_STEPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200);
+    if real > 0 {
+        let clips = [
+            real_frames::sim_clip(s, real / 2, 3),
+            real_frames::room_clip(s, real - real / 2),
+        ];
+        let f32_model = EdgeModel::load_on(&model_dir(&cfg, Precision::F32), 2, provider).unwrap();
+        let int8_model =
+            EdgeModel::load_on(&model_dir(&cfg, Precision::Int8), 2, provider).unwrap();
+        let a = agreement::compare(&f32_model, &int8_model, &clips);
+        println!(
+            "edge_step preset={preset} int8_vs_f32_real_frames steps={} (sim {} + room {}, teacher-forced) buttons={}/{} camera={}/{} both={}/{} both_pct={:.1} logp_max_abs={:.4} logp_mean_abs={:.5} f32_median_margin={:.3} fragile_steps={}{ep}",
+            a.steps,
+            clips[0].frames.len(),
+            clips[1].frames.len(),
+            a.buttons,
+            a.steps,
+            a.camera,
+            a.steps,
+            a.both,
+            a.steps,
+            100.0 * a.both as f64 / a.steps.max(1) as f64,
+            a.max_abs,
+            a.mean_abs(),
+            a.median_margin(),
+            a.fragile
+        );
+    }
 }

@@ -335,6 +335,18 @@ impl EdgeModel {
     /// and the library if the loaded ONNX Runtime does not have it, or if registering it
     /// fails (no device, missing CUDA libraries).
     pub fn load_on(dir: &Path, threads: usize, provider: Provider) -> Result<Self, PolicyError> {
+        Self::load_with(dir, threads, provider, None)
+    }
+
+    /// [`EdgeModel::load_on`], with ONNX Runtime's per-node profiler on when `profile` is
+    /// given: each graph writes a Chrome-trace JSON whose name starts with
+    /// `{profile}-{graph}` once [`EdgeModel::end_profiling`] is called (`examples/ort_profile.rs`).
+    pub fn load_with(
+        dir: &Path,
+        threads: usize,
+        provider: Provider,
+        profile: Option<&Path>,
+    ) -> Result<Self, PolicyError> {
         let (manifest, cfg) = Manifest::load(dir)?;
         crate::ort_env::set_threads(threads);
         let env = environment()?;
@@ -352,6 +364,13 @@ impl EdgeModel {
                 .map_err(|e| gerr(e.to_string()))?
                 .with_execution_providers(provider.dispatch())
                 .map_err(|e| gerr(format!("registering --ep {provider}: {e}")))?;
+            if let Some(prefix) = profile {
+                let mut p = prefix.as_os_str().to_owned();
+                p.push(format!("-{name}"));
+                builder = builder
+                    .with_profiling(PathBuf::from(p))
+                    .map_err(|e| gerr(format!("enabling the profiler: {e}")))?;
+            }
             let session = builder
                 .commit_from_file(&file)
                 .map_err(|e| gerr(e.to_string()))?;
@@ -370,6 +389,23 @@ impl EdgeModel {
             goal,
             step,
         })
+    }
+
+    /// Stops the profiler of every graph (see [`EdgeModel::load_with`]) and returns the trace
+    /// files ONNX Runtime wrote, as (graph, path): vision, goal, step.
+    pub fn end_profiling(&mut self) -> Result<Vec<(&'static str, PathBuf)>, PolicyError> {
+        let mut out = Vec::new();
+        for (name, s) in [
+            ("vision", &mut self.vision),
+            ("goal", &mut self.goal),
+            ("step", &mut self.step),
+        ] {
+            let file = s
+                .end_profiling()
+                .map_err(|e| PolicyError::Run(e.to_string()))?;
+            out.push((name, PathBuf::from(file)));
+        }
+        Ok(out)
     }
 
     /// A fresh episode state for this model: every tensor allocated and bound, the memory

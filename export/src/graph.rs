@@ -10,7 +10,10 @@
 //!   `com.microsoft.DynamicQuantizeMatMul` (activations quantized per tensor at run time);
 //!   everything else float32.
 
-use crate::onnx::{AttributeProto, DataType, Dim, NodeProto, TensorProto, ValueInfoProto};
+use crate::onnx::{
+    AttributeProto, DataType, Dim, GraphBuilder, ModelProto, NodeProto, OperatorSetIdProto,
+    TensorProto, ValueInfoProto,
+};
 use std::collections::{BTreeMap, HashSet};
 
 /// Weight storage precision of an export.
@@ -129,6 +132,25 @@ impl<'w> Emitter<'w> {
             counter: 0,
             uses_ms_domain: false,
         }
+    }
+
+    /// The finished model: this emitter's nodes, initializers and I/O as graph `name`, at the
+    /// default opset, plus `com.microsoft` v1 when an int8 layer used it.
+    pub fn into_model(self, name: &str) -> ModelProto {
+        let ms = self.uses_ms_domain;
+        let mut graph = GraphBuilder::new(name).build();
+        graph.node = self.nodes;
+        graph.initializer = self.initializers;
+        graph.input = self.inputs;
+        graph.output = self.outputs;
+        let mut m = crate::onnx::model(graph, crate::onnx::DEFAULT_OPSET);
+        if ms {
+            m.opset_import.push(OperatorSetIdProto {
+                domain: "com.microsoft".into(),
+                version: 1,
+            });
+        }
+        m
     }
 
     /// The precision this emitter writes linear layers at.

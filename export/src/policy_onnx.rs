@@ -15,7 +15,7 @@ use crate::graph::{Bias, Emitter, Precision, Prefix, Weights};
 use crate::model_config::{
     ModelConfig, VitConfig, AUX_VIS_DIM, BUTTON_CLASSES, CAMERA_CLASSES, REL_BIAS_BASIS,
 };
-use crate::onnx::{self, AttributeProto, DataType, GraphBuilder, ModelProto, OperatorSetIdProto};
+use crate::onnx::{AttributeProto, DataType, ModelProto};
 use crate::vpt::BINARY_KEYS;
 
 /// ImageNet mean/std of the view backbone's input (timm's data config of
@@ -24,20 +24,7 @@ pub const RGB_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
 pub const RGB_STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 fn finish(e: Emitter, name: &str) -> ModelProto {
-    let ms = e.uses_ms_domain;
-    let mut graph = GraphBuilder::new(name).build();
-    graph.node = e.nodes;
-    graph.initializer = e.initializers;
-    graph.input = e.inputs;
-    graph.output = e.outputs;
-    let mut m = onnx::model(graph, onnx::DEFAULT_OPSET);
-    if ms {
-        m.opset_import.push(OperatorSetIdProto {
-            domain: "com.microsoft".into(),
-            version: 1,
-        });
-    }
-    m
+    e.into_model(name)
 }
 
 /// u8 NHWC RGB → normalized float NCHW.

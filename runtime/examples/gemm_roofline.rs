@@ -20,7 +20,7 @@
 //! graph fusion, only by fewer MACs or faster kernels.
 use export::graph::{Emitter, Precision, Weights};
 use export::model_config::ModelConfig;
-use export::onnx::{self, DataType, GraphBuilder, Message, OperatorSetIdProto};
+use export::onnx::{DataType, Message};
 use ort::value::Tensor;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -56,20 +56,7 @@ fn values(len: usize, seed: u64) -> Vec<f32> {
 }
 
 fn encode(e: Emitter, name: &str) -> Vec<u8> {
-    let ms = e.uses_ms_domain;
-    let mut graph = GraphBuilder::new(name).build();
-    graph.node = e.nodes;
-    graph.initializer = e.initializers;
-    graph.input = e.inputs;
-    graph.output = e.outputs;
-    let mut m = onnx::model(graph, onnx::DEFAULT_OPSET);
-    if ms {
-        m.opset_import.push(OperatorSetIdProto {
-            domain: "com.microsoft".into(),
-            version: 1,
-        });
-    }
-    m.encode_to_vec()
+    e.into_model(name).encode_to_vec()
 }
 
 /// `Y = X · Wᵀ` as the exporter emits a linear layer at `precision`.

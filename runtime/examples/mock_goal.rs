@@ -19,22 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&out)?;
     let (w, h) = (640, 360);
     let mut cam = MockCamera::with_layout(w, h, layout);
-    // Held 1.2 m up, 0.6 m behind and 0.2 m left of the ball, looking down 55° at it.
-    let (pose, height) = cam.room().demo_goal_photo();
-    cam.room_mut().camera_height = height;
-    cam.set_pose(
-        pose.x as f32,
-        pose.y as f32,
-        pose.yaw as f32,
-        pose.pitch as f32,
-    );
     let mut rgb = Vec::new();
-    cam.render_into(&mut rgb);
-    let ball = voxel_sim::render::entity_id(cam.room().ball_index());
     let mask: Vec<u8> = cam
-        .ids()
-        .iter()
-        .map(|&id| if id == ball { 255 } else { 0 })
+        .render_demo_goal(&mut rgb)
+        .into_iter()
+        .map(|on| if on { 255 } else { 0 })
         .collect();
     let on = cam.ball_pixels();
     if on < 50 {

@@ -82,20 +82,12 @@ fn largest_target(ids: &[u32]) -> Vec<u8> {
 /// the ball's exact mask, as `configs/demo` has it.
 pub fn room_clip(s: usize, n: usize) -> Clip {
     let mut cam = MockCamera::new(s as u32, s as u32);
-    let (pose, height) = cam.room().demo_goal_photo();
-    let floor_height = cam.room().camera_height;
-    cam.room_mut().camera_height = height;
-    cam.set_pose(
-        pose.x as f32,
-        pose.y as f32,
-        pose.yaw as f32,
-        pose.pitch as f32,
-    );
     let mut goal = Vec::new();
-    cam.render_into(&mut goal);
-    let ball = voxel_sim::render::entity_id(cam.room().ball_index());
-    let mask = cam.ids().iter().map(|&id| u8::from(id == ball)).collect();
-    cam.room_mut().camera_height = floor_height;
+    let mask = cam
+        .render_demo_goal(&mut goal)
+        .into_iter()
+        .map(u8::from)
+        .collect();
     let start = cam.room().start();
     let mut frames = Vec::with_capacity(n);
     for i in 0..n {

@@ -154,6 +154,28 @@ impl MockCamera {
             .map(|o| o.name)
     }
 
+    /// Render the demo goal photo into `rgb` (the car held 1.2 m up, 0.6 m behind and 0.2 m
+    /// left of the ball, looking down 55° at it: [`Room::demo_goal_photo`]) and return the
+    /// ball's exact mask (`height × width`, true on ball pixels). The camera's pose and height
+    /// are restored afterwards.
+    pub fn render_demo_goal(&mut self, rgb: &mut Vec<u8>) -> Vec<bool> {
+        let (saved_pose, saved_height) = (self.pose, self.room.camera_height);
+        let (pose, height) = self.room.demo_goal_photo();
+        self.room.camera_height = height;
+        self.set_pose(
+            pose.x as f32,
+            pose.y as f32,
+            pose.yaw as f32,
+            pose.pitch as f32,
+        );
+        self.render_into(rgb);
+        let ball = voxel_sim::render::entity_id(self.room.ball_index());
+        let mask = self.ids.iter().map(|&id| id == ball).collect();
+        self.pose = saved_pose;
+        self.room.camera_height = saved_height;
+        mask
+    }
+
     /// Render the current pose into `rgb` (`height × width × 3`, resized as needed).
     pub fn render_into(&mut self, rgb: &mut Vec<u8>) {
         let (w, h) = (self.width as usize, self.height as usize);

@@ -68,6 +68,8 @@ fn main() {
         .map(|i| u8::from((i % s) > s / 3 && (i % s) < s / 2 && (i / s) > s / 3))
         .collect();
     let mut greedy: Vec<Vec<vpt::AgentAction>> = Vec::new();
+    // Both models, kept for the real-frame comparison after the timings.
+    let mut models = Vec::new();
     for p in [Precision::F32, Precision::Int8] {
         let dir = model_dir(&cfg, p);
         let model = EdgeModel::load_on(&dir, 2, provider).unwrap_or_else(|e| panic!("{e}"));
@@ -110,6 +112,7 @@ fn main() {
             median(&mut tt)
         );
         greedy.push(actions);
+        models.push(model);
 
         // Raw ONNX Runtime on the same step graph: Session::run with freshly built inputs.
         let env = runtime::environment().unwrap();
@@ -203,30 +206,13 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(200);
     if real > 0 {
-        let clips = [
-            real_frames::sim_clip(s, real / 2, 3),
-            real_frames::room_clip(s, real - real / 2),
-        ];
-        let f32_model = EdgeModel::load_on(&model_dir(&cfg, Precision::F32), 2, provider).unwrap();
-        let int8_model =
-            EdgeModel::load_on(&model_dir(&cfg, Precision::Int8), 2, provider).unwrap();
-        let a = agreement::compare(&f32_model, &int8_model, &clips);
+        let clips = real_frames::gate_clips(s, real);
+        let a = agreement::compare(&models[0], &models[1], &clips);
         println!(
-            "edge_step preset={preset} int8_vs_f32_real_frames steps={} (sim {} + room {}, teacher-forced) buttons={}/{} camera={}/{} both={}/{} both_pct={:.1} logp_max_abs={:.4} logp_mean_abs={:.5} f32_median_margin={:.3} fragile_steps={}{ep}",
-            a.steps,
+            "edge_step preset={preset} int8_vs_f32_real_frames (sim {} + room {}, teacher-forced) {}{ep}",
             clips[0].frames.len(),
             clips[1].frames.len(),
-            a.buttons,
-            a.steps,
-            a.camera,
-            a.steps,
-            a.both,
-            a.steps,
-            100.0 * a.both as f64 / a.steps.max(1) as f64,
-            a.max_abs,
-            a.mean_abs(),
-            a.median_margin(),
-            a.fragile
+            a.fields()
         );
     }
 }

@@ -24,25 +24,7 @@ fn main() {
     let load =
         |d: &String| EdgeModel::load(&PathBuf::from(d), 2).unwrap_or_else(|e| panic!("{d}: {e}"));
     let (r, t) = (load(a), load(b));
-    let s = r.cfg.image_size();
-    let clips = [
-        real_frames::sim_clip(s, steps / 2, 3),
-        real_frames::room_clip(s, steps - steps / 2),
-    ];
+    let clips = real_frames::gate_clips(r.cfg.image_size(), steps);
     let g = agreement::compare(&r, &t, &clips);
-    println!(
-        "agreement ref={a} test={b} steps={} buttons={}/{} camera={}/{} both={}/{} both_pct={:.1} logp_max_abs={:.4} logp_mean_abs={:.5} ref_median_margin={:.3} fragile_steps={}",
-        g.steps,
-        g.buttons,
-        g.steps,
-        g.camera,
-        g.steps,
-        g.both,
-        g.steps,
-        100.0 * g.both as f64 / g.steps.max(1) as f64,
-        g.max_abs,
-        g.mean_abs(),
-        g.median_margin(),
-        g.fragile
-    );
+    println!("agreement ref={a} test={b} {}", g.fields());
 }

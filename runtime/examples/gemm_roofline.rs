@@ -10,7 +10,8 @@
 //! per call, exactly `Emitter::linear`) and as the f32 exports do (`MatMul` by a constant
 //! weight). Each graph runs REPS times after a warm-up; the fastest run counts (the least
 //! disturbed on a shared VM). The attention products (QKᵀ and AV, f32 in every export) are timed
-//! as a batched `MatMul` of their head shapes.
+//! as a batched `MatMul` at QKᵀ's head shape; AV has the same MACs in another order and is
+//! counted at that rate.
 //!
 //! Prints one `gemm_roofline shape=… int8_gmacs=… f32_gmacs=…` line per shape and a summary
 //! `gemm_roofline preset=… threads=… macs_g=… int8_floor_ms=… f32_floor_ms=…`: the tick's MACs

@@ -27,6 +27,22 @@ impl Agreement {
         self.sum_abs / self.count.max(1) as f64
     }
 
+    /// The comparison as the `key=value` fields the bench and the example print.
+    pub fn fields(&self) -> String {
+        let n = self.steps;
+        format!(
+            "steps={n} buttons={}/{n} camera={}/{n} both={}/{n} both_pct={:.1} logp_max_abs={:.4} logp_mean_abs={:.5} ref_median_margin={:.3} fragile_steps={}",
+            self.buttons,
+            self.camera,
+            self.both,
+            100.0 * self.both as f64 / n.max(1) as f64,
+            self.max_abs,
+            self.mean_abs(),
+            self.median_margin(),
+            self.fragile
+        )
+    }
+
     pub fn median_margin(&self) -> f32 {
         let mut m = self.margins.clone();
         m.sort_by(f32::total_cmp);

@@ -15,6 +15,12 @@ pub struct Clip {
     pub frames: Vec<Vec<u8>>,
 }
 
+/// The quality gate's `steps` frames at `s × s`: half a walk through generated world 3
+/// ([`sim_clip`]), half a drive through the car's room ([`room_clip`]).
+pub fn gate_clips(s: usize, steps: usize) -> [Clip; 2] {
+    [sim_clip(s, steps / 2, 3), room_clip(s, steps - steps / 2)]
+}
+
 /// `n` frames (`s × s` RGB) of world `seed` (12 mobs): walking, jumping now and then, turning
 /// left and right and looking up and down a little. The goal view is the world from the walk's
 /// frame 40, masked on whatever entity (else block) covers the most pixels there.

@@ -42,6 +42,8 @@ pub struct ExpertArgs {
     pub search: bool,
     /// Target pixels that end the search (`--search-pixels`).
     pub search_pixels: usize,
+    /// Gaze-locked walking (`--gaze`, `ExpertConfig::gaze`).
+    pub gaze: bool,
     pub seed: u64,
     pub threads: usize,
     pub shard_frames: usize,
@@ -67,6 +69,7 @@ impl Default for ExpertArgs {
             burst: 4,
             search: false,
             search_pixels: rocket_tasks::expert::SEEN_PIXELS,
+            gaze: false,
             seed: 0,
             threads: 1,
             shard_frames: 16384,
@@ -285,6 +288,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
     source.insert("burst".into(), a.burst.to_string());
     source.insert("search".into(), a.search.to_string());
     source.insert("search_pixels".into(), a.search_pixels.to_string());
+    source.insert("gaze".into(), a.gaze.to_string());
     source.insert("seed".into(), a.seed.to_string());
     if let Some(p) = &a.policy {
         source.insert("dagger_policy".into(), p.display().to_string());
@@ -324,6 +328,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                 burst: a.burst,
                 search: a.search,
                 search_pixels: a.search_pixels,
+                gaze: a.gaze,
                 seed,
             });
             (|| -> Result<EpisodeRecord> {

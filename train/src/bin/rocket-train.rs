@@ -168,6 +168,10 @@ enum Command {
         /// Target pixels in the agent's frame (at --size) that end the search.
         #[arg(long, default_value_t = rocket_tasks::expert::SEEN_PIXELS)]
         search_pixels: usize,
+        /// Gaze-locked walking: once the target shows, keep the camera on it and walk the
+        /// path with forward / strafe / back keys relative to the gaze.
+        #[arg(long)]
+        gaze: bool,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Worker threads (default: all cores).
@@ -749,6 +753,7 @@ fn run(cli: Cli) -> Result<()> {
             burst,
             search,
             search_pixels,
+            gaze,
             seed,
             threads,
             shard_frames,
@@ -766,6 +771,7 @@ fn run(cli: Cli) -> Result<()> {
             burst,
             search,
             search_pixels,
+            gaze,
             seed,
             threads: threads.unwrap_or_else(all_cores),
             shard_frames,

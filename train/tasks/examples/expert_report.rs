@@ -1,6 +1,6 @@
 //! Development aid: the expert's success on the first N tasks of each family × difficulty
 //! cell of a store. `cargo run -p rocket-tasks --release --example expert_report -- STORE N
-//! [SIZE] [EPSILON] [search|-] [FAMILY]`.
+//! [SIZE] [EPSILON] [search|gaze|search+gaze|-] [FAMILY]`.
 
 use rocket_tasks::expert::{run_episode, Expert, ExpertConfig};
 use rocket_tasks::{TaskEnv, TaskStore};
@@ -12,7 +12,8 @@ fn main() {
     let n: usize = args[2].parse().unwrap();
     let size: usize = args.get(3).map_or(64, |s| s.parse().unwrap());
     let epsilon: f64 = args.get(4).map_or(0.0, |s| s.parse().unwrap());
-    let search = args.get(5).is_some_and(|s| s == "search");
+    let search = args.get(5).is_some_and(|s| s.contains("search"));
+    let gaze = args.get(5).is_some_and(|s| s.contains("gaze"));
     let only = args.get(6).cloned();
     let mut cells: std::collections::BTreeMap<(String, String), Vec<rocket_tasks::Task>> =
         Default::default();
@@ -49,6 +50,7 @@ fn main() {
                                 epsilon,
                                 seed: t.id,
                                 search,
+                                gaze,
                                 ..Default::default()
                             });
                             let mut died = false;

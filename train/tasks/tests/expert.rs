@@ -87,3 +87,72 @@ fn search_turns_in_place_until_the_target_shows() {
         "search expert (24 px) solved {wins}/{n}"
     );
 }
+
+/// Runs the search expert with or without [`ExpertConfig::gaze`] on 16 easy approach tasks:
+/// (successes, steps after the first sighting, of them steps with the target in the frame,
+/// steps that pressed a strafe or back key).
+fn gaze_run(gaze: bool) -> (usize, usize, usize, usize) {
+    let tasks = common::tasks(&[(Family::Approach, 1.0)], &[Difficulty::Easy], 16, 77);
+    let mut env = TaskEnv::new(ObsConfig {
+        width: 64,
+        height: 64,
+        ids: true,
+    });
+    let (mut wins, mut after, mut shown, mut sideways) = (0, 0, 0, 0);
+    for t in &tasks {
+        let mut ex = Expert::new(ExpertConfig {
+            search: true,
+            gaze,
+            seed: t.id,
+            ..Default::default()
+        });
+        env.reset(t).unwrap();
+        ex.reset();
+        let mut sighted = false;
+        while !env.done() {
+            let px: usize = {
+                let ids = env.obs().ids.expect("ids drawn");
+                target_mask(t, &env.env().mobs, ids)
+                    .iter()
+                    .map(|&m| m as usize)
+                    .sum()
+            };
+            sighted |= px > 0;
+            if sighted {
+                after += 1;
+                shown += usize::from(px > 0);
+            }
+            let a = ex.act(&mut env).executed;
+            sideways += usize::from(a.left || a.right || a.back);
+            let (_, step) = env.step(&a);
+            wins += usize::from(step.success);
+        }
+    }
+    (wins, after, shown, sideways)
+}
+
+/// Gaze-locked walking keeps the target in the frame on a larger share of the steps after the
+/// first sighting than turning towards each waypoint does, walks with strafe / back keys where
+/// the path bends away from the gaze (the plain expert never presses them), and still solves
+/// the tasks.
+#[test]
+fn gaze_keeps_the_target_in_view_and_still_solves() {
+    let (wins_p, after_p, shown_p, side_p) = gaze_run(false);
+    let (wins_g, after_g, shown_g, side_g) = gaze_run(true);
+    assert!(wins_g >= 14, "gaze expert solved {wins_g}/16");
+    assert!(wins_p >= 14, "plain expert solved {wins_p}/16");
+    assert_eq!(side_p, 0, "the plain expert pressed strafe/back keys");
+    assert!(side_g > 0, "the gaze expert never strafed");
+    eprintln!(
+        "plain: {wins_p}/16 solved, target shown {shown_p}/{after_p} after the sighting; \
+         gaze: {wins_g}/16, {shown_g}/{after_g}, {side_g} strafe/back steps"
+    );
+    let (fp, fg) = (
+        shown_p as f64 / after_p.max(1) as f64,
+        shown_g as f64 / after_g.max(1) as f64,
+    );
+    assert!(
+        fg > fp,
+        "target in view after the sighting: gaze {shown_g}/{after_g}, plain {shown_p}/{after_p}"
+    );
+}

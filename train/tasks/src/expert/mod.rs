@@ -6,7 +6,12 @@
 //!   drops of up to 3 blocks, never into water, lava or cactus. The follower turns towards
 //!   the next waypoints, walks (sprints on long straight runs), jumps onto higher cells and when
 //!   stuck, and replans when stuck or off the path, and every few ticks for a moving target.
-//! * **Looking:** camera turns towards the waypoint and, once there, onto the target.
+//! * **Looking:** camera turns towards the waypoint and, once there, onto the target. With
+//!   [`ExpertConfig::gaze`] the camera instead stays on the target whenever it shows (or did
+//!   within [`GAZE_MEMORY`] steps): the expert walks straight at it with the forward key where
+//!   a straight walk reaches it ([`walkable_line`]), and otherwise walks the path with forward,
+//!   strafe and back keys relative to the gaze, towards the farthest waypoint a straight line
+//!   reaches.
 //! * **Acting**, per family:
 //!   * `approach`: stand near it, looking at it;
 //!   * `break`: hold attack on the block, digging through terrain in the way;
@@ -65,7 +70,19 @@ pub struct ExpertConfig {
     /// larger value makes the demonstrations head off only once the target is big enough for
     /// a low-resolution policy to see. Default [`SEEN_PIXELS`].
     pub search_pixels: usize,
+    /// Gaze-locked walking: while the target shows in the agent's frame (or did within
+    /// [`GAZE_MEMORY`] steps), the camera stays on the target and the path is walked with the
+    /// movement keys relative to the gaze (forward, strafe, back and their diagonals) instead
+    /// of turning the view towards each waypoint; where a straight walk reaches the target it
+    /// is just the forward key. The camera label is then a function of where the target sits
+    /// in the frame, which a policy sees, and the target stays in view while the expert walks
+    /// to it.
+    pub gaze: bool,
 }
+
+/// Steps after the target was last in the agent's frame that a gaze-locked expert
+/// ([`ExpertConfig::gaze`]) keeps looking at it (it may hide behind a trunk for a moment).
+pub const GAZE_MEMORY: u64 = 20;
 
 impl Default for ExpertConfig {
     fn default() -> Self {
@@ -75,6 +92,7 @@ impl Default for ExpertConfig {
             seed: 0,
             search: false,
             search_pixels: SEEN_PIXELS,
+            gaze: false,
         }
     }
 }
@@ -121,6 +139,86 @@ pub struct Expert {
     seen: bool,
     /// Degrees turned searching so far.
     searched: f32,
+    /// The step at which the target last showed in the agent's frame (gaze mode).
+    last_seen: Option<u64>,
+}
+
+/// The waypoint [`Expert::follow`] walks to: the yaw of a straight walk along the path from the
+/// feet, whether the path runs
+/// level for the next six cells (sprint), and whether it is a step up within reach (jump).
+#[derive(Clone, Copy, Debug)]
+struct Waypoint {
+    /// The yaw to the farthest waypoint of the next few on a straight level line.
+    ahead_yaw: f64,
+    straight: bool,
+    up_close: bool,
+}
+
+/// Whether a body walks from `a` to `b` in a straight line starting on level `y`: sampled
+/// every 0.2 blocks, the cell under the line is standable at most one level up or
+/// [`path::MAX_DROP`] down from the last sample's (a step or a drop the walk takes), with the
+/// cells of the body's footprint (half-width 0.3) free at head height there (no trunk or
+/// wall brushed; a corner over a step of the ground is walked past).
+fn walkable_line(w: &mut voxel_sim::World, a: [f64; 3], b: [f64; 3], y: i32) -> bool {
+    let (dx, dz) = (b[0] - a[0], b[2] - a[2]);
+    let n = ((dx * dx + dz * dz).sqrt() / 0.2).ceil().max(1.0) as usize;
+    let mut level = y;
+    for i in 0..=n {
+        let t = i as f64 / n as f64;
+        let (x, z) = (a[0] + t * dx, a[2] + t * dz);
+        let (cx, cz) = (x.floor() as i32, z.floor() as i32);
+        let Some(l) = [0, 1, -1, -2, -3]
+            .into_iter()
+            .map(|d| level + d)
+            .find(|&l| path::standable(w, cx, l, cz))
+        else {
+            return false;
+        };
+        level = l;
+        let free = [(-0.3, -0.3), (-0.3, 0.3), (0.3, -0.3), (0.3, 0.3)]
+            .iter()
+            .all(|(ox, oz)| {
+                let (fx, fz) = ((x + ox).floor() as i32, (z + oz).floor() as i32);
+                path::passable(w.get(fx, l + 1, fz))
+            });
+        if !free {
+            return false;
+        }
+    }
+    true
+}
+
+/// Whether the ground 0.9 blocks along `heading` (degrees) from `pos` is a step up from
+/// level `y`: standable one level higher and not at `y`.
+fn step_up_ahead(w: &mut voxel_sim::World, pos: [f64; 3], heading: f64, y: i32) -> bool {
+    let h = heading.to_radians();
+    let (x, z) = (
+        (pos[0] - h.sin() * 0.9).floor() as i32,
+        (pos[2] + h.cos() * 0.9).floor() as i32,
+    );
+    !path::standable(w, x, y, z) && path::standable(w, x, y + 1, z)
+}
+
+/// The movement keys that walk towards `rel` degrees off the gaze (positive: to the right),
+/// in eight 45° sectors: forward, forward+right, right, back+right, back, and to the left.
+fn gaze_keys(rel: f64, a: &mut Action) {
+    let r = rel.abs();
+    a.forward = r <= 67.5;
+    a.back = r > 112.5;
+    let side = r > 22.5 && r <= 157.5;
+    a.right = side && rel > 0.0;
+    a.left = side && rel < 0.0;
+}
+
+/// The direction (degrees off the body's yaw, positive to the right) the movement keys of
+/// `a` push in, if any.
+fn move_heading(a: &Action) -> Option<f64> {
+    let f = a.forward as i32 - a.back as i32;
+    let r = a.right as i32 - a.left as i32;
+    if f == 0 && r == 0 {
+        return None;
+    }
+    Some((r as f64).atan2(f as f64).to_degrees())
 }
 
 /// Where the target is now: a block's centre, or a mob's body at 60% of its height (arrows
@@ -153,6 +251,7 @@ impl Expert {
             close_in: false,
             seen: !cfg.search,
             searched: 0.0,
+            last_seen: None,
         }
     }
 
@@ -241,6 +340,9 @@ impl Expert {
                     }
                 }
             }
+        }
+        if self.cfg.gaze && target_pixels(env) > 0 {
+            self.last_seen = Some(self.t);
         }
         if !self.seen {
             if target_pixels(env) >= self.cfg.search_pixels.max(1) || self.searched >= 360.0 {
@@ -340,12 +442,43 @@ impl Expert {
             a.camera = look;
         } else {
             // Yaw where we walk (`follow`); pitch at the target when it is near, else level.
-            self.follow(env, feet, &mut a);
+            let way = self.follow(env, feet, &mut a);
             a.camera[0] = if dist < 8.0 {
                 look[0]
             } else {
                 (-body.pitch).clamp(-10.0, 10.0) as f32
             };
+            let gazing = self.cfg.gaze
+                && self
+                    .last_seen
+                    .is_some_and(|s| self.t.saturating_sub(s) <= GAZE_MEMORY);
+            if let (true, Some(way)) = (gazing, way) {
+                // Keep the camera on the target. Where a straight walk reaches it, walk
+                // straight at it (forward, the view on the target: visual servoing); else walk
+                // the path with keys relative to the gaze.
+                a.camera = look;
+                let (target_yaw, _) = look_at(body.pos, aim);
+                let short = (dist - 1.5).max(0.0) / dist.max(1e-6);
+                let stop = [
+                    body.pos[0] + (aim[0] - body.pos[0]) * short,
+                    body.pos[1],
+                    body.pos[2] + (aim[2] - body.pos[2]) * short,
+                ];
+                let w = &mut env.env_mut().world;
+                let direct = walkable_line(w, body.pos, stop, feet[1]);
+                let heading = if direct { target_yaw } else { way.ahead_yaw };
+                let rel = wrap180(heading - body.yaw);
+                gaze_keys(rel, &mut a);
+                let straight = if direct { dist > 6.0 } else { way.straight };
+                a.sprint = a.forward && !a.left && !a.right && straight && rel.abs() < 8.0;
+                let moving = a.forward || a.back || a.left || a.right;
+                let up = if direct {
+                    step_up_ahead(w, body.pos, heading, feet[1])
+                } else {
+                    way.up_close
+                };
+                a.jump = body.on_ground && (up || (moving && self.stuck > 4));
+            }
         }
         if engage && !arrived {
             // The path ends short of the goal (the target is buried, or walled off): push
@@ -355,7 +488,15 @@ impl Expert {
         } else if engage {
             self.engage(env, family, aim, cell, eye, dist, &mut a);
         }
-        if (a.forward || a.sprint) && !engage_path_safe(env) {
+        if self.cfg.gaze {
+            // Any key may move a gaze-locked expert: check where they push.
+            if let Some(h) = move_heading(&a) {
+                if !engage_path_safe(env, body.yaw + h) {
+                    (a.forward, a.back, a.left, a.right) = (false, false, false, false);
+                    (a.sprint, a.jump) = (false, false);
+                }
+            }
+        } else if (a.forward || a.sprint) && !engage_path_safe(env, body.yaw) {
             // Off the path, walking straight: never into lava, water or a deep drop.
             a.forward = false;
             a.sprint = false;
@@ -377,10 +518,8 @@ impl Expert {
 
     /// Walk the path: turn towards a waypoint a little ahead, walk when facing it, jump onto
     /// higher cells and when stuck.
-    fn follow(&mut self, env: &mut TaskEnv, feet: [i32; 3], a: &mut Action) {
-        let Some(p) = self.path.as_ref() else {
-            return;
-        };
+    fn follow(&mut self, env: &mut TaskEnv, feet: [i32; 3], a: &mut Action) -> Option<Waypoint> {
+        let p = self.path.as_ref()?;
         let body = &env.env().player.body;
         let centre = |c: [i32; 3]| [c[0] as f64 + 0.5, c[1] as f64, c[2] as f64 + 0.5];
         // Waypoints reached: the feet are on one of the next few cells.
@@ -403,11 +542,11 @@ impl Expert {
             }
         }
         if self.next >= p.cells.len() {
-            return;
+            return None;
         }
         let wp = p.cells[self.next];
-        let centre = centre(wp);
-        let (yaw, _) = look_at(body.pos, centre);
+        let wp_centre = centre(wp);
+        let (yaw, _) = look_at(body.pos, wp_centre);
         let err = wrap180(yaw - body.yaw);
         a.camera[1] = err.clamp(-10.0, 10.0) as f32;
         a.forward = err.abs() < 35.0;
@@ -415,8 +554,25 @@ impl Expert {
             && p.cells.len() - self.next > 5;
         a.sprint = a.forward && err.abs() < 8.0 && straight_ahead;
         let up = wp[1] > feet[1];
-        let close = horizontal(body.pos, centre) < 1.5;
+        let close = horizontal(body.pos, wp_centre) < 1.5;
         a.jump = body.on_ground && ((up && close) || (a.forward && self.stuck > 4));
+        // A steadier heading for keys that do not turn the view: the farthest of the next
+        // dozen waypoints reachable in a straight walkable line from here (the 8-connected
+        // grid's zigzag and diagonal detours pulled straight).
+        let (pos, level) = (body.pos, feet[1]);
+        let mut far = self.next;
+        let w = &mut env.env_mut().world;
+        for k in self.next + 1..(self.next + 12).min(p.cells.len()) {
+            if walkable_line(w, pos, centre(p.cells[k]), level) {
+                far = k;
+            }
+        }
+        let (ahead_yaw, _) = look_at(pos, centre(p.cells[far]));
+        Some(Waypoint {
+            ahead_yaw,
+            straight: straight_ahead,
+            up_close: up && close,
+        })
     }
 
     /// Where to point the crosshair: the target, or for a bow the elevation that lands the
@@ -562,11 +718,12 @@ fn target_pixels(env: &TaskEnv) -> usize {
     }
 }
 
-/// Whether a step forward (along the body's yaw) lands on safe ground: a standable cell at
-/// the feet's level, one up, or at most [`path::MAX_DROP`] down, with no liquid on the way.
-fn engage_path_safe(env: &mut TaskEnv) -> bool {
+/// Whether a step along `heading` (degrees, the body's yaw convention) lands on safe ground:
+/// a standable cell at the feet's level, one up, or at most [`path::MAX_DROP`] down, with no
+/// liquid on the way.
+fn engage_path_safe(env: &mut TaskEnv, heading: f64) -> bool {
     let b = env.env().player.body;
-    let yaw = b.yaw.to_radians();
+    let yaw = heading.to_radians();
     let ahead = [
         b.pos[0] - yaw.sin() * 0.9,
         b.pos[1],

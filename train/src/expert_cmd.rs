@@ -403,4 +403,30 @@ mod tests {
         let e = format!("{:#}", expert(&a).unwrap_err());
         assert!(e.contains("no-such-store"), "{e}");
     }
+
+    /// `--gaze` reaches the expert and the set records it; the gaze expert solves the near,
+    /// in-view toy tasks.
+    #[test]
+    fn gaze_is_recorded_in_the_set_and_solves_toy_tasks() {
+        let tmp = tempfile::tempdir().unwrap();
+        let tasks = tmp.path().join("toy");
+        let d = rocket_tasks::toy::ToyConfig::default();
+        crate::cli::toy_tasks(4, 9, 60, d.distance, d.max_angle, &tasks).unwrap();
+        let out = tmp.path().join("demos");
+        let tally = expert(&ExpertArgs {
+            tasks,
+            episodes: 4,
+            out: out.clone(),
+            size: 32,
+            search: true,
+            gaze: true,
+            quiet: true,
+            ..ExpertArgs::default()
+        })
+        .unwrap();
+        assert_eq!(tally.report().overall.episodes, 4);
+        assert!(tally.report().overall.success >= 0.75, "{:?}", tally.report().overall);
+        let set = rocket_tasks::demo::DemoSet::open(&out).unwrap();
+        assert_eq!(set.manifest.source.get("gaze").map(String::as_str), Some("true"));
+    }
 }

@@ -425,8 +425,15 @@ mod tests {
         })
         .unwrap();
         assert_eq!(tally.report().overall.episodes, 4);
-        assert!(tally.report().overall.success >= 0.75, "{:?}", tally.report().overall);
+        assert!(
+            tally.report().overall.success >= 0.75,
+            "{:?}",
+            tally.report().overall
+        );
         let set = rocket_tasks::demo::DemoSet::open(&out).unwrap();
-        assert_eq!(set.manifest.source.get("gaze").map(String::as_str), Some("true"));
+        assert_eq!(
+            set.manifest.source.get("gaze").map(String::as_str),
+            Some("true")
+        );
     }
 }

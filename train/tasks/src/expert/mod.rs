@@ -143,13 +143,10 @@ pub struct Expert {
     last_seen: Option<u64>,
 }
 
-/// The waypoint [`Expert::follow`] walks to: the yaw of a straight walk along the path from the
-/// feet, whether the path runs
-/// level for the next six cells (sprint), and whether it is a step up within reach (jump).
+/// What [`Expert::follow`] found of the waypoint it walks to: whether the path runs level for
+/// the next six cells (sprint), and whether the waypoint is a step up within reach (jump).
 #[derive(Clone, Copy, Debug)]
 struct Waypoint {
-    /// The yaw to the farthest waypoint of the next few on a straight level line.
-    ahead_yaw: f64,
     straight: bool,
     up_close: bool,
 }
@@ -167,8 +164,9 @@ fn walkable_line(w: &mut voxel_sim::World, a: [f64; 3], b: [f64; 3], y: i32) -> 
         let t = i as f64 / n as f64;
         let (x, z) = (a[0] + t * dx, a[2] + t * dz);
         let (cx, cz) = (x.floor() as i32, z.floor() as i32);
-        let Some(l) = [0, 1, -1, -2, -3]
+        let Some(l) = [0, 1]
             .into_iter()
+            .chain((1..=path::MAX_DROP).map(|d| -d))
             .map(|d| level + d)
             .find(|&l| path::standable(w, cx, l, cz))
         else {
@@ -191,12 +189,18 @@ fn walkable_line(w: &mut voxel_sim::World, a: [f64; 3], b: [f64; 3], y: i32) -> 
 /// Whether the ground 0.9 blocks along `heading` (degrees) from `pos` is a step up from
 /// level `y`: standable one level higher and not at `y`.
 fn step_up_ahead(w: &mut voxel_sim::World, pos: [f64; 3], heading: f64, y: i32) -> bool {
+    let (x, z) = cell_ahead(pos, heading);
+    !path::standable(w, x, y, z) && path::standable(w, x, y + 1, z)
+}
+
+/// The (x, z) cell 0.9 blocks from `pos` along `heading` (degrees, the body's yaw convention):
+/// where the next step lands.
+fn cell_ahead(pos: [f64; 3], heading: f64) -> (i32, i32) {
     let h = heading.to_radians();
-    let (x, z) = (
+    (
         (pos[0] - h.sin() * 0.9).floor() as i32,
         (pos[2] + h.cos() * 0.9).floor() as i32,
-    );
-    !path::standable(w, x, y, z) && path::standable(w, x, y + 1, z)
+    )
 }
 
 /// The movement keys that walk towards `rel` degrees off the gaze (positive: to the right),
@@ -341,11 +345,17 @@ impl Expert {
                 }
             }
         }
-        if self.cfg.gaze && target_pixels(env) > 0 {
+        // The target's pixels in the frame, counted only where something reads them.
+        let pixels = if self.cfg.gaze || !self.seen {
+            target_pixels(env)
+        } else {
+            0
+        };
+        if self.cfg.gaze && pixels > 0 {
             self.last_seen = Some(self.t);
         }
         if !self.seen {
-            if target_pixels(env) >= self.cfg.search_pixels.max(1) || self.searched >= 360.0 {
+            if pixels >= self.cfg.search_pixels.max(1) || self.searched >= 360.0 {
                 self.seen = true;
             } else {
                 let pitch = env.env().player.body.pitch;
@@ -466,7 +476,11 @@ impl Expert {
                 ];
                 let w = &mut env.env_mut().world;
                 let direct = walkable_line(w, body.pos, stop, feet[1]);
-                let heading = if direct { target_yaw } else { way.ahead_yaw };
+                let heading = if direct {
+                    target_yaw
+                } else {
+                    self.ahead_yaw(w, body.pos, feet[1]).unwrap_or(target_yaw)
+                };
                 let rel = wrap180(heading - body.yaw);
                 gaze_keys(rel, &mut a);
                 let straight = if direct { dist > 6.0 } else { way.straight };
@@ -545,8 +559,8 @@ impl Expert {
             return None;
         }
         let wp = p.cells[self.next];
-        let wp_centre = centre(wp);
-        let (yaw, _) = look_at(body.pos, wp_centre);
+        let centre = centre(wp);
+        let (yaw, _) = look_at(body.pos, centre);
         let err = wrap180(yaw - body.yaw);
         a.camera[1] = err.clamp(-10.0, 10.0) as f32;
         a.forward = err.abs() < 35.0;
@@ -554,25 +568,29 @@ impl Expert {
             && p.cells.len() - self.next > 5;
         a.sprint = a.forward && err.abs() < 8.0 && straight_ahead;
         let up = wp[1] > feet[1];
-        let close = horizontal(body.pos, wp_centre) < 1.5;
+        let close = horizontal(body.pos, centre) < 1.5;
         a.jump = body.on_ground && ((up && close) || (a.forward && self.stuck > 4));
-        // A steadier heading for keys that do not turn the view: the farthest of the next
-        // dozen waypoints reachable in a straight walkable line from here (the 8-connected
-        // grid's zigzag and diagonal detours pulled straight).
-        let (pos, level) = (body.pos, feet[1]);
-        let mut far = self.next;
-        let w = &mut env.env_mut().world;
-        for k in self.next + 1..(self.next + 12).min(p.cells.len()) {
-            if walkable_line(w, pos, centre(p.cells[k]), level) {
-                far = k;
-            }
-        }
-        let (ahead_yaw, _) = look_at(pos, centre(p.cells[far]));
         Some(Waypoint {
-            ahead_yaw,
             straight: straight_ahead,
             up_close: up && close,
         })
+    }
+
+    /// A steadier heading along the path for keys that do not turn the view: the yaw from
+    /// `pos` to the farthest of the next dozen waypoints that a straight walk from level
+    /// `level` reaches ([`walkable_line`]), which pulls the 8-connected grid's zigzag and
+    /// diagonal detours straight. `None` past the path's end.
+    fn ahead_yaw(&self, w: &mut voxel_sim::World, pos: [f64; 3], level: i32) -> Option<f64> {
+        let p = self.path.as_ref()?;
+        if self.next >= p.cells.len() {
+            return None;
+        }
+        let centre = |c: [i32; 3]| [c[0] as f64 + 0.5, c[1] as f64, c[2] as f64 + 0.5];
+        let far = (self.next + 1..(self.next + 12).min(p.cells.len()))
+            .filter(|&k| walkable_line(w, pos, centre(p.cells[k]), level))
+            .last()
+            .unwrap_or(self.next);
+        Some(look_at(pos, centre(p.cells[far])).0)
     }
 
     /// Where to point the crosshair: the target, or for a bow the elevation that lands the
@@ -723,13 +741,7 @@ fn target_pixels(env: &TaskEnv) -> usize {
 /// liquid on the way.
 fn engage_path_safe(env: &mut TaskEnv, heading: f64) -> bool {
     let b = env.env().player.body;
-    let yaw = heading.to_radians();
-    let ahead = [
-        b.pos[0] - yaw.sin() * 0.9,
-        b.pos[1],
-        b.pos[2] + yaw.cos() * 0.9,
-    ];
-    let (x, z) = (ahead[0].floor() as i32, ahead[2].floor() as i32);
+    let (x, z) = cell_ahead(b.pos, heading);
     let y = (b.pos[1] + 1e-3).floor() as i32;
     let w = &mut env.env_mut().world;
     if [x, z] == [b.pos[0].floor() as i32, b.pos[2].floor() as i32] {

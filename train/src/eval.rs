@@ -26,6 +26,7 @@ use rocket_tasks::expert::{Expert, ExpertConfig};
 use rocket_tasks::report::{SuccessReport, Tally};
 use rocket_tasks::vpt::from_env;
 use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv, TaskStore};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -458,6 +459,53 @@ fn names<'a>(it: impl Iterator<Item = &'a str>) -> String {
     }
 }
 
+/// The report's `run`: what produced its figures, as strings.
+pub fn run_description(args: &EvalArgs, episodes: usize) -> BTreeMap<String, String> {
+    let (policy, decoding) = match &args.policy {
+        PolicySpec::Expert => ("expert".to_string(), "the scripted expert".to_string()),
+        PolicySpec::Random => ("random".into(), format!("uniform, seed {}", args.seed)),
+        PolicySpec::Checkpoint(w) => (
+            format!(
+                "checkpoint {} (config {}, device {})",
+                w.display(),
+                args.config,
+                args.device
+            ),
+            "greedy".into(),
+        ),
+        PolicySpec::Onnx(d) => (
+            format!("exported {} (provider {})", d.display(), args.provider),
+            match args.sample {
+                Some(seed) => format!("sampled, seed {seed}, temperature {}", args.temperature),
+                None => "greedy".into(),
+            },
+        ),
+    };
+    let mut selection = format!(
+        "family {} × difficulty {}",
+        names(args.families.iter().map(|f| f.name())),
+        names(args.difficulties.iter().map(|d| d.name()))
+    );
+    if let Some(n) = args.episodes {
+        selection.push_str(&format!(", the first {n} tasks"));
+    }
+    if let Some(n) = args.per_cell {
+        selection.push_str(&format!(", the first {n} of each cell"));
+    }
+    BTreeMap::from([
+        ("policy".to_string(), policy),
+        ("decoding".to_string(), decoding),
+        ("tasks".to_string(), args.tasks.display().to_string()),
+        ("selection".to_string(), selection),
+        ("episodes".to_string(), episodes.to_string()),
+        ("threads".to_string(), args.threads.to_string()),
+        (
+            "rocket-train".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
+    ])
+}
+
 /// `rocket-train eval`.
 pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     if !vpt::Sampler::valid_temperature(args.temperature) {
@@ -560,7 +608,8 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
         let t = &tasks[o.index];
         tally.add(t.family, t.difficulty, o.success, o.steps);
     }
-    let report = tally.report();
+    let mut report = tally.report();
+    report.run = run_description(args, tasks.len());
     if let Some(parent) = args.report.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating {}", parent.display()))?;
@@ -729,5 +778,51 @@ mod tests {
         );
         let e = balanced(sel, 3, &[], &[]).unwrap_err().to_string();
         assert!(e.contains("fewer than 3"), "{e}");
+    }
+
+    #[test]
+    fn the_report_names_the_policy_tasks_selection_and_decoding() {
+        let mut a = EvalArgs {
+            policy: PolicySpec::Onnx("runs/il14/onnx".into()),
+            tasks: "tasks-heldout".into(),
+            report: "r.json".into(),
+            episodes: None,
+            per_cell: Some(120),
+            families: vec![Family::Approach],
+            difficulties: vec![Difficulty::Easy, Difficulty::Hard],
+            threads: 2,
+            config: "rocket2-tiny".into(),
+            batch: 8,
+            seed: 7,
+            strips: None,
+            strips_per_outcome: 3,
+            device: "cpu".into(),
+            sample: Some(1),
+            temperature: 0.5,
+            provider: runtime::policy::Provider::Cpu,
+            quiet: true,
+        };
+        let r = run_description(&a, 240);
+        assert_eq!(r["policy"], "exported runs/il14/onnx (provider cpu)");
+        assert_eq!(r["decoding"], "sampled, seed 1, temperature 0.5");
+        assert_eq!(r["tasks"], "tasks-heldout");
+        assert_eq!(
+            r["selection"],
+            "family approach × difficulty easy,hard, the first 120 of each cell"
+        );
+        assert_eq!(
+            (r["episodes"].as_str(), r["threads"].as_str()),
+            ("240", "2")
+        );
+        a.sample = None;
+        assert_eq!(run_description(&a, 240)["decoding"], "greedy");
+        a.policy = PolicySpec::Random;
+        (a.per_cell, a.episodes, a.families) = (None, Some(30), vec![]);
+        let r = run_description(&a, 30);
+        assert_eq!(r["decoding"], "uniform, seed 7");
+        assert_eq!(
+            r["selection"],
+            "family all × difficulty easy,hard, the first 30 tasks"
+        );
     }
 }

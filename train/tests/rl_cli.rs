@@ -21,6 +21,17 @@ fn iteration(state: &Path) -> u64 {
         .unwrap_or(0)
 }
 
+/// The last iteration in a run's metrics.jsonl (0 before the first).
+fn logged(metrics: &Path) -> u64 {
+    std::fs::read_to_string(metrics)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["iteration"].as_u64())
+        .max()
+        .unwrap_or(0)
+}
+
 /// Waits (at most 4 minutes) until the run's state records `it` iterations.
 fn wait_for_checkpoint(child: &mut std::process::Child, state: &Path, it: u64) {
     let t0 = Instant::now();
@@ -107,10 +118,35 @@ fn a_killed_run_resumes_from_its_checkpoint() {
         .unwrap();
     let state = run.join("rl_state.json");
     wait_for_checkpoint(&mut child, &state, 4);
+    // Kill between two checkpoints, once an iteration after the checkpoint has sampled the
+    // replay (and so let fragments go): the checkpoint's replay must still find them all.
+    let t0 = Instant::now();
+    while logged(&run.join("metrics.jsonl")) <= iteration(&state) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(240),
+            "no iteration after the checkpoint"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let at_kill = iteration(&state);
     assert!(at_kill >= 4 && at_kill % 2 == 0, "checkpoint at {at_kill}");
+    let st: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    for e in st["replay"]["entries"].as_array().unwrap() {
+        let k = &e["meta"]["key"];
+        let file = format!(
+            "w{}-e{}-{:010}.safetensors",
+            k["worker"],
+            k["env"],
+            k["seq"].as_u64().unwrap()
+        );
+        assert!(
+            run.join("fragments").join("frags").join(&file).exists(),
+            "the checkpoint's replay holds {file}, which is not on disk"
+        );
+    }
     // Without --resume the directory is refused.
     let r = rt().args(args(&[])).output().unwrap();
     assert!(!r.status.success());

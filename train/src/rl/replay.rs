@@ -72,6 +72,19 @@ impl Replay {
         self.entries.is_empty()
     }
 
+    /// Keeps the entries whose key passes `keep`; returns the keys let go.
+    pub fn retain(&mut self, keep: impl Fn(&FragmentKey) -> bool) -> Vec<FragmentKey> {
+        let mut gone = Vec::new();
+        self.entries.retain(|e| {
+            let k = keep(&e.meta.key);
+            if !k {
+                gone.push(e.meta.key);
+            }
+            k
+        });
+        gone
+    }
+
     /// The keys held, oldest first.
     pub fn keys(&self) -> Vec<FragmentKey> {
         self.entries.iter().map(|e| e.meta.key).collect()
@@ -172,6 +185,26 @@ mod tests {
             bytes: 1,
             crc32c: 0,
         }
+    }
+
+    #[test]
+    fn retain_keeps_the_named_entries_in_order() {
+        let mut r = Replay::new(ReplayConfig {
+            capacity: 8,
+            max_staleness: 2,
+            max_reuse: 2,
+        });
+        for s in 0..5 {
+            assert!(r.add(meta(s, 0)).is_empty());
+        }
+        let gone = r.retain(|k| k.seq % 2 == 0);
+        assert_eq!(gone.iter().map(|k| k.seq).collect::<Vec<_>>(), [1, 3]);
+        assert_eq!(
+            r.keys().iter().map(|k| k.seq).collect::<Vec<_>>(),
+            [0, 2, 4]
+        );
+        assert!(r.retain(|_| true).is_empty());
+        assert_eq!(r.len(), 3);
     }
 
     #[test]

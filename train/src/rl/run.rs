@@ -9,7 +9,7 @@
 //! replay, RNG, env steps), `fragments/`, `metrics.jsonl` and `plots/*.png`. `--resume`
 //! continues from the last checkpoint (episodes in flight restart).
 
-use super::fragment::{DirStore, Fragment, FragmentStore};
+use super::fragment::{DirStore, Fragment, FragmentKey, FragmentStore};
 use super::net::{NetOptions, NetState, NetTrainer, ObjFragStore};
 use super::normalize::EwmaNormalizer;
 use super::ppo::{Learner, PpoConfig, UpdateStats};
@@ -319,6 +319,19 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                     frag_store.remove(&m.key)?;
                 }
             }
+            // A run written before retired fragments waited for the checkpoint (`Retired`)
+            // can hold replay entries whose fragments are gone: those entries go, said once.
+            let on_disk: std::collections::HashSet<_> =
+                frag_store.list().into_iter().map(|m| m.key).collect();
+            let gone = replay.retain(|k| on_disk.contains(k));
+            if !gone.is_empty() {
+                eprintln!(
+                    "rl: {}: {} fragment(s) of the checkpoint's replay are not in the store \
+                     (removed after the checkpoint by an older build); resuming without them",
+                    a.out.display(),
+                    gone.len()
+                );
+            }
             (std::sync::Arc::new(frag_store), None)
         }
         Some(opts) => {
@@ -409,6 +422,10 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
     bar.set_position(learner.iteration);
     let mut recent: VecDeque<EpisodeEnd> = VecDeque::new();
     let mut history = Vec::new();
+    let mut retired = Retired {
+        defer: a.net.is_none(),
+        pending: Vec::new(),
+    };
     while learner.iteration < c.iterations {
         let t0 = Instant::now();
         let version = learner.iteration;
@@ -444,7 +461,12 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                     for meta in got.fresh {
                         steps += meta.steps as u64;
                         net_state.consumed.insert(meta.key.id(), 0);
-                        fresh += usize::from(admit(&mut replay, frag_store.as_ref(), meta)?);
+                        fresh += usize::from(admit(
+                            &mut replay,
+                            frag_store.as_ref(),
+                            &mut retired,
+                            meta,
+                        )?);
                     }
                     // Durable first, then acked: a crash in between redelivers, and the
                     // ledger skips what it already holds. An empty or all-duplicate pull
@@ -467,11 +489,11 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             }
             for f in out.fragments {
                 let meta = frag_store.put(&f)?;
-                fresh += usize::from(admit(&mut replay, frag_store.as_ref(), meta)?);
+                fresh += usize::from(admit(&mut replay, frag_store.as_ref(), &mut retired, meta)?);
             }
         }
         env_steps += steps;
-        let (metas, retired) = replay.sample(c.fragments_per_update, &mut rng);
+        let (metas, used_up) = replay.sample(c.fragments_per_update, &mut rng);
         if let Collector::Net(t, _) = &collector {
             // The uses count before the update runs: a crash during it never lets a
             // fragment be trained on beyond `max_reuse`.
@@ -484,9 +506,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             .iter()
             .map(|m| frag_store.get(&m.key))
             .collect::<Result<_, _>>()?;
-        for k in retired {
-            frag_store.remove(&k)?;
-        }
+        retired.retire(frag_store.as_ref(), used_up)?;
         let lag = metas
             .iter()
             .map(|m| (version - m.version.min(version)) as f64)
@@ -496,9 +516,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
         let t_update = Instant::now();
         let update = learner.update(&refs, &mut bank)?;
         let update_s = t_update.elapsed().as_secs_f64();
-        for k in replay.set_version(learner.iteration) {
-            frag_store.remove(&k)?;
-        }
+        retired.retire(frag_store.as_ref(), replay.set_version(learner.iteration))?;
         let last = learner.iteration >= c.iterations;
         match &mut collector {
             Collector::Pool(_) => {
@@ -584,6 +602,8 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
                 &state_path,
                 (serde_json::to_string_pretty(&st)? + "\n").as_bytes(),
             )?;
+            // The checkpointed replay no longer holds them.
+            retired.flush(frag_store.as_ref())?;
             plots(&a.out)?;
         }
     }
@@ -600,20 +620,55 @@ fn record(recent: &mut VecDeque<EpisodeEnd>, e: EpisodeEnd) -> u64 {
     1
 }
 
-/// Adds a stored fragment to the replay and removes what the replay retires from the store;
-/// false when the fragment itself was too stale on arrival (a worker's backlog).
+/// Adds a stored fragment to the replay and retires what the replay lets go; false when
+/// the fragment itself was too stale on arrival (a worker's backlog).
 fn admit(
     replay: &mut Replay,
     store: &dyn FragmentStore,
+    retired: &mut Retired,
     meta: super::fragment::FragmentMeta,
 ) -> Result<bool> {
     let key = meta.key;
-    let mut accepted = true;
-    for k in replay.add(meta) {
-        accepted &= k != key;
-        store.remove(&k)?;
-    }
+    let out = replay.add(meta);
+    let accepted = !out.contains(&key);
+    retired.retire(store, out)?;
     Ok(accepted)
+}
+
+/// Fragments the replay has let go (used up, stale, evicted), removed from the store once
+/// nothing a resume reads refers to them. A local run resumes from its last checkpoint's
+/// replay, so its fragments wait for the next checkpoint: removed at once, a run killed
+/// between two checkpoints would resume with a replay naming fragments already gone. A
+/// networked run resumes from its ledger, saved every iteration before anything is retired,
+/// so its fragments go at once.
+struct Retired {
+    defer: bool,
+    pending: Vec<FragmentKey>,
+}
+
+impl Retired {
+    fn retire(
+        &mut self,
+        store: &dyn FragmentStore,
+        keys: impl IntoIterator<Item = FragmentKey>,
+    ) -> Result<()> {
+        for k in keys {
+            if self.defer {
+                self.pending.push(k);
+            } else {
+                store.remove(&k)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// After a checkpoint: the deferred fragments go.
+    fn flush(&mut self, store: &dyn FragmentStore) -> Result<()> {
+        for k in self.pending.drain(..) {
+            store.remove(&k)?;
+        }
+        Ok(())
+    }
 }
 
 /// The `--device` spelling of a device.

@@ -7,10 +7,12 @@
 //!             "ci_low": 0.76, "ci_high": 0.99, "mean_steps_to_success": 72.0}, …]}
 //! ```
 //!
-//! and as the same table in Markdown.
+//! and as the same table in Markdown. `rocket-train eval` adds `"run"`: what produced the
+//! figures (policy, tasks, selection, decoding) as strings, also listed under the Markdown table.
 
 use crate::task::{Difficulty, Family};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// The 95% Wilson score interval of `k` successes in `n` trials (z = 1.96); `(0, 1)` for
 /// `n = 0`.
@@ -51,6 +53,12 @@ pub struct Cell {
 pub struct SuccessReport {
     pub overall: Overall,
     pub cells: Vec<Cell>,
+    /// What produced the figures (`rocket-train eval`: the policy, the task store, the
+    /// selection, the decoding), so two reports of one policy at two temperatures cannot be
+    /// told apart only by their file names. Absent in reports that predate it; not written
+    /// when empty.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub run: BTreeMap<String, String>,
 }
 
 /// Counts episodes as they finish.
@@ -105,6 +113,7 @@ impl Tally {
                 episodes: n,
             },
             cells,
+            run: BTreeMap::new(),
         }
     }
 }
@@ -133,6 +142,12 @@ impl SuccessReport {
             100.0 * self.overall.success,
             self.overall.episodes
         ));
+        if !self.run.is_empty() {
+            s.push('\n');
+            for (k, v) in &self.run {
+                s.push_str(&format!("- {k}: {v}\n"));
+            }
+        }
         s
     }
 
@@ -203,5 +218,34 @@ mod tests {
             assert!(json["cells"][0].get(key).is_some(), "{key}");
         }
         assert!(json["overall"]["success"].is_number());
+        // Without a `run` the shape is the issue's exactly: no extra key.
+        assert!(json.get("run").is_none(), "{json}");
+    }
+
+    #[test]
+    fn the_run_description_round_trips_and_older_reports_still_read() {
+        let mut t = Tally::default();
+        t.add(Family::Approach, Difficulty::Medium, true, 40);
+        let mut r = t.report();
+        r.run
+            .insert("decoding".into(), "sampled, seed 1, temperature 0.5".into());
+        r.run.insert("policy".into(), "runs/il14/onnx".into());
+        let text = serde_json::to_string(&r).unwrap();
+        let back: SuccessReport = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, r);
+        assert_eq!(back.run["decoding"], "sampled, seed 1, temperature 0.5");
+        let md = r.to_markdown();
+        assert!(
+            md.contains("- decoding: sampled, seed 1, temperature 0.5\n- policy: runs/il14/onnx\n"),
+            "{md}"
+        );
+        // A report written before `run` existed reads with an empty one.
+        let old = r#"{"overall":{"success":1.0,"episodes":1},"cells":[{"family":"approach",
+            "difficulty":"medium","episodes":1,"success":1.0,"ci_low":0.2,"ci_high":1.0,
+            "mean_steps_to_success":40.0}]}"#;
+        let o: SuccessReport = serde_json::from_str(old).unwrap();
+        assert!(o.run.is_empty());
+        assert_eq!(o.cells.len(), 1);
+        assert_eq!(o.cells[0].mean_steps_to_success, Some(40.0));
     }
 }

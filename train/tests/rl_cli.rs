@@ -135,13 +135,9 @@ fn a_killed_run_resumes_from_its_checkpoint() {
     let st: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
     for e in st["replay"]["entries"].as_array().unwrap() {
-        let k = &e["meta"]["key"];
-        let file = format!(
-            "w{}-e{}-{:010}.safetensors",
-            k["worker"],
-            k["env"],
-            k["seq"].as_u64().unwrap()
-        );
+        let k: train::rl::fragment::FragmentKey =
+            serde_json::from_value(e["meta"]["key"].clone()).unwrap();
+        let file = format!("{}.safetensors", k.id());
         assert!(
             run.join("fragments").join("frags").join(&file).exists(),
             "the checkpoint's replay holds {file}, which is not on disk"

@@ -312,17 +312,19 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
     let (frag_store, mut net): (std::sync::Arc<dyn FragmentStore>, Net) = match &a.net {
         None => {
             let frag_store = DirStore::open(&a.out.join("fragments"))?;
-            // Fragments on disk the replay does not hold (written after the last checkpoint) go.
+            // The store and the checkpoint's replay are made to agree, both ways. Fragments on
+            // disk the replay does not hold (written after the last checkpoint) go; replay
+            // entries whose fragments are gone (a run written before retired fragments waited
+            // for the checkpoint, `Retired`) go, said once.
             let held: std::collections::HashSet<_> = replay.keys().into_iter().collect();
+            let mut on_disk = std::collections::HashSet::new();
             for m in frag_store.list() {
-                if !held.contains(&m.key) {
+                if held.contains(&m.key) {
+                    on_disk.insert(m.key);
+                } else {
                     frag_store.remove(&m.key)?;
                 }
             }
-            // A run written before retired fragments waited for the checkpoint (`Retired`)
-            // can hold replay entries whose fragments are gone: those entries go, said once.
-            let on_disk: std::collections::HashSet<_> =
-                frag_store.list().into_iter().map(|m| m.key).collect();
             let gone = replay.retain(|k| on_disk.contains(k));
             if !gone.is_empty() {
                 eprintln!(

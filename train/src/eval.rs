@@ -110,6 +110,8 @@ pub struct EvalArgs {
 pub struct Outcome {
     pub index: usize,
     pub success: bool,
+    /// The approach rule held at some step (`TaskStep::reached`): the agent got to the target.
+    pub reached: bool,
     pub steps: u32,
     /// Thumbnails for a strip (every `STRIP_EVERY`-th frame), when kept.
     pub strip: Vec<Vec<u8>>,
@@ -208,18 +210,21 @@ fn run_stepwise(
         policy.begin(&mut env, &tasks[i])?;
         let keep = keep_strip(i);
         let mut strip = Vec::new();
-        let (mut t, mut success) = (0u32, false);
+        let (mut t, mut success, mut reached) = (0u32, false, false);
         while !env.done() {
             if keep && t % STRIP_EVERY == 0 {
                 strip.push(env.obs().rgb.to_vec());
             }
             let a = policy.act(&mut env)?;
-            success |= env.step(&a).1.success;
+            let s = env.step(&a).1;
+            success |= s.success;
+            reached |= s.reached;
             t += 1;
         }
         out.lock().expect("results").push(Outcome {
             index: i,
             success,
+            reached,
             steps: t,
             strip,
         });
@@ -285,6 +290,7 @@ fn run_checkpoint(
     let mut slot_task: Vec<Option<usize>> = vec![None; b];
     let mut slot_t = vec![0u32; b];
     let mut slot_success = vec![false; b];
+    let mut slot_reached = vec![false; b];
     let mut slot_strip: Vec<Vec<Vec<u8>>> = vec![Vec::new(); b];
     let mut prev: Vec<vpt::EnvAction> = vec![vpt::EnvAction::noop(); b];
     let mut state = PolicyState::initial(cfg, b, device);
@@ -314,6 +320,7 @@ fn run_checkpoint(
                 slot_task[k] = Some(next);
                 slot_t[k] = 0;
                 slot_success[k] = false;
+                slot_reached[k] = false;
                 slot_strip[k].clear();
                 prev[k] = vpt::EnvAction::noop();
                 reset[k] = true;
@@ -374,13 +381,16 @@ fn run_checkpoint(
             if keep_strip(i) && slot_t[k] % STRIP_EVERY == 0 {
                 slot_strip[k].push(envs[k].obs().rgb.to_vec());
             }
-            slot_success[k] |= envs[k].step(&from_env(&env_a)).1.success;
+            let s = envs[k].step(&from_env(&env_a)).1;
+            slot_success[k] |= s.success;
+            slot_reached[k] |= s.reached;
             slot_t[k] += 1;
             prev[k] = env_a;
             if envs[k].done() {
                 out.push(Outcome {
                     index: i,
                     success: slot_success[k],
+                    reached: slot_reached[k],
                     steps: slot_t[k],
                     strip: std::mem::take(&mut slot_strip[k]),
                 });
@@ -606,7 +616,7 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     let mut tally = Tally::default();
     for o in &results {
         let t = &tasks[o.index];
-        tally.add(t.family, t.difficulty, o.success, o.steps);
+        tally.add(t.family, t.difficulty, o.success, o.reached, o.steps);
     }
     let mut report = tally.report();
     report.run = run_description(args, tasks.len());

@@ -362,6 +362,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                 task.family,
                 task.difficulty,
                 rec.success,
+                rec.reached,
                 rec.steps.len() as u32,
             );
         },

@@ -754,6 +754,7 @@ pub fn record_room_episode_with(
         });
         if done || env.steps >= MAX_STEPS {
             rec.success = done;
+            rec.reached = done;
             break;
         }
     }

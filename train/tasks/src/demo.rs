@@ -151,6 +151,9 @@ pub struct EpisodeRecord {
     pub obj_id: i64,
     pub family: usize,
     pub success: bool,
+    /// The approach rule held at some step ([`crate::TaskStep::reached`]); not stored in the
+    /// set, only tallied.
+    pub reached: bool,
     /// `steps.len()` frames of S×S×3.
     pub frames: Vec<u8>,
     pub steps: Vec<StepRecord>,
@@ -836,7 +839,7 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
     let mut relabel: Option<(usize, Vec<u8>)> = None;
     let mut steps = Vec::new();
     let mut scene = Vec::new();
-    let mut success = false;
+    let (mut success, mut reached) = (false, false);
     expert.reset();
     const MIN_PIXELS: u32 = 6;
     while !env.done() {
@@ -863,6 +866,7 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
         }
         let (_, step) = env.step(&a.executed);
         success |= step.success;
+        reached |= step.reached;
         steps.push(StepRecord {
             label: crate::expert::classes(&a.label),
             executed: crate::expert::classes(&a.executed),
@@ -879,6 +883,7 @@ pub fn record_episode_with<E: From<crate::TaskError>>(
         obj_id: task.obj_id,
         family: family_index(task.family),
         success,
+        reached,
         frames,
         steps,
         goal: (goal.rgb.clone(), goal.mask.clone()),

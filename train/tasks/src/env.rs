@@ -43,6 +43,11 @@ pub struct TaskStep {
     pub truncated: bool,
     /// The agent broke, used or killed an entity of the task that is not the target.
     pub wrong_target: bool,
+    /// The approach rule holds after this step, whatever the family: the agent's eye within
+    /// [`APPROACH_DISTANCE`] of the target's box and the target in its frame. For approach it
+    /// is the success; for the other families it says the agent got to the target, so an
+    /// evaluation can tell a failed approach from a failed last metre (attack, use, hit).
+    pub reached: bool,
     pub info: Info,
 }
 
@@ -126,13 +131,15 @@ impl TaskEnv {
         let task = self.task.as_ref().expect("TaskEnv::step before reset");
         let r = self.pe.step(a).1;
         let ids = self.pe.obs().ids.expect("ids are always drawn");
-        let (success, wrong_target) = outcome(task, &r.info.events, &self.pe.env, ids);
+        let reached = approached(task, &self.pe.env, ids);
+        let (success, wrong_target) = outcome(task, &r.info.events, reached);
         let step = TaskStep {
             reward: success as u8 as f32,
             success,
             terminated: success || r.terminated,
             truncated: r.truncated && !success && !r.terminated,
             wrong_target,
+            reached,
             info: r.info,
         };
         self.done = step.terminated || step.truncated;
@@ -205,8 +212,8 @@ fn setup(env: &mut Env, task: &Task) -> Result<(), TaskError> {
     Ok(())
 }
 
-/// `(success, wrong_target)` of one step.
-fn outcome(task: &Task, events: &[Event], env: &Env, ids: &[u32]) -> (bool, bool) {
+/// `(success, wrong_target)` of one step; `reached` is the approach rule after it.
+fn outcome(task: &Task, events: &[Event], reached: bool) -> (bool, bool) {
     let mut success = false;
     let mut wrong = false;
     let is_target_block =
@@ -255,8 +262,8 @@ fn outcome(task: &Task, events: &[Event], env: &Env, ids: &[u32]) -> (bool, bool
             _ => {}
         }
     }
-    if task.family == Family::Approach && !success {
-        success = approached(task, env, ids);
+    if task.family == Family::Approach {
+        success |= reached;
     }
     (success, wrong)
 }

@@ -4,10 +4,15 @@
 //! ```json
 //! {"overall": {"success": 0.8, "episodes": 300},
 //!  "cells": [{"family": "approach", "difficulty": "easy", "episodes": 20, "success": 0.95,
-//!             "ci_low": 0.76, "ci_high": 0.99, "mean_steps_to_success": 72.0}, …]}
+//!             "ci_low": 0.76, "ci_high": 0.99, "mean_steps_to_success": 72.0,
+//!             "reached": 0.95}, …]}
 //! ```
 //!
-//! and as the same table in Markdown. `rocket-train eval` adds `"run"`: what produced the
+//! and as the same table in Markdown. `reached` is the share of episodes in which the agent
+//! got to the target (the approach rule held at some step, [`crate::TaskStep::reached`]):
+//! for approach it is the success; for the other families the gap between the two is the
+//! last metre (attack, use, hit) failing after a successful approach. Reports written before
+//! it lack it. `rocket-train eval` adds `"run"`: what produced the
 //! figures (policy, tasks, selection, decoding) as strings, also listed under the Markdown table.
 
 use crate::task::{Difficulty, Family};
@@ -46,6 +51,10 @@ pub struct Cell {
     pub ci_high: f64,
     /// `null` when no episode succeeded.
     pub mean_steps_to_success: Option<f64>,
+    /// The share of episodes that reached the target (see the module docs); absent in older
+    /// reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reached: Option<f64>,
 }
 
 /// The report file.
@@ -64,12 +73,22 @@ pub struct SuccessReport {
 /// Counts episodes as they finish.
 #[derive(Clone, Debug, Default)]
 pub struct Tally {
-    /// (episodes, successes, steps summed over successes) per [family][difficulty].
-    counts: [[(usize, usize, u64); 3]; 5],
+    /// (episodes, successes, steps summed over successes, episodes that reached the target)
+    /// per [family][difficulty].
+    counts: [[(usize, usize, u64, usize); 3]; 5],
 }
 
 impl Tally {
-    pub fn add(&mut self, family: Family, difficulty: Difficulty, success: bool, steps: u32) {
+    /// One finished episode: whether it succeeded, whether it reached the target
+    /// ([`crate::TaskStep::reached`] at some step) and its length.
+    pub fn add(
+        &mut self,
+        family: Family,
+        difficulty: Difficulty,
+        success: bool,
+        reached: bool,
+        steps: u32,
+    ) {
         let f = crate::demo::family_index(family);
         let d = Difficulty::ALL
             .iter()
@@ -77,6 +96,7 @@ impl Tally {
             .unwrap_or(0);
         let c = &mut self.counts[f][d];
         c.0 += 1;
+        c.3 += usize::from(reached);
         if success {
             c.1 += 1;
             c.2 += u64::from(steps);
@@ -89,7 +109,7 @@ impl Tally {
         let (mut n, mut k) = (0, 0);
         for (fi, f) in Family::ALL.iter().enumerate() {
             for (di, d) in Difficulty::ALL.iter().enumerate() {
-                let (e, s, steps) = self.counts[fi][di];
+                let (e, s, steps, r) = self.counts[fi][di];
                 if e == 0 {
                     continue;
                 }
@@ -104,6 +124,7 @@ impl Tally {
                     ci_low: lo,
                     ci_high: hi,
                     mean_steps_to_success: (s > 0).then(|| steps as f64 / s as f64),
+                    reached: Some(r as f64 / e as f64),
                 });
             }
         }
@@ -122,11 +143,11 @@ impl SuccessReport {
     /// The table in Markdown, one row a cell, then the overall line.
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| family | difficulty | episodes | success | 95% CI | mean steps to success |\n|---|---|---:|---:|---|---:|\n",
+            "| family | difficulty | episodes | success | 95% CI | mean steps to success | reached |\n|---|---|---:|---:|---|---:|---:|\n",
         );
         for c in &self.cells {
             s.push_str(&format!(
-                "| {} | {} | {} | {:.1}% | {:.1}–{:.1}% | {} |\n",
+                "| {} | {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} |\n",
                 c.family,
                 c.difficulty,
                 c.episodes,
@@ -134,7 +155,9 @@ impl SuccessReport {
                 100.0 * c.ci_low,
                 100.0 * c.ci_high,
                 c.mean_steps_to_success
-                    .map_or("–".into(), |m| format!("{m:.0}"))
+                    .map_or("–".into(), |m| format!("{m:.0}")),
+                c.reached
+                    .map_or("–".into(), |r| format!("{:.1}%", 100.0 * r))
             ));
         }
         s.push_str(&format!(
@@ -189,8 +212,9 @@ mod tests {
     fn the_tally_reports_cells_in_order_with_their_intervals() {
         let mut t = Tally::default();
         for i in 0..10 {
-            t.add(Family::Break, Difficulty::Hard, i < 7, 100 + i);
-            t.add(Family::Approach, Difficulty::Easy, true, 50);
+            // Nine of ten break episodes got to the block; seven of them broke it.
+            t.add(Family::Break, Difficulty::Hard, i < 7, i < 9, 100 + i);
+            t.add(Family::Approach, Difficulty::Easy, true, true, 50);
         }
         let r = t.report();
         assert_eq!(r.overall.episodes, 20);
@@ -204,8 +228,13 @@ mod tests {
         assert_eq!((b.episodes, b.success), (10, 0.7));
         assert_eq!(b.mean_steps_to_success, Some(103.0));
         assert!(b.ci_low < 0.7 && b.ci_high > 0.7);
+        assert_eq!(b.reached, Some(0.9));
+        assert_eq!(r.cells[0].reached, Some(1.0));
         let md = r.to_markdown();
-        assert!(md.contains("| break | hard | 10 | 70.0% |"), "{md}");
+        assert!(
+            md.contains("| break | hard | 10 | 70.0% | 39.7–89.2% | 103 | 90.0% |"),
+            "{md}"
+        );
         let json: serde_json::Value = serde_json::to_value(&r).unwrap();
         for key in [
             "family",
@@ -214,6 +243,7 @@ mod tests {
             "success",
             "ci_low",
             "ci_high",
+            "reached",
         ] {
             assert!(json["cells"][0].get(key).is_some(), "{key}");
         }
@@ -225,7 +255,7 @@ mod tests {
     #[test]
     fn the_run_description_round_trips_and_older_reports_still_read() {
         let mut t = Tally::default();
-        t.add(Family::Approach, Difficulty::Medium, true, 40);
+        t.add(Family::Approach, Difficulty::Medium, true, true, 40);
         let mut r = t.report();
         r.run
             .insert("decoding".into(), "sampled, seed 1, temperature 0.5".into());
@@ -247,5 +277,13 @@ mod tests {
         assert!(o.run.is_empty());
         assert_eq!(o.cells.len(), 1);
         assert_eq!(o.cells[0].mean_steps_to_success, Some(40.0));
+        // ... and without `reached`, which its Markdown shows as unknown.
+        assert_eq!(o.cells[0].reached, None);
+        assert!(
+            o.to_markdown()
+                .contains("| approach | medium | 1 | 100.0% | 20.0–100.0% | 40 | – |"),
+            "{}",
+            o.to_markdown()
+        );
     }
 }

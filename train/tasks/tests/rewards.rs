@@ -111,6 +111,11 @@ fn breaking_or_killing_the_wrong_entity_gives_nothing_and_the_episode_goes_on() 
     });
     assert_eq!(env.target_distance(), None, "no task yet");
     env.reset(t).unwrap();
+    // Far from the block the approach rule does not hold (tasks start 8+ blocks off).
+    let start = env.step(&Action::noop()).1;
+    let d0 = env.target_distance().unwrap();
+    assert!(d0 > rocket_tasks::env::APPROACH_DISTANCE, "{d0}");
+    assert!(!start.reached && !start.success);
     let target = *t.target_entity().unwrap();
     let other = *t
         .entities
@@ -154,6 +159,11 @@ fn breaking_or_killing_the_wrong_entity_gives_nothing_and_the_episode_goes_on() 
     stand_facing(&mut env, target.cell(), target.centre());
     let near = env.target_distance().unwrap();
     assert!(near < 2.0, "beside the target: {near} blocks (from {far})");
+    // Beside it and facing it: reached, though not broken, so a break episode that gets
+    // here and stops counts as reached and failed.
+    let beside = env.step(&Action::noop()).1;
+    assert!(beside.reached, "{:?}", env.target_distance());
+    assert!(!beside.success && !beside.terminated);
     let right = mine(&mut env, target);
     assert_eq!(right.reward, 1.0);
     assert!(right.success && right.terminated && !right.wrong_target);

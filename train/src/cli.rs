@@ -219,29 +219,6 @@ pub fn tasks_gallery(dir: &Path, out: &Path, per_sheet: usize) -> Result<()> {
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn family_and_difficulty_lists_parse_and_name_bad_input() {
-        assert_eq!(
-            parse_families("archery, approach,archery").unwrap(),
-            vec![Family::Archery, Family::Approach]
-        );
-        let e = parse_families("approach,arch").unwrap_err().to_string();
-        assert!(e.contains("--family: unknown family `arch`"), "{e}");
-        let e = parse_families(" , ").unwrap_err().to_string();
-        assert!(e.contains("--family: name at least one of"), "{e}");
-        assert_eq!(
-            parse_difficulties("hard,easy").unwrap(),
-            vec![Difficulty::Hard, Difficulty::Easy]
-        );
-        let e = parse_difficulties("insane").unwrap_err().to_string();
-        assert!(e.contains("--difficulty: unknown level `insane`"), "{e}");
-    }
-}
-
 /// `rocket-train ship`: the checkpoint `weights` (a file or a run directory), checked against
 /// the model `config`, written as float16 safetensors to `out` (the shipped policy's format).
 /// Returns the bytes written.
@@ -266,4 +243,27 @@ pub fn ship(weights: &Path, config: &str, out: &Path) -> Result<u64> {
     Ok(std::fs::metadata(out)
         .with_context(|| format!("reading back {}", out.display()))?
         .len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn family_and_difficulty_lists_parse_and_name_bad_input() {
+        assert_eq!(
+            parse_families("archery, approach,archery").unwrap(),
+            vec![Family::Archery, Family::Approach]
+        );
+        let e = parse_families("approach,arch").unwrap_err().to_string();
+        assert!(e.contains("--family: unknown family `arch`"), "{e}");
+        let e = parse_families(" , ").unwrap_err().to_string();
+        assert!(e.contains("--family: name at least one of"), "{e}");
+        assert_eq!(
+            parse_difficulties("hard,easy").unwrap(),
+            vec![Difficulty::Hard, Difficulty::Easy]
+        );
+        let e = parse_difficulties("insane").unwrap_err().to_string();
+        assert!(e.contains("--difficulty: unknown level `insane`"), "{e}");
+    }
 }

@@ -1063,7 +1063,7 @@ mod tests {
                 assert!(t.room.ball_distance(&t.start) >= 1.0);
                 let (g, m) = t.goal(96).unwrap();
                 assert_eq!((g.len(), m.len()), (96 * 96 * 3, 96 * 96));
-                assert!(m.iter().any(|&v| v == 1) && m.iter().all(|&v| v <= 1));
+                assert!(m.contains(&1) && m.iter().all(|&v| v <= 1));
             }
         }
         assert!(

@@ -64,7 +64,7 @@ fn room_demos_write_a_set_of_expert_episodes_independent_of_threads() {
     assert_eq!(sh.frames.len(), sh.label_camera.len() * 32 * 32 * 3);
     // Approach, in the room's obj_id; some perturbed steps; the aux target sees the ball.
     assert!(sh.episodes.iter().all(|e| e[3] == 6 && e[5] == 0));
-    assert!(sh.perturbed.iter().any(|&p| p == 1) && sh.perturbed.iter().any(|&p| p == 0));
+    assert!(sh.perturbed.contains(&1) && sh.perturbed.contains(&0));
     assert!(sh.aux.chunks(7).any(|a| a[0] == 1.0) && sh.aux.chunks(7).any(|a| a[0] == 0.0));
     assert_eq!(
         shard_bytes(&a),

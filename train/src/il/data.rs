@@ -25,6 +25,7 @@ use tch::{Device, Kind, Tensor};
 pub const VAL_EVERY: i64 = 20;
 
 /// Seeds the choice of validation windows (fixed, so every evaluation sees the same ones).
+#[allow(clippy::unusual_byte_groupings)] // spells "seed of SA1"
 const VAL_SEED: u64 = 0x5EED_0F_5A1;
 
 /// One shard (frames on disk) with the previous executed action of every frame precomputed.

@@ -441,8 +441,8 @@ impl DirStore {
             let bytes = std::fs::read(&p).map_err(io(&p))?;
             let f = Fragment::from_bytes(&bytes, &p)?;
             let mut ix = store.index.lock().expect("index lock");
-            if !ix.contains_key(&f.key) {
-                ix.insert(f.key, meta_of(&f, &bytes));
+            if let std::collections::btree_map::Entry::Vacant(e) = ix.entry(f.key) {
+                e.insert(meta_of(&f, &bytes));
                 dirty = true;
             }
         }

@@ -94,8 +94,7 @@ mod tests {
             .map(|t| {
                 let mut a = 0.0;
                 let mut w = 1.0;
-                for u in t..n {
-                    let s = steps[u];
+                for (u, &s) in steps.iter().enumerate().take(n).skip(t) {
                     a += w * (s.reward as f64 + gamma * next_value(u) - s.value as f64);
                     if s.done || s.truncated {
                         break;

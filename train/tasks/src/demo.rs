@@ -649,12 +649,15 @@ impl DemoSet {
     }
 }
 
+/// A tensor's entry in a safetensors header: (dtype, shape, absolute byte range).
+type TensorEntry = (String, Vec<usize>, (u64, u64));
+
 /// A safetensors file's header, its tensors read by byte range (not the whole file).
 struct SafetensorsFile {
     path: PathBuf,
     file: std::fs::File,
-    /// name → (dtype, shape, absolute byte range).
-    tensors: BTreeMap<String, (String, Vec<usize>, (u64, u64))>,
+    /// name → its entry.
+    tensors: BTreeMap<String, TensorEntry>,
 }
 
 impl SafetensorsFile {

@@ -16,7 +16,7 @@
 //! load.
 
 use anyhow::{bail, Context, Result};
-use export::vpt::{agent_to_env, AgentAction, NUM_BINARY_KEYS};
+use export::vpt::{agent_to_env, AgentAction, BUTTON_CLASSES, NUM_BINARY_KEYS};
 use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::demo::{scene_cell_count, DemoSet, FrameFile, Shard, AUX_DIM};
 use tch::{Device, Kind, Tensor};
@@ -71,6 +71,9 @@ pub struct Batch {
     /// (B, L) i64 BC targets.
     pub label_buttons: Tensor,
     pub label_camera: Tensor,
+    /// (B, L) f32: 1 where the button label presses attack or use (the family's action at
+    /// the target: `--act-weight` scales these steps' BC loss), else 0.
+    pub label_act: Tensor,
     /// (B, L, 7) f32 aux targets.
     pub aux: Tensor,
     /// (B, L, (S/8)²) i64 scene-cell class bit sets, when the data has them.
@@ -260,6 +263,8 @@ impl Demos {
         let mut prev_camera = vec![0f32; b * l * 2];
         let mut label_buttons = vec![0i64; b * l];
         let mut label_camera = vec![60i64; b * l];
+        let mut label_act = vec![0f32; b * l];
+        let acts = act_classes();
         let mut aux = vec![0f32; b * l * AUX_DIM];
         let mut valid = vec![0f32; b * l];
         let cells = self.scene_cells.unwrap_or(0);
@@ -288,6 +293,11 @@ impl Demos {
                 );
                 prev_camera[j * 2..j * 2 + 2].copy_from_slice(&ld.prev_camera[f * 2..f * 2 + 2]);
                 label_buttons[j] = i64::from(sh.label_buttons[f]);
+                label_act[j] = f32::from(u8::from(
+                    acts.get(sh.label_buttons[f] as usize)
+                        .copied()
+                        .unwrap_or(false),
+                ));
                 label_camera[j] = i64::from(sh.label_camera[f]);
                 aux[j * AUX_DIM..(j + 1) * AUX_DIM]
                     .copy_from_slice(&sh.aux[f * AUX_DIM..(f + 1) * AUX_DIM]);
@@ -315,6 +325,7 @@ impl Demos {
             prev_camera: t(Tensor::from_slice(&prev_camera), &[bi, li, 2]),
             label_buttons: t(Tensor::from_slice(&label_buttons), &[bi, li]),
             label_camera: t(Tensor::from_slice(&label_camera), &[bi, li]),
+            label_act: t(Tensor::from_slice(&label_act), &[bi, li]),
             aux: t(Tensor::from_slice(&aux), &[bi, li, AUX_DIM as i64]),
             scene: self
                 .scene_cells
@@ -340,12 +351,29 @@ impl Batch {
             prev_camera: n(&self.prev_camera),
             label_buttons: n(&self.label_buttons),
             label_camera: n(&self.label_camera),
+            label_act: n(&self.label_act),
             aux: n(&self.aux),
             scene: self.scene.as_ref().map(n),
             valid,
             steps,
         }
     }
+}
+
+/// Per VPT button class: does it press attack or use? (The table behind `Batch::label_act`.)
+pub fn act_classes() -> &'static [bool] {
+    static TABLE: std::sync::OnceLock<Vec<bool>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..BUTTON_CLASSES)
+            .map(|c| {
+                let e = agent_to_env(&AgentAction {
+                    buttons: c as u16,
+                    camera: 60,
+                });
+                e.attack || e.use_
+            })
+            .collect()
+    })
 }
 
 /// A readable error for a missing set.

@@ -86,6 +86,9 @@ pub struct LossWeights {
     pub patch: f64,
     /// The per-patch scene-class term (`--scene-weight`); 0: no scene head.
     pub scene: f64,
+    /// The factor on the BC terms of the steps whose button label presses attack or use
+    /// (`--act-weight`, ours); 1: every step alike, as ROCKET-2.
+    pub act: f64,
 }
 
 impl Default for LossWeights {
@@ -97,6 +100,7 @@ impl Default for LossWeights {
             bbox: BBOX_WEIGHT,
             patch: 0.0,
             scene: 0.0,
+            act: 1.0,
         }
     }
 }
@@ -188,6 +192,12 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub scene_weight: f64,
+    /// Multiplies the BC loss of the steps whose expert label presses attack or use: the
+    /// family's action at the target (break, interact, the hunts, archery), a small share of
+    /// the labels, after the walk. 1 weighs every step alike (ROCKET-2).
+    #[arg(long, default_value_t = 1.0)]
+    #[serde(default = "one")]
+    pub act_weight: f64,
     /// `policy`: imitation, the whole model. `perception`: the patch and/or scene losses
     /// alone on the perception path (needs --patch-weight or --scene-weight above 0);
     /// `il --init` from such a run.
@@ -232,6 +242,7 @@ impl Default for IlOptions {
             aux_scale: 1.0,
             patch_weight: 0.0,
             scene_weight: 0.0,
+            act_weight: 1.0,
             stage: Stage::Policy,
             seed: 0,
             log_every: 10,
@@ -292,6 +303,8 @@ pub fn parse_device(s: &str) -> Result<Device> {
 #[derive(Debug)]
 pub struct ChunkLoss {
     pub total: Tensor,
+    /// The BC NLL summed over the chunk's steps, mean over windows; with `--act-weight` the
+    /// attack / use steps count that many times here too.
     pub bc: f64,
     pub exist: f64,
     pub point: f64,
@@ -447,8 +460,10 @@ pub fn chunk_loss(
         .camera_logp
         .gather(-1, &b.label_camera.unsqueeze(-1), false)
         .squeeze_dim(-1);
-    let cam_mask = b.label_camera.ne(NULL_CAMERA).to_kind(Kind::Float) * valid;
-    let bc = -((&lb * valid).sum(Kind::Float) + (&lc * &cam_mask).sum(Kind::Float)) / nb;
+    // Per-step BC weight: `w.act` on the steps whose label presses attack or use, else 1.
+    let step_w = valid * (&b.label_act * (w.act - 1.0) + 1.0);
+    let cam_mask = b.label_camera.ne(NULL_CAMERA).to_kind(Kind::Float) * &step_w;
+    let bc = -((&lb * &step_w).sum(Kind::Float) + (&lc * &cam_mask).sum(Kind::Float)) / nb;
     let aux = out.aux_vis.to_kind(Kind::Float);
     let vis = b.aux.select(-1, 0);
     let exist = aux
@@ -821,9 +836,16 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     if opts.stage == Stage::Perception && opts.patch_weight <= 0.0 && opts.scene_weight <= 0.0 {
         bail!("--stage perception trains the patch and/or scene losses alone: give --patch-weight or --scene-weight above 0");
     }
+    if !(opts.act_weight.is_finite() && opts.act_weight >= 0.0) {
+        bail!(
+            "--act-weight {}: expected a finite factor of at least 0",
+            opts.act_weight
+        );
+    }
     let weights = LossWeights {
         patch: opts.patch_weight,
         scene: opts.scene_weight,
+        act: opts.act_weight,
         ..LossWeights::with_aux_scale(opts.aux_scale)
     };
     let device = parse_device(&opts.device)?;
@@ -1023,6 +1045,95 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--act-weight`: the BC terms of the steps whose button label presses attack or use
+    /// count `act` times, every other step once; the aux terms do not change.
+    #[test]
+    fn the_act_weight_scales_the_bc_loss_of_attack_and_use_steps_only() {
+        use export::vpt::{env_to_agent, EnvAction, BUTTON_CLASSES, CAMERA_CLASSES};
+        let class = |f: fn(&mut EnvAction)| {
+            let mut e = EnvAction::noop();
+            f(&mut e);
+            i64::from(env_to_agent(&e).buttons)
+        };
+        let acts = data::act_classes();
+        assert_eq!(acts.len(), BUTTON_CLASSES);
+        let (fwd, attack, use_) = (
+            class(|e| e.forward = true),
+            class(|e| {
+                e.forward = true;
+                e.attack = true
+            }),
+            class(|e| e.use_ = true),
+        );
+        assert!(!acts[fwd as usize] && acts[attack as usize] && acts[use_ as usize]);
+        assert!(!acts[class(|_| {}) as usize], "the null class");
+        // One window of 4 steps (the last is padding): forward, attack, use, pad.
+        let (b, l) = (1i64, 4i64);
+        let mut rng = Xoshiro256StarStar::new(3);
+        let mut rand =
+            |n: usize| -> Vec<f32> { (0..n).map(|_| rng.next_f64() as f32 * 4.0).collect() };
+        let bl = Tensor::from_slice(&rand(4 * BUTTON_CLASSES))
+            .view([b, l, BUTTON_CLASSES as i64])
+            .log_softmax(-1, Kind::Float);
+        let cl = Tensor::from_slice(&rand(4 * CAMERA_CLASSES))
+            .view([b, l, CAMERA_CLASSES as i64])
+            .log_softmax(-1, Kind::Float);
+        let out = PolicyOutput {
+            buttons_logp: bl.shallow_clone(),
+            camera_logp: cl.shallow_clone(),
+            vpred: Tensor::zeros([b, l], (Kind::Float, Device::Cpu)),
+            aux_vis: Tensor::from_slice(&rand(4 * 7)).view([b, l, 7]),
+            latent: Tensor::zeros([b, l, 1, 1], (Kind::Float, Device::Cpu)),
+        };
+        let buttons = [fwd, attack, use_, 0];
+        // Camera: a turn on step 0 and 1, the null class (masked) on step 2.
+        let camera = [5i64, 17, 60, 60];
+        let act: Vec<f32> = buttons
+            .iter()
+            .map(|&c| f32::from(u8::from(acts[c as usize])))
+            .collect();
+        let batch = Batch {
+            image: Tensor::zeros([b, l, 1, 1, 3], (Kind::Uint8, Device::Cpu)),
+            goal_image: Tensor::zeros([b, 1, 1, 3], (Kind::Uint8, Device::Cpu)),
+            goal_mask: Tensor::zeros([b, 1, 1], (Kind::Uint8, Device::Cpu)),
+            obj_id: Tensor::zeros([b, l], (Kind::Int64, Device::Cpu)),
+            prev_buttons: Tensor::zeros([b, l, 19], (Kind::Int64, Device::Cpu)),
+            prev_camera: Tensor::zeros([b, l, 2], (Kind::Float, Device::Cpu)),
+            label_buttons: Tensor::from_slice(&buttons).view([b, l]),
+            label_camera: Tensor::from_slice(&camera).view([b, l]),
+            label_act: Tensor::from_slice(&act).view([b, l]),
+            aux: Tensor::from_slice(&rand(4 * 7)).view([b, l, 7]),
+            scene: None,
+            valid: Tensor::from_slice(&[1f32, 1.0, 1.0, 0.0]).view([b, l]),
+            steps: 3,
+        };
+        let at = |t: &Tensor, s: i64, c: i64| t.double_value(&[0, s, c]);
+        // By hand: -log p of each real step's labels, camera where not null.
+        let nll = |s: usize| {
+            -at(&bl, s as i64, buttons[s])
+                - if camera[s] != 60 {
+                    at(&cl, s as i64, camera[s])
+                } else {
+                    0.0
+                }
+        };
+        for act_w in [1.0, 5.0, 0.0] {
+            let w = LossWeights {
+                act: act_w,
+                ..LossWeights::default()
+            };
+            let got = chunk_loss(&out, None, None, &batch, &w).unwrap();
+            let want = nll(0) + act_w * (nll(1) + nll(2));
+            assert!(
+                (got.bc - want).abs() < 1e-4 * want.abs().max(1.0),
+                "act {act_w}: {} vs {want}",
+                got.bc
+            );
+            let base = chunk_loss(&out, None, None, &batch, &LossWeights::default()).unwrap();
+            assert!((got.exist - base.exist).abs() < 1e-9 && (got.bbox - base.bbox).abs() < 1e-9);
+        }
+    }
 
     #[test]
     fn scene_targets_or_the_cells_of_each_patch() {

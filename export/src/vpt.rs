@@ -759,6 +759,9 @@ use rocket_rng::Xoshiro256StarStar;
 pub struct Sampler {
     rng: Xoshiro256StarStar,
     inv_temperature: f64,
+    /// The buttons head's own `1 / T`; `None`: argmax (temperature 0). Equal to
+    /// `Some(inv_temperature)` unless `with_head_temperatures` set it apart.
+    buttons_inv_temperature: Option<f64>,
 }
 
 impl Sampler {
@@ -780,9 +783,35 @@ impl Sampler {
             Self::valid_temperature(temperature),
             "temperature must be finite and positive, got {temperature}"
         );
+        Self::with_head_temperatures(seed, temperature, temperature)
+    }
+
+    /// Whether `with_head_temperatures` takes `temperature` for the buttons head: finite and
+    /// at least 0 (0: that head decodes greedily).
+    pub fn valid_buttons_temperature(temperature: f32) -> bool {
+        temperature.is_finite() && temperature >= 0.0
+    }
+
+    /// The two heads at temperatures of their own: the buttons at `buttons` (0: argmax,
+    /// `greedy`'s choice, so a pressed button is held for as long as it is the most likely
+    /// combination), the camera at `camera`. `with_temperature(s, t)` is
+    /// `with_head_temperatures(s, t, t)`.
+    ///
+    /// # Panics
+    /// If `camera` is not finite and positive or `buttons` not finite and ≥ 0.
+    pub fn with_head_temperatures(seed: u64, buttons: f32, camera: f32) -> Self {
+        assert!(
+            Self::valid_temperature(camera),
+            "temperature must be finite and positive, got {camera}"
+        );
+        assert!(
+            Self::valid_buttons_temperature(buttons),
+            "buttons temperature must be finite and at least 0, got {buttons}"
+        );
         Self {
             rng: Xoshiro256StarStar::new(seed),
-            inv_temperature: 1.0 / f64::from(temperature),
+            inv_temperature: 1.0 / f64::from(camera),
+            buttons_inv_temperature: (buttons > 0.0).then(|| 1.0 / f64::from(buttons)),
         }
     }
 
@@ -792,12 +821,17 @@ impl Sampler {
     /// # Panics
     /// If `logp` is empty.
     pub fn sample_categorical(&mut self, logp: &[f32]) -> usize {
+        let inv = self.inv_temperature;
+        self.draw(logp, inv)
+    }
+
+    fn draw(&mut self, logp: &[f32], inv_temperature: f64) -> usize {
         assert!(!logp.is_empty(), "sampling from an empty distribution");
         let mut best = 0;
         let mut best_score = f64::NEG_INFINITY;
         for (i, &lp) in logp.iter().enumerate() {
             let u = self.rng.next_open01();
-            let score = f64::from(lp) * self.inv_temperature - (-u.ln()).ln();
+            let score = f64::from(lp) * inv_temperature - (-u.ln()).ln();
             if score > best_score {
                 best = i;
                 best_score = score;
@@ -806,13 +840,17 @@ impl Sampler {
         best
     }
 
-    /// Sample both heads: buttons first, then camera, one uniform draw per class.
+    /// Sample both heads: buttons first, then camera, one uniform draw per class (none for
+    /// a greedy buttons head).
     ///
     /// # Panics
     /// If the slices are not 8641 and 121 long.
     pub fn sample(&mut self, buttons_logp: &[f32], camera_logp: &[f32]) -> AgentAction {
         check_head_lengths(buttons_logp, camera_logp);
-        let buttons = self.sample_categorical(buttons_logp) as u16;
+        let buttons = match self.buttons_inv_temperature {
+            Some(inv) => self.draw(buttons_logp, inv),
+            None => argmax(buttons_logp),
+        } as u16;
         let camera = self.sample_categorical(camera_logp) as u8;
         AgentAction { buttons, camera }
     }
@@ -1270,6 +1308,45 @@ mod tests {
         // T -> 0 approaches greedy.
         let f = frequencies(&mut Sampler::with_temperature(10, 0.01), &logp, 1_000);
         assert_eq!(f[2], 1.0);
+    }
+
+    #[test]
+    fn a_greedy_buttons_head_takes_the_argmax_while_the_camera_still_samples() {
+        // Buttons: class 3 most likely, but not overwhelmingly; camera: two classes at 1/2.
+        let mut buttons = vec![f32::NEG_INFINITY; BUTTON_CLASSES];
+        buttons[3] = 0.4f32.ln();
+        buttons[10] = 0.35f32.ln();
+        buttons[20] = 0.25f32.ln();
+        let mut camera = vec![f32::NEG_INFINITY; CAMERA_CLASSES];
+        camera[0] = 0.5f32.ln();
+        camera[120] = 0.5f32.ln();
+        let mut s = Sampler::with_head_temperatures(5, 0.0, 1.0);
+        let n = 4_000;
+        let mut high = 0;
+        for _ in 0..n {
+            let a = s.sample(&buttons, &camera);
+            assert_eq!(a.buttons, 3, "a greedy buttons head left its argmax");
+            assert!(a.camera == 0 || a.camera == 120);
+            high += usize::from(a.camera == 120);
+        }
+        // Binomial(4000, 1/2): sd 32; 0.5 ± 0.05 is 6 sd.
+        let f = high as f64 / n as f64;
+        assert!((f - 0.5).abs() < 0.05, "camera frequency {f}");
+        // The same sampler at one temperature draws every button class.
+        let mut s = Sampler::with_head_temperatures(5, 1.0, 1.0);
+        let mut seen = [0usize; 3];
+        for _ in 0..n {
+            match s.sample(&buttons, &camera).buttons {
+                3 => seen[0] += 1,
+                10 => seen[1] += 1,
+                20 => seen[2] += 1,
+                other => panic!("drew class {other} of probability 0"),
+            }
+        }
+        assert!(seen.iter().all(|&c| c > n / 8), "{seen:?}");
+        assert!(Sampler::valid_buttons_temperature(0.0));
+        assert!(!Sampler::valid_buttons_temperature(-0.1));
+        assert!(!Sampler::valid_temperature(0.0));
     }
 
     #[test]

@@ -58,6 +58,8 @@ pub enum EdgeError {
     CfgScale(f32),
     #[error("--temperature {0}: expected a finite temperature above 0")]
     Temperature(f32),
+    #[error("--buttons-temperature {0}: expected a finite temperature of at least 0 (0: greedy buttons)")]
+    ButtonsTemperature(f32),
     #[error("encoding the goal")]
     EncodeGoal(#[source] PolicyError),
     #[error(transparent)]
@@ -142,6 +144,9 @@ pub struct EdgeOptions {
     pub seed: Option<u64>,
     /// Sampling temperature with `seed`: `softmax(logp / T)`; 1.0 is the policy as trained.
     pub temperature: f32,
+    /// The buttons head's own temperature with `seed` (0: argmax, so a pressed button is
+    /// held while it is the most likely combination); `None`: `temperature`.
+    pub buttons_temperature: Option<f32>,
     pub action_map: Option<PathBuf>,
     pub threads: usize,
     /// The execution provider the graphs run on (`--ep`).
@@ -311,6 +316,11 @@ impl EdgeRun {
         if !Sampler::valid_temperature(opts.temperature) {
             return Err(EdgeError::Temperature(opts.temperature));
         }
+        if let Some(t) = opts.buttons_temperature {
+            if !Sampler::valid_buttons_temperature(t) {
+                return Err(EdgeError::ButtonsTemperature(t));
+            }
+        }
         let model_err = |source| EdgeError::Model {
             dir: opts.model.clone(),
             source,
@@ -423,9 +433,10 @@ impl EdgeRun {
             })()
             .map_err(EdgeError::Record)?;
         }
-        let sampler = opts
-            .seed
-            .map(|s| Sampler::with_temperature(s, opts.temperature));
+        let sampler = opts.seed.map(|s| {
+            let buttons = opts.buttons_temperature.unwrap_or(opts.temperature);
+            Sampler::with_head_temperatures(s, buttons, opts.temperature)
+        });
         let n = model.cfg.image_size();
         Ok(Self {
             pre: Preprocessor::new(s),

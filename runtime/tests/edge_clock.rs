@@ -38,6 +38,7 @@ fn options(dir: &Path, clock: Arc<MockClock>, tty: &str) -> EdgeOptions {
         record: None,
         seed: None,
         temperature: 1.0,
+        buttons_temperature: None,
         action_map: None,
         threads: 1,
         provider: Default::default(),

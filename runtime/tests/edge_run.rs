@@ -339,6 +339,40 @@ fn sampling_temperature_runs_from_greedy_to_plain_sampling() {
             "{bad}: {err}"
         );
     }
+    // Greedy buttons: the first step's buttons are the greedy run's (later steps see their
+    // own previous action, whose camera was sampled, so they may part), and a near-zero
+    // camera temperature makes every action greedy again.
+    let bg = actions("bg.mcap", &["--seed", "5", "--buttons-temperature", "0"]);
+    let bg_cold = actions(
+        "bg-cold.mcap",
+        &[
+            "--seed",
+            "5",
+            "--buttons-temperature",
+            "0",
+            "--temperature",
+            "1e-6",
+        ],
+    );
+    assert_eq!(bg.len(), 3);
+    assert_eq!(bg[0].buttons, greedy[0].buttons, "greedy buttons left the argmax");
+    assert_eq!(bg_cold, greedy);
+    let out = edge_run(
+        dir,
+        &camera,
+        "mock",
+        &dir.join("bad.mcap"),
+        &["--seed", "5", "--buttons-temperature", "-0.5"],
+    );
+    assert!(
+        !out.status.success(),
+        "--buttons-temperature -0.5 was accepted"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--buttons-temperature") && err.contains("at least 0"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -82,6 +82,7 @@ fn ticks_allocate_nothing(cfg_scale: Option<f32>) {
         record: None,
         seed: None,
         temperature: 1.0,
+        buttons_temperature: None,
         action_map: Some(quick_action_map(dir)),
         threads: 1,
         provider: Default::default(),

@@ -100,6 +100,8 @@ pub struct EvalArgs {
     /// Sampling temperature (with `sample`): `softmax(logp / T)`; 1.0 is the policy as
     /// trained.
     pub temperature: f32,
+    /// The buttons head's own temperature with `sample` (0: argmax); `None`: `temperature`.
+    pub buttons_temperature: Option<f32>,
     /// Execution provider of an exported model (`--ep`).
     pub provider: runtime::policy::Provider,
     pub quiet: bool,
@@ -486,7 +488,17 @@ pub fn run_description(args: &EvalArgs, episodes: usize) -> BTreeMap<String, Str
         PolicySpec::Onnx(d) => (
             format!("exported {} (provider {})", d.display(), args.provider),
             match args.sample {
-                Some(seed) => format!("sampled, seed {seed}, temperature {}", args.temperature),
+                Some(seed) => match args.buttons_temperature {
+                    None => format!("sampled, seed {seed}, temperature {}", args.temperature),
+                    Some(b) if b == 0.0 => format!(
+                        "sampled, seed {seed}, buttons greedy, camera temperature {}",
+                        args.temperature
+                    ),
+                    Some(b) => format!(
+                        "sampled, seed {seed}, buttons temperature {b}, camera temperature {}",
+                        args.temperature
+                    ),
+                },
                 None => "greedy".into(),
             },
         ),
@@ -529,6 +541,14 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             "--temperature {}: only sampling has a temperature (add --sample SEED)",
             args.temperature
         );
+    }
+    if let Some(t) = args.buttons_temperature {
+        if !vpt::Sampler::valid_buttons_temperature(t) {
+            bail!("--buttons-temperature {t}: expected a finite number of at least 0 (0: greedy buttons)");
+        }
+        if args.sample.is_none() {
+            bail!("--buttons-temperature {t}: only sampling has a temperature (add --sample SEED)");
+        }
     }
     let store = TaskStore::open(&args.tasks)?;
     let mut tasks = select(store.tasks.clone(), &args.families, &args.difficulties);
@@ -590,9 +610,13 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
             run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
-                let sampler = args
-                    .sample
-                    .map(|s| vpt::Sampler::with_temperature(s ^ (w as u64 + 1), args.temperature));
+                let sampler = args.sample.map(|s| {
+                    vpt::Sampler::with_head_temperatures(
+                        s ^ (w as u64 + 1),
+                        args.buttons_temperature.unwrap_or(args.temperature),
+                        args.temperature,
+                    )
+                });
                 Ok(Box::new(OnnxPolicy {
                     driver: EdgePolicy::new(model, sampler)?,
                     goals: GoalRenderer::new(),
@@ -809,6 +833,7 @@ mod tests {
             device: "cpu".into(),
             sample: Some(1),
             temperature: 0.5,
+            buttons_temperature: None,
             provider: runtime::policy::Provider::Cpu,
             quiet: true,
         };
@@ -824,6 +849,17 @@ mod tests {
             (r["episodes"].as_str(), r["threads"].as_str()),
             ("240", "2")
         );
+        a.buttons_temperature = Some(0.0);
+        assert_eq!(
+            run_description(&a, 240)["decoding"],
+            "sampled, seed 1, buttons greedy, camera temperature 0.5"
+        );
+        a.buttons_temperature = Some(0.25);
+        assert_eq!(
+            run_description(&a, 240)["decoding"],
+            "sampled, seed 1, buttons temperature 0.25, camera temperature 0.5"
+        );
+        a.buttons_temperature = None;
         a.sample = None;
         assert_eq!(run_description(&a, 240)["decoding"], "greedy");
         a.policy = PolicySpec::Random;

@@ -60,6 +60,10 @@ struct Cli {
     /// Sampling temperature with --seed: softmax(logp / T)
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     temperature: f32,
+    /// The buttons head's own temperature with --seed (0: greedy buttons, the camera still
+    /// sampled at --temperature); default: --temperature
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    buttons_temperature: Option<f32>,
     /// Action-mapping table (default: embedded configs/action_maps/robot_car.toml)
     #[arg(long)]
     action_map: Option<PathBuf>,
@@ -111,6 +115,7 @@ fn run() -> Result<()> {
         record: cli.record,
         seed: cli.seed,
         temperature: cli.temperature,
+        buttons_temperature: cli.buttons_temperature,
         action_map: cli.action_map,
         threads: cli.threads,
         provider: cli.ep,

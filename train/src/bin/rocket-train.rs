@@ -418,6 +418,11 @@ enum Command {
         /// Sampling temperature with --sample: softmax(logp / T) (as edge-run --temperature)
         #[arg(long, default_value_t = 1.0)]
         temperature: f32,
+        /// The buttons head's own temperature with --sample (0: greedy buttons, the camera
+        /// still sampled at --temperature; as edge-run --buttons-temperature); default:
+        /// --temperature
+        #[arg(long, value_name = "T")]
+        buttons_temperature: Option<f32>,
         /// Execution provider of an exported model (as edge-run --ep): cpu, cuda, tensorrt
         #[arg(long = "ep", value_enum, default_value_t = runtime::policy::Provider::Cpu)]
         ep: runtime::policy::Provider,
@@ -604,6 +609,7 @@ fn run(cli: Cli) -> Result<()> {
             device,
             sample,
             temperature,
+            buttons_temperature,
             ep,
             quiet,
         } => {
@@ -630,6 +636,7 @@ fn run(cli: Cli) -> Result<()> {
                 device,
                 sample,
                 temperature,
+                buttons_temperature,
                 provider: ep,
                 quiet,
             };

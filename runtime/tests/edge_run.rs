@@ -355,7 +355,10 @@ fn sampling_temperature_runs_from_greedy_to_plain_sampling() {
         ],
     );
     assert_eq!(bg.len(), 3);
-    assert_eq!(bg[0].buttons, greedy[0].buttons, "greedy buttons left the argmax");
+    assert_eq!(
+        bg[0].buttons, greedy[0].buttons,
+        "greedy buttons left the argmax"
+    );
     assert_eq!(bg_cold, greedy);
     let out = edge_run(
         dir,

@@ -194,6 +194,17 @@ fn imitation_learns_checkpoints_round_trip_and_resume_continues() {
         serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap())
             .unwrap();
     assert_eq!(st.step, 30);
+    // As if it had been killed at step 45, between checkpoints: it had logged step 40 and
+    // torn the next line; the resumed run trains 31–50 again and logs each step once.
+    let log = resumed.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let last = text
+        .lines()
+        .last()
+        .unwrap()
+        .replacen("\"step\":30", "\"step\":40", 1);
+    assert!(last.contains("\"step\":40"), "{last}");
+    std::fs::write(&log, format!("{text}{last}\n{{\"step\":5")).unwrap();
     il::train(&options(&data, &resumed, 50), true).unwrap();
     let st: il::TrainState =
         serde_json::from_str(&std::fs::read_to_string(resumed.join("train_state.json")).unwrap())

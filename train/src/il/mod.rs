@@ -768,6 +768,31 @@ pub(crate) fn append_jsonl(path: &Path, value: &impl Serialize) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// Keeps the lines of a JSONL log whose `step` is at most `step`, and drops the rest and
+/// any torn line (a kill mid-write), rewriting the file by temp + rename. A missing log is
+/// left missing.
+pub(crate) fn truncate_log_after(path: &Path, step: u64) -> Result<()> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    let mut kept = String::with_capacity(text.len());
+    for line in text.lines() {
+        let at = serde_json::from_str::<serde_json::Value>(line)
+            .ok()
+            .and_then(|v| v.get("step").and_then(serde_json::Value::as_u64));
+        if at.is_some_and(|s| s <= step) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    if kept.len() != text.len() {
+        write_atomic(path, kept.as_bytes())?;
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to a temp file beside `path`, then renames it over `path`.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
@@ -909,6 +934,11 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         opt.load(&opts.out.join("optimizer.safetensors"), &vs)?;
         let rng = Xoshiro256StarStar::from_state(st.rng)
             .with_context(|| format!("{}: the sampler state is all zeros", state_path.display()))?;
+        // A run killed between checkpoints logged steps the checkpoint never saw; they are
+        // trained again now, so their old lines go (else every curve doubles back).
+        for log in ["metrics.jsonl", "val.jsonl"] {
+            truncate_log_after(&opts.out.join(log), st.step)?;
+        }
         (st.step, rng, st.frames_seen)
     } else {
         if state_path.exists() {
@@ -1045,6 +1075,42 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--resume` after a kill between checkpoints: the log keeps the steps up to the
+    /// checkpoint, in order, and loses the ones trained again and a torn last line.
+    #[test]
+    fn resuming_drops_the_log_lines_after_the_checkpoint_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("metrics.jsonl");
+        let mut text = String::new();
+        for step in [10u64, 20, 30, 40] {
+            text.push_str(&format!(
+                "{{\"step\":{step},\"loss\":{}}}\n",
+                step as f64 / 10.0
+            ));
+        }
+        text.push_str("{\"step\":50,\"lo");
+        std::fs::write(&p, &text).unwrap();
+        truncate_log_after(&p, 20).unwrap();
+        let steps: Vec<u64> = std::fs::read_to_string(&p)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                serde_json::from_str::<serde_json::Value>(l).unwrap()["step"]
+                    .as_u64()
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(steps, [10, 20]);
+        // Nothing past the step: the file is left as it is; a missing log stays missing.
+        let before = std::fs::read(&p).unwrap();
+        truncate_log_after(&p, 20).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), before);
+        let missing = dir.path().join("val.jsonl");
+        truncate_log_after(&missing, 5).unwrap();
+        assert!(!missing.exists());
+        assert!(!dir.path().join("metrics.tmp").exists());
+    }
 
     /// `--act-weight`: the BC terms of the steps whose button label presses attack or use
     /// count `act` times, every other step once; the aux terms do not change.

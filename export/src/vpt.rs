@@ -779,10 +779,6 @@ impl Sampler {
     /// # Panics
     /// If `temperature` is not finite and positive (`valid_temperature`).
     pub fn with_temperature(seed: u64, temperature: f32) -> Self {
-        assert!(
-            Self::valid_temperature(temperature),
-            "temperature must be finite and positive, got {temperature}"
-        );
         Self::with_head_temperatures(seed, temperature, temperature)
     }
 

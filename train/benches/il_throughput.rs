@@ -26,6 +26,8 @@ fn batch(cfg: &ModelConfig, b: i64, l: i64) -> Batch {
         prev_camera: Tensor::randn([b, l, 2], (Kind::Float, Device::Cpu)),
         label_buttons: Tensor::randint(8641, [b, l], (Kind::Int64, Device::Cpu)),
         label_camera: Tensor::randint(121, [b, l], (Kind::Int64, Device::Cpu)),
+        // No step weighted apart: `--act-weight` (default 1) does not change the work.
+        label_act: Tensor::zeros([b, l], (Kind::Float, Device::Cpu)),
         aux: Tensor::rand([b, l, 7], (Kind::Float, Device::Cpu)).round(),
         scene: None,
         valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),

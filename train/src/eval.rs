@@ -490,7 +490,7 @@ pub fn run_description(args: &EvalArgs, episodes: usize) -> BTreeMap<String, Str
             match args.sample {
                 Some(seed) => match args.buttons_temperature {
                     None => format!("sampled, seed {seed}, temperature {}", args.temperature),
-                    Some(b) if b == 0.0 => format!(
+                    Some(0.0) => format!(
                         "sampled, seed {seed}, buttons greedy, camera temperature {}",
                         args.temperature
                     ),
@@ -814,9 +814,9 @@ mod tests {
         assert!(e.contains("fewer than 3"), "{e}");
     }
 
-    #[test]
-    fn the_report_names_the_policy_tasks_selection_and_decoding() {
-        let mut a = EvalArgs {
+    /// A sampled evaluation of an exported model, for the tests below.
+    fn sampled_args() -> EvalArgs {
+        EvalArgs {
             policy: PolicySpec::Onnx("runs/il14/onnx".into()),
             tasks: "tasks-heldout".into(),
             report: "r.json".into(),
@@ -836,7 +836,34 @@ mod tests {
             buttons_temperature: None,
             provider: runtime::policy::Provider::Cpu,
             quiet: true,
-        };
+        }
+    }
+
+    /// A bad `--buttons-temperature`, or one without `--sample`, is refused before any task
+    /// is read, naming the flag.
+    #[test]
+    fn a_bad_buttons_temperature_is_refused_by_name() {
+        let mut a = sampled_args();
+        a.tasks = "/nonexistent/tasks".into();
+        for bad in [-0.5f32, f32::NAN, f32::INFINITY] {
+            a.buttons_temperature = Some(bad);
+            let e = format!("{:#}", eval(&a).unwrap_err());
+            assert!(
+                e.contains("--buttons-temperature") && e.contains("at least 0"),
+                "{bad}: {e}"
+            );
+        }
+        (a.buttons_temperature, a.sample, a.temperature) = (Some(0.0), None, 1.0);
+        let e = format!("{:#}", eval(&a).unwrap_err());
+        assert!(
+            e.contains("--buttons-temperature 0") && e.contains("add --sample SEED"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_report_names_the_policy_tasks_selection_and_decoding() {
+        let mut a = sampled_args();
         let r = run_description(&a, 240);
         assert_eq!(r["policy"], "exported runs/il14/onnx (provider cpu)");
         assert_eq!(r["decoding"], "sampled, seed 1, temperature 0.5");

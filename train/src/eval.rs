@@ -651,12 +651,89 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     report
         .write(&args.report)
         .with_context(|| format!("writing {}", args.report.display()))?;
+    let lines = episodes_path(&args.report);
+    write_episodes(&lines, &tasks, &results)
+        .with_context(|| format!("writing {}", lines.display()))?;
     let strips = args
         .strips
         .clone()
         .unwrap_or_else(|| args.report.with_extension("strips"));
     write_strips(&strips, &tasks, &results, size, args.strips_per_outcome)?;
     Ok(report)
+}
+
+/// One line of a report's per-episode file (`REPORT.episodes.jsonl`): the task it ran and how
+/// it ended, so two policies evaluated on the same tasks can be compared task by task
+/// (`rocket-train compare`) and failures grouped by what the task holds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeLine {
+    pub task_id: u64,
+    pub family: String,
+    pub difficulty: String,
+    pub biome: String,
+    pub goal_view: rocket_tasks::task::ViewKind,
+    /// The goal mask's pixels at the synthesizer's 640×360.
+    pub goal_pixels: u32,
+    /// Horizontal start-to-target distance, blocks.
+    pub distance: f64,
+    pub time_limit: u32,
+    pub success: bool,
+    pub reached: bool,
+    pub steps: u32,
+}
+
+/// Where the per-episode lines of the report at `report` go: `X.json` → `X.episodes.jsonl`.
+pub fn episodes_path(report: &Path) -> PathBuf {
+    report.with_extension("episodes.jsonl")
+}
+
+/// Writes one [`EpisodeLine`] per result, in store order, to a temporary name, then renames it
+/// into place.
+fn write_episodes(path: &Path, tasks: &[Task], results: &[Outcome]) -> Result<()> {
+    let mut text = String::new();
+    for o in results {
+        let t = &tasks[o.index];
+        let line = EpisodeLine {
+            task_id: t.id,
+            family: t.family.name().into(),
+            difficulty: t.difficulty.name().into(),
+            biome: rocket_tasks::names::biome_name(t.biome).into(),
+            goal_view: t.goal.view,
+            goal_pixels: t.goal.pixels,
+            distance: t.distance,
+            time_limit: t.time_limit,
+            success: o.success,
+            reached: o.reached,
+            steps: o.steps,
+        };
+        text.push_str(&serde_json::to_string(&line)?);
+        text.push('\n');
+    }
+    let tmp = path.with_extension("jsonl.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
+    Ok(())
+}
+
+/// Reads a per-episode file, naming the file and line of anything that is not an
+/// [`EpisodeLine`].
+pub fn read_episodes(path: &Path) -> Result<Vec<EpisodeLine>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l).with_context(|| {
+                format!(
+                    "{} line {}: expected an episode record (task_id, family, difficulty, \
+                     success, …)",
+                    path.display(),
+                    i + 1
+                )
+            })
+        })
+        .collect()
 }
 
 /// Contact sheets of a sample of successes and failures: the goal view with its mask, then

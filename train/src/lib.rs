@@ -19,6 +19,7 @@
 
 pub mod checkpoint;
 pub mod cli;
+pub mod compare;
 pub mod edge_policy;
 pub mod eval;
 pub mod expert_cmd;

@@ -429,6 +429,18 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Compare two policies evaluated on the same tasks, task by task: paired success per
+    /// cell, family and overall, with the exact McNemar test on the tasks one policy alone
+    /// solved (stronger than comparing two Wilson intervals).
+    Compare {
+        /// Policy A: an eval report (its REPORT.episodes.jsonl is read) or the .jsonl itself.
+        a: PathBuf,
+        /// Policy B, the same way.
+        b: PathBuf,
+        /// Also write the comparison as JSON here.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Contact sheets (PNG) per family × difficulty of a task store.
     TasksGallery {
         /// The task store directory.
@@ -643,6 +655,15 @@ fn run(cli: Cli) -> Result<()> {
             let r = train::eval::eval(&args)?;
             print!("{}", r.to_markdown());
             println!("report: {} (+ .md)", args.report.display());
+            Ok(())
+        }
+        Command::Compare { a, b, report } => {
+            let c = train::compare::compare_files(&a, &b)?;
+            print!("{}", c.to_markdown());
+            if let Some(r) = report {
+                c.write(&r)?;
+                println!("report: {}", r.display());
+            }
             Ok(())
         }
         Command::RlPlots { run } => {

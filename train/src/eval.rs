@@ -157,15 +157,36 @@ impl StepPolicy for ExpertPolicy {
     }
 }
 
-struct RandomPolicy(Xoshiro256StarStar);
+/// The seed of `task`'s episode under the run's seed (`--seed` for random, `--sample` for an
+/// exported model): a function of the two alone, so an episode's actions do not depend on
+/// which worker thread runs it, on the thread count, or on which other tasks are selected
+/// (`--per-cell 120` and `--per-cell 240` play their shared tasks alike).
+pub fn episode_seed(seed: u64, task: &Task) -> u64 {
+    Xoshiro256StarStar::new(seed ^ task.id.wrapping_mul(0x9E37_79B9_7F4A_7C15)).next_u64()
+}
+
+/// A uniformly random action every step, its stream reseeded per episode ([`episode_seed`]).
+struct RandomPolicy {
+    seed: u64,
+    rng: Xoshiro256StarStar,
+}
 
 impl StepPolicy for RandomPolicy {
-    fn begin(&mut self, _: &mut TaskEnv, _: &Task) -> Result<()> {
+    fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
+        self.rng = Xoshiro256StarStar::new(episode_seed(self.seed, task));
         Ok(())
     }
     fn act(&mut self, _: &mut TaskEnv) -> Result<Action> {
-        Ok(random_action(&mut self.0))
+        Ok(random_action(&mut self.rng))
     }
+}
+
+/// Seeded sampling for an exported model: `--sample` seed and the two heads' temperatures.
+#[derive(Clone, Copy, Debug)]
+struct Sampling {
+    seed: u64,
+    buttons: f32,
+    camera: f32,
 }
 
 /// The deployed artefact: `EdgeModel` graphs, greedy or seeded sampled decoding, the previous
@@ -174,10 +195,20 @@ struct OnnxPolicy<'m> {
     driver: EdgePolicy<'m>,
     goals: GoalRenderer,
     size: usize,
+    /// `None`: greedy. Otherwise the sampler is reseeded per episode ([`episode_seed`]).
+    sampling: Option<Sampling>,
 }
 
 impl StepPolicy for OnnxPolicy<'_> {
     fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
+        if let Some(s) = self.sampling {
+            self.driver
+                .set_sampler(Some(vpt::Sampler::with_head_temperatures(
+                    episode_seed(s.seed, task),
+                    s.buttons,
+                    s.camera,
+                )));
+        }
         let g = self.goals.goal(task, self.size, self.size)?;
         self.driver.begin(&g.rgb, &g.mask, task.obj_id)?;
         Ok(())
@@ -599,28 +630,28 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             })?
         }
         PolicySpec::Random => {
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
-                Ok(Box::new(RandomPolicy(Xoshiro256StarStar::new(
-                    args.seed ^ (w as u64 + 1),
-                ))))
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
+                Ok(Box::new(RandomPolicy {
+                    seed: args.seed,
+                    rng: Xoshiro256StarStar::new(args.seed),
+                }))
             })?
         }
         PolicySpec::Onnx(dir) => {
             let model = runtime::policy::EdgeModel::load_on(dir, 1, args.provider)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|w| {
-                let sampler = args.sample.map(|s| {
-                    vpt::Sampler::with_head_temperatures(
-                        s ^ (w as u64 + 1),
-                        args.buttons_temperature.unwrap_or(args.temperature),
-                        args.temperature,
-                    )
-                });
+            let sampling = args.sample.map(|seed| Sampling {
+                seed,
+                buttons: args.buttons_temperature.unwrap_or(args.temperature),
+                camera: args.temperature,
+            });
+            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
                 Ok(Box::new(OnnxPolicy {
-                    driver: EdgePolicy::new(model, sampler)?,
+                    driver: EdgePolicy::new(model, None)?,
                     goals: GoalRenderer::new(),
                     size,
+                    sampling,
                 }))
             })?
         }
@@ -892,6 +923,114 @@ mod tests {
     }
 
     /// A sampled evaluation of an exported model, for the tests below.
+    /// Episodes of 60 steps on three easy tasks, every strip kept (frames at steps 0,
+    /// 25 and 50: the later two show where the actions took the agent).
+    fn run_all<'a>(
+        threads: usize,
+        tasks: &[Task],
+        size: usize,
+        make: &(dyn Fn(usize) -> Result<Box<dyn StepPolicy + 'a>> + Sync),
+    ) -> BTreeMap<u64, (u32, Vec<Vec<u8>>)> {
+        let results = Mutex::new(Vec::new());
+        run_workers(
+            threads,
+            tasks,
+            size,
+            &|_| true,
+            &results,
+            &ProgressBar::hidden(),
+            make,
+        )
+        .unwrap();
+        let r = results.into_inner().unwrap();
+        assert_eq!(r.len(), tasks.len());
+        r.into_iter()
+            .map(|o| (tasks[o.index].id, (o.steps, o.strip)))
+            .collect()
+    }
+
+    #[test]
+    fn sampled_and_random_episodes_do_not_depend_on_threads_or_selection() {
+        let config = rocket_tasks::SynthConfig {
+            seed: 4,
+            difficulties: vec![Difficulty::Easy],
+            time_limit: 60,
+            ..Default::default()
+        };
+        let (tasks, _) = rocket_tasks::synthesize(&config, 3, 2, &()).unwrap();
+        let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+        let size = cfg.image_size();
+        let dir = tempfile::tempdir().unwrap();
+        tch::manual_seed(5);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let _model = Rocket2::new(&vs, &cfg);
+        let ckpt = dir.path().join("checkpoint.safetensors");
+        checkpoint::save(&vs, &ckpt).unwrap();
+        let onnx = dir.path().join("onnx");
+        export::package::export_policy(
+            &cfg,
+            &export::graph::Weights::from_safetensors(&ckpt).unwrap(),
+            export::graph::Precision::F32,
+            &onnx,
+            "test",
+        )
+        .unwrap();
+        let model = runtime::policy::EdgeModel::load(&onnx, 1).unwrap();
+        fn sampled(
+            model: &runtime::policy::EdgeModel,
+            size: usize,
+            seed: u64,
+        ) -> Result<Box<dyn StepPolicy + '_>> {
+            Ok(Box::new(OnnxPolicy {
+                driver: EdgePolicy::new(model, None)?,
+                goals: GoalRenderer::new(),
+                size,
+                sampling: Some(Sampling {
+                    seed,
+                    buttons: 1.0,
+                    camera: 1.0,
+                }),
+            }))
+        }
+        fn random(seed: u64) -> Result<Box<dyn StepPolicy>> {
+            Ok(Box::new(RandomPolicy {
+                seed,
+                rng: Xoshiro256StarStar::new(seed),
+            }))
+        }
+        for (name, one, two, other) in [
+            (
+                "sampled",
+                run_all(1, &tasks, size, &|_| sampled(&model, size, 1)),
+                run_all(2, &tasks, size, &|_| sampled(&model, size, 1)),
+                run_all(2, &tasks, size, &|_| sampled(&model, size, 2)),
+            ),
+            (
+                "random",
+                run_all(1, &tasks, size, &|_| random(1)),
+                run_all(2, &tasks, size, &|_| random(1)),
+                run_all(2, &tasks, size, &|_| random(2)),
+            ),
+        ] {
+            assert!(one == two, "{name}: 1 and 2 threads played other episodes");
+            assert!(
+                one != other,
+                "{name}: seeds 1 and 2 played the same episodes (is the seed used?)"
+            );
+            // A task plays alike whichever tasks come before it.
+            let tail = match name {
+                "sampled" => run_all(2, &tasks[1..], size, &|_| sampled(&model, size, 1)),
+                _ => run_all(2, &tasks[1..], size, &|_| random(1)),
+            };
+            for (id, ep) in &tail {
+                assert!(
+                    &one[id] == ep,
+                    "{name}: task {id} changed with the selection"
+                );
+            }
+        }
+    }
+
     fn sampled_args() -> EvalArgs {
         EvalArgs {
             policy: PolicySpec::Onnx("runs/il14/onnx".into()),

@@ -401,6 +401,7 @@ enum Command {
         /// Episodes per batched forward pass (checkpoints).
         #[arg(long, default_value_t = 16)]
         batch: usize,
+        /// The random policy's seed (each episode's stream comes from it and the task id).
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// Where to write the episode strips (default: REPORT with extension .strips).
@@ -412,7 +413,9 @@ enum Command {
         #[arg(long, default_value = "cpu")]
         device: String,
         /// Sample actions with this seed (seeded Gumbel-max, as edge-run --seed) instead of
-        /// greedy decoding (exported models).
+        /// greedy decoding (exported models). Each episode's stream comes from this seed and
+        /// its task id, so the report does not depend on --threads or on the other tasks
+        /// selected.
         #[arg(long)]
         sample: Option<u64>,
         /// Sampling temperature with --sample: softmax(logp / T) (as edge-run --temperature)

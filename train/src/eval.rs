@@ -10,9 +10,13 @@
 //!
 //! Every task runs through `TaskEnv` up to its time limit. The report is a
 //! `rocket_tasks::report::SuccessReport` (JSON and Markdown): success per family ×
-//! difficulty with 95% Wilson intervals and mean steps to success. Episode strips (PNG
+//! difficulty with 95% Wilson intervals and mean steps to success. Beside it,
+//! `REPORT.episodes.jsonl` holds one [`EpisodeLine`] per episode (what the task holds and how
+//! it ended), which `rocket-train compare` pairs across two policies. Episode strips (PNG
 //! contact sheets of the goal view and every k-th frame) are written for a sample of
-//! successes and failures.
+//! successes and failures. Sampled and random episodes draw from a stream of their own
+//! ([`episode_seed`]: the run's seed and the task id), so a report does not depend on the
+//! thread count.
 
 use crate::checkpoint;
 use crate::edge_policy::EdgePolicy;

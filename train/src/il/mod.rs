@@ -768,10 +768,11 @@ pub(crate) fn append_jsonl(path: &Path, value: &impl Serialize) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// Keeps the lines of a JSONL log whose `step` is at most `step`, and drops the rest and
-/// any torn line (a kill mid-write), rewriting the file by temp + rename. A missing log is
-/// left missing.
-pub(crate) fn truncate_log_after(path: &Path, step: u64) -> Result<()> {
+/// Keeps the lines of a JSONL log whose counter `key` (`step` in IL, `iteration` in RL) is at
+/// most `last`, and drops the rest and any torn line (a kill mid-write), rewriting the file by
+/// temp + rename: what a resumed run does with the lines it logged after its checkpoint. A
+/// missing log is left missing.
+pub(crate) fn truncate_log_after(path: &Path, key: &str, last: u64) -> Result<()> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
@@ -781,8 +782,8 @@ pub(crate) fn truncate_log_after(path: &Path, step: u64) -> Result<()> {
     for line in text.lines() {
         let at = serde_json::from_str::<serde_json::Value>(line)
             .ok()
-            .and_then(|v| v.get("step").and_then(serde_json::Value::as_u64));
-        if at.is_some_and(|s| s <= step) {
+            .and_then(|v| v.get(key).and_then(serde_json::Value::as_u64));
+        if at.is_some_and(|s| s <= last) {
             kept.push_str(line);
             kept.push('\n');
         }
@@ -937,7 +938,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         // A run killed between checkpoints logged steps the checkpoint never saw; they are
         // trained again now, so their old lines go (else every curve doubles back).
         for log in ["metrics.jsonl", "val.jsonl"] {
-            truncate_log_after(&opts.out.join(log), st.step)?;
+            truncate_log_after(&opts.out.join(log), "step", st.step)?;
         }
         (st.step, rng, st.frames_seen)
     } else {
@@ -1091,7 +1092,7 @@ mod tests {
         }
         text.push_str("{\"step\":50,\"lo");
         std::fs::write(&p, &text).unwrap();
-        truncate_log_after(&p, 20).unwrap();
+        truncate_log_after(&p, "step", 20).unwrap();
         let steps: Vec<u64> = std::fs::read_to_string(&p)
             .unwrap()
             .lines()
@@ -1104,10 +1105,10 @@ mod tests {
         assert_eq!(steps, [10, 20]);
         // Nothing past the step: the file is left as it is; a missing log stays missing.
         let before = std::fs::read(&p).unwrap();
-        truncate_log_after(&p, 20).unwrap();
+        truncate_log_after(&p, "step", 20).unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), before);
         let missing = dir.path().join("val.jsonl");
-        truncate_log_after(&missing, 5).unwrap();
+        truncate_log_after(&missing, "step", 5).unwrap();
         assert!(!missing.exists());
         assert!(!dir.path().join("metrics.tmp").exists());
     }

@@ -19,7 +19,7 @@ use super::rollout::{EpisodeEnd, Rollout, RolloutConfig, TaskSampler};
 use super::worker::{publish, WorkerPool, WorkerSpec};
 use crate::checkpoint;
 use crate::il::plot::{chart, read_history, Series};
-use crate::il::{append_jsonl, write_atomic};
+use crate::il::{append_jsonl, truncate_log_after, write_atomic};
 use crate::model::Rocket2;
 use anyhow::{bail, Context, Result};
 use export::model_config::ModelConfig;
@@ -284,18 +284,7 @@ pub fn run(a: &RlArgs) -> Result<Vec<IterationMetrics>> {
             .context("rl_state.json: `rng` is not a valid generator state")?;
         (env_steps, episodes) = (st.env_steps, st.episodes);
         // Iterations logged after the checkpoint are redone: drop their lines.
-        let mpath = a.out.join("metrics.jsonl");
-        if let Ok(text) = std::fs::read_to_string(&mpath) {
-            let keep: String = text
-                .lines()
-                .filter(|l| {
-                    serde_json::from_str::<IterationMetrics>(l)
-                        .is_ok_and(|m| m.iteration <= st.iteration)
-                })
-                .map(|l| format!("{l}\n"))
-                .collect();
-            write_atomic(&mpath, keep.as_bytes())?;
-        }
+        truncate_log_after(&a.out.join("metrics.jsonl"), "iteration", st.iteration)?;
     } else {
         // MineStudio zero-initialises the value head for RL: the imitation run never trained it.
         tch::no_grad(|| {

@@ -16,7 +16,8 @@
 //! only are counted, not dropped in silence.
 
 use crate::eval::{read_episodes, EpisodeLine};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
+use rocket_tasks::Difficulty;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -162,12 +163,8 @@ pub fn compare(a: &[EpisodeLine], b: &[EpisodeLine], names: (&str, &str)) -> Res
             .push(*p);
         families.entry(p.0.family.clone()).or_default().push(*p);
     }
-    let order = |d: &str| match d {
-        "easy" => 0,
-        "medium" => 1,
-        "hard" => 2,
-        _ => 3,
-    };
+    // easy, medium, hard (`Difficulty::ALL`'s order), then any other name.
+    let order = |d: &str| Difficulty::from_name(d).map_or(usize::MAX, |d| d as usize);
     for (family, fp) in &families {
         let mut mine: Vec<_> = cells.iter().filter(|((f, _), _)| f == family).collect();
         mine.sort_by_key(|((_, d), _)| order(d));
@@ -219,10 +216,10 @@ impl Comparison {
 
     /// Writes the JSON to a temporary name and renames it into place.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(self)? + "\n")
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))
+        crate::il::write_atomic(
+            path,
+            (serde_json::to_string_pretty(self)? + "\n").as_bytes(),
+        )
     }
 }
 

@@ -30,6 +30,7 @@ use rocket_tasks::expert::{Expert, ExpertConfig};
 use rocket_tasks::report::{SuccessReport, Tally};
 use rocket_tasks::vpt::from_env;
 use rocket_tasks::{Difficulty, Family, GoalRenderer, Task, TaskEnv, TaskStore};
+use runtime::policy::EdgeModel;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -175,6 +176,14 @@ struct RandomPolicy {
     rng: Xoshiro256StarStar,
 }
 
+impl RandomPolicy {
+    fn new(seed: u64) -> Self {
+        // Replaced at every episode's start.
+        let rng = Xoshiro256StarStar::new(seed);
+        RandomPolicy { seed, rng }
+    }
+}
+
 impl StepPolicy for RandomPolicy {
     fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
         self.rng = Xoshiro256StarStar::new(episode_seed(self.seed, task));
@@ -201,6 +210,17 @@ struct OnnxPolicy<'m> {
     size: usize,
     /// `None`: greedy. Otherwise the sampler is reseeded per episode ([`episode_seed`]).
     sampling: Option<Sampling>,
+}
+
+impl<'m> OnnxPolicy<'m> {
+    fn new(model: &'m EdgeModel, size: usize, sampling: Option<Sampling>) -> Result<Self> {
+        Ok(OnnxPolicy {
+            driver: EdgePolicy::new(model, None)?,
+            goals: GoalRenderer::new(),
+            size,
+            sampling,
+        })
+    }
 }
 
 impl StepPolicy for OnnxPolicy<'_> {
@@ -635,14 +655,11 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
         }
         PolicySpec::Random => {
             run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-                Ok(Box::new(RandomPolicy {
-                    seed: args.seed,
-                    rng: Xoshiro256StarStar::new(args.seed),
-                }))
+                Ok(Box::new(RandomPolicy::new(args.seed)))
             })?
         }
         PolicySpec::Onnx(dir) => {
-            let model = runtime::policy::EdgeModel::load_on(dir, 1, args.provider)
+            let model = EdgeModel::load_on(dir, 1, args.provider)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
             let model = &model;
             let sampling = args.sample.map(|seed| Sampling {
@@ -651,12 +668,7 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                 camera: args.temperature,
             });
             run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-                Ok(Box::new(OnnxPolicy {
-                    driver: EdgePolicy::new(model, None)?,
-                    goals: GoalRenderer::new(),
-                    size,
-                    sampling,
-                }))
+                Ok(Box::new(OnnxPolicy::new(model, size, sampling)?))
             })?
         }
         PolicySpec::Checkpoint(_) if args.sample.is_some() => {
@@ -744,10 +756,7 @@ fn write_episodes(path: &Path, tasks: &[Task], results: &[Outcome]) -> Result<()
         text.push_str(&serde_json::to_string(&line)?);
         text.push('\n');
     }
-    let tmp = path.with_extension("jsonl.tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
-    Ok(())
+    crate::il::write_atomic(path, text.as_bytes())
 }
 
 /// Reads a per-episode file, naming the file and line of anything that is not an
@@ -926,9 +935,9 @@ mod tests {
         assert!(e.contains("fewer than 3"), "{e}");
     }
 
-    /// A sampled evaluation of an exported model, for the tests below.
-    /// Episodes of 60 steps on three easy tasks, every strip kept (frames at steps 0,
-    /// 25 and 50: the later two show where the actions took the agent).
+    /// Runs every task with the policies `make` builds on `threads` workers, every strip kept
+    /// (with 60-step episodes, frames at steps 0, 25 and 50: the later two show where the
+    /// actions took the agent); episodes by task id.
     fn run_all<'a>(
         threads: usize,
         tasks: &[Task],
@@ -979,28 +988,17 @@ mod tests {
             "test",
         )
         .unwrap();
-        let model = runtime::policy::EdgeModel::load(&onnx, 1).unwrap();
-        fn sampled(
-            model: &runtime::policy::EdgeModel,
-            size: usize,
-            seed: u64,
-        ) -> Result<Box<dyn StepPolicy + '_>> {
-            Ok(Box::new(OnnxPolicy {
-                driver: EdgePolicy::new(model, None)?,
-                goals: GoalRenderer::new(),
-                size,
-                sampling: Some(Sampling {
-                    seed,
-                    buttons: 1.0,
-                    camera: 1.0,
-                }),
-            }))
+        let model = EdgeModel::load(&onnx, 1).unwrap();
+        fn sampled(model: &EdgeModel, size: usize, seed: u64) -> Result<Box<dyn StepPolicy + '_>> {
+            let sampling = Sampling {
+                seed,
+                buttons: 1.0,
+                camera: 1.0,
+            };
+            Ok(Box::new(OnnxPolicy::new(model, size, Some(sampling))?))
         }
         fn random(seed: u64) -> Result<Box<dyn StepPolicy>> {
-            Ok(Box::new(RandomPolicy {
-                seed,
-                rng: Xoshiro256StarStar::new(seed),
-            }))
+            Ok(Box::new(RandomPolicy::new(seed)))
         }
         for (name, one, two, other) in [
             (

@@ -37,26 +37,31 @@ fn eval(store: &str, policy: &str, report: &Path) -> Vec<EpisodeLine> {
     read_episodes(&report.with_extension("episodes.jsonl")).unwrap()
 }
 
+/// Six easy approach tasks.
+fn synth(out: &Path, seed: u64) {
+    rocket_train(&[
+        "synth",
+        "--count",
+        "6",
+        "--seed",
+        &seed.to_string(),
+        "--mix",
+        "approach=1",
+        "--difficulty",
+        "easy",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+}
+
 #[test]
 fn eval_writes_episode_lines_and_compare_pairs_them_by_task() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path();
     let store = d.join("tasks");
     let s = store.to_str().unwrap();
-    rocket_train(&[
-        "synth",
-        "--count",
-        "6",
-        "--seed",
-        "5",
-        "--mix",
-        "approach=1",
-        "--difficulty",
-        "easy",
-        "--out",
-        s,
-        "--quiet",
-    ]);
+    synth(&store, 5);
     let (ra, rb) = (d.join("expert.json"), d.join("random.json"));
     let expert = eval(s, "expert", &ra);
     let random = eval(s, "random", &rb);
@@ -110,20 +115,7 @@ fn eval_writes_episode_lines_and_compare_pairs_them_by_task() {
 
     // Reports of two different stores are refused, not paired by their ids.
     let other = d.join("tasks2");
-    rocket_train(&[
-        "synth",
-        "--count",
-        "6",
-        "--seed",
-        "6",
-        "--mix",
-        "approach=1",
-        "--difficulty",
-        "easy",
-        "--out",
-        other.to_str().unwrap(),
-        "--quiet",
-    ]);
+    synth(&other, 6);
     let rc = d.join("random2.json");
     eval(other.to_str().unwrap(), "random", &rc);
     let out = Command::new(env!("CARGO_BIN_EXE_rocket-train"))

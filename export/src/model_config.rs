@@ -121,11 +121,16 @@ pub const PRESETS: &[(&str, &str)] = &[
         "rocket2-tiny-96-nomem",
         include_str!("../../configs/models/rocket2-tiny-96-nomem.toml"),
     ),
+    (
+        "rocket2-tiny-96-p8-nomem",
+        include_str!("../../configs/models/rocket2-tiny-96-p8-nomem.toml"),
+    ),
 ];
 
 impl ModelConfig {
     /// A named preset (`rocket2-1x`, `rocket2-1.5x`, `rocket2-window`, `rocket2-cpu-small`,
-    /// `rocket2-tiny`, `rocket2-tiny-p8`, `rocket2-tiny-96`).
+    /// `rocket2-tiny`, `rocket2-tiny-p8`, `rocket2-tiny-96`, `rocket2-tiny-96-nomem`,
+    /// `rocket2-tiny-96-p8-nomem`).
     pub fn preset(name: &str) -> Result<Self, ModelConfigError> {
         let (_, text) = PRESETS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
             ModelConfigError::UnknownPreset(

@@ -47,6 +47,14 @@ pub enum CheckpointError {
     },
     #[error("{0}")]
     Mismatch(KeyMismatch),
+    #[error("checkpoint {path}: cannot resample {key} from {found:?} to {expected:?}: {message}")]
+    Resample {
+        path: PathBuf,
+        key: String,
+        expected: Vec<i64>,
+        found: Vec<i64>,
+        message: String,
+    },
 }
 
 /// Every difference between a checkpoint's keys and the model's.
@@ -181,6 +189,96 @@ pub fn load_into(vs: &mut nn::VarStore, sd: &StateDict) -> Result<(), Checkpoint
         }
     });
     Ok(())
+}
+
+/// One tensor that [`resample_patches`] changed: its key and the shapes before and after.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Resampled {
+    pub key: String,
+    pub from: Vec<i64>,
+    pub to: Vec<i64>,
+}
+
+/// Adapts a ViT checkpoint to a model with a finer patch grid over the same frame, in place,
+/// so a run at a new patch size can start from one at the old (`il --init … --resample-patches`):
+///
+/// * `*.patch_embed.proj.weight` `(D, C, P, P)` → `(D, C, p, p)` with `P = k·p`: each `k × k`
+///   block of the kernel is summed. A new token then sees its `p`-pixel patch exactly as the
+///   old one saw the `P`-pixel patch of the frame magnified `k` times (FlexiViT's rule for a
+///   kernel resize, in its exact form for an integer factor).
+/// * `*.pos_embed` `(1, 1 + G², D)` → `(1, 1 + g², D)`: the cls row kept, the `G × G` grid
+///   bilinearly resized to `g × g` (align-corners off, as timm's `resample_abs_pos_embed`).
+///
+/// Only keys the model has with another shape are touched; any other mis-shaped key is left
+/// for [`load_into`] to report. A kernel or grid that does not resample (not square, not an
+/// integer factor, not a finer grid) is an error naming the key and both shapes.
+pub fn resample_patches(
+    vs: &nn::VarStore,
+    sd: &mut StateDict,
+) -> Result<Vec<Resampled>, CheckpointError> {
+    let mut done = Vec::new();
+    for (name, var) in vs.variables() {
+        let Some(t) = sd.tensors.get(&name) else {
+            continue;
+        };
+        let (from, to) = (t.size(), var.size());
+        if from == to {
+            continue;
+        }
+        let fail = |message: &str| CheckpointError::Resample {
+            path: sd.path.clone(),
+            key: name.clone(),
+            expected: to.clone(),
+            found: from.clone(),
+            message: message.into(),
+        };
+        let new = if name.ends_with("patch_embed.proj.weight") {
+            if from.len() != 4 || to.len() != 4 || from[..2] != to[..2] {
+                return Err(fail("expected (D, C, P, P) kernels with the same D and C"));
+            }
+            let (big, small) = (from[2], to[2]);
+            if from[3] != big || to[3] != small || small == 0 || big % small != 0 || big == small {
+                return Err(fail(
+                    "expected square kernels, the file's patch an integer multiple (>1) of the model's",
+                ));
+            }
+            let k = big / small;
+            t.reshape([from[0], from[1], small, k, small, k])
+                .sum_dim_intlist([3i64, 5].as_slice(), false, Kind::Float)
+        } else if name.ends_with("pos_embed") {
+            let grid = |n: i64| {
+                let g = ((n - 1) as f64).sqrt().round() as i64;
+                (n >= 2 && g * g == n - 1).then_some(g)
+            };
+            if from.len() != 3 || to.len() != 3 || from[0] != 1 || to[0] != 1 || from[2] != to[2] {
+                return Err(fail(
+                    "expected (1, 1 + grid², D) position embeddings with the same D",
+                ));
+            }
+            let (Some(g0), Some(g1)) = (grid(from[1]), grid(to[1])) else {
+                return Err(fail("expected a cls row and a square grid"));
+            };
+            let d = from[2];
+            let cls = t.narrow(1, 0, 1);
+            let body = t
+                .narrow(1, 1, g0 * g0)
+                .reshape([1, g0, g0, d])
+                .permute([0, 3, 1, 2])
+                .upsample_bilinear2d([g1, g1], false, None, None)
+                .permute([0, 2, 3, 1])
+                .reshape([1, g1 * g1, d]);
+            Tensor::cat(&[cls, body], 1)
+        } else {
+            continue;
+        };
+        done.push(Resampled {
+            key: name.clone(),
+            from,
+            to: new.size(),
+        });
+        sd.tensors.insert(name, new);
+    }
+    Ok(done)
 }
 
 /// Write every variable as float32 safetensors with its reference name (temp file + rename).

@@ -252,6 +252,10 @@ mod tests {
             success,
             reached: success,
             steps: if success { 100 } else { 600 },
+            seen_steps: 0,
+            first_seen: None,
+            max_pixels: 0,
+            min_distance: None,
         }
     }
 

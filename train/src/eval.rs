@@ -120,11 +120,43 @@ pub struct Outcome {
     /// The approach rule held at some step (`TaskStep::reached`): the agent got to the target.
     pub reached: bool,
     pub steps: u32,
+    /// What the agent saw of the target on the way.
+    pub sight: Sight,
     /// Thumbnails for a strip (every `STRIP_EVERY`-th frame), when kept.
     pub strip: Vec<Vec<u8>>,
 }
 
 const STRIP_EVERY: u32 = 25;
+
+/// Privileged, per episode: how much of the target the agent's own frames showed (the id
+/// buffer, at the policy's frame size) and how near it got. It splits a failure into "never
+/// saw it" (search) and "saw it and did not get there" (recognition, homing).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sight {
+    /// Frames (before each action) with at least one target pixel.
+    pub seen_steps: u32,
+    /// The first such frame's step.
+    pub first_seen: Option<u32>,
+    /// The most target pixels in one frame.
+    pub max_pixels: u32,
+    /// The least eye-to-target-box distance over the episode's frames, blocks.
+    pub min_distance: Option<f64>,
+}
+
+impl Sight {
+    /// Records the frame the agent acts on at step `t`.
+    fn observe(&mut self, env: &TaskEnv, t: u32) {
+        let px = env.target_pixels() as u32;
+        if px > 0 {
+            self.seen_steps += 1;
+            self.first_seen.get_or_insert(t);
+        }
+        self.max_pixels = self.max_pixels.max(px);
+        if let Some(d) = env.target_distance() {
+            self.min_distance = Some(self.min_distance.map_or(d, |m| m.min(d)));
+        }
+    }
+}
 
 /// Frame size the env renders at for `policy` (the model's input size; 64 otherwise).
 fn frame_size(args: &EvalArgs) -> Result<usize> {
@@ -268,7 +300,9 @@ fn run_stepwise(
         let keep = keep_strip(i);
         let mut strip = Vec::new();
         let (mut t, mut success, mut reached) = (0u32, false, false);
+        let mut sight = Sight::default();
         while !env.done() {
+            sight.observe(&env, t);
             if keep && t % STRIP_EVERY == 0 {
                 strip.push(env.obs().rgb.to_vec());
             }
@@ -283,6 +317,7 @@ fn run_stepwise(
             success,
             reached,
             steps: t,
+            sight,
             strip,
         });
         bar.inc(1);
@@ -348,6 +383,7 @@ fn run_checkpoint(
     let mut slot_t = vec![0u32; b];
     let mut slot_success = vec![false; b];
     let mut slot_reached = vec![false; b];
+    let mut slot_sight = vec![Sight::default(); b];
     let mut slot_strip: Vec<Vec<Vec<u8>>> = vec![Vec::new(); b];
     let mut prev: Vec<vpt::EnvAction> = vec![vpt::EnvAction::noop(); b];
     let mut state = PolicyState::initial(cfg, b, device);
@@ -378,6 +414,7 @@ fn run_checkpoint(
                 slot_t[k] = 0;
                 slot_success[k] = false;
                 slot_reached[k] = false;
+                slot_sight[k] = Sight::default();
                 slot_strip[k].clear();
                 prev[k] = vpt::EnvAction::noop();
                 reset[k] = true;
@@ -435,6 +472,7 @@ fn run_checkpoint(
                 &cl[k * CAMERA_CLASSES..(k + 1) * CAMERA_CLASSES],
             );
             let env_a = agent_to_env(&a);
+            slot_sight[k].observe(&envs[k], slot_t[k]);
             if keep_strip(i) && slot_t[k] % STRIP_EVERY == 0 {
                 slot_strip[k].push(envs[k].obs().rgb.to_vec());
             }
@@ -449,6 +487,7 @@ fn run_checkpoint(
                     success: slot_success[k],
                     reached: slot_reached[k],
                     steps: slot_t[k],
+                    sight: slot_sight[k],
                     strip: std::mem::take(&mut slot_strip[k]),
                 });
                 slot_task[k] = None;
@@ -727,6 +766,17 @@ pub struct EpisodeLine {
     pub success: bool,
     pub reached: bool,
     pub steps: u32,
+    /// Frames with the target in the agent's view ([`Sight`]; absent in files from before
+    /// 2026-12-24, read as 0).
+    #[serde(default)]
+    pub seen_steps: u32,
+    #[serde(default)]
+    pub first_seen: Option<u32>,
+    #[serde(default)]
+    pub max_pixels: u32,
+    /// Blocks, eye to the target's box.
+    #[serde(default)]
+    pub min_distance: Option<f64>,
 }
 
 /// Where the per-episode lines of the report at `report` go: `X.json` → `X.episodes.jsonl`.
@@ -752,6 +802,10 @@ fn write_episodes(path: &Path, tasks: &[Task], results: &[Outcome]) -> Result<()
             success: o.success,
             reached: o.reached,
             steps: o.steps,
+            seen_steps: o.sight.seen_steps,
+            first_seen: o.sight.first_seen,
+            max_pixels: o.sight.max_pixels,
+            min_distance: o.sight.min_distance,
         };
         text.push_str(&serde_json::to_string(&line)?);
         text.push('\n');

@@ -506,3 +506,98 @@ fn cpu_small_preset_trains_with_the_view_backbone_frozen() {
             > 0.0
     );
 }
+
+#[test]
+fn resampled_patches_load_a_16_pixel_run_into_an_8_pixel_model() {
+    let coarse = ModelConfig::preset("rocket2-tiny-96-nomem").unwrap();
+    let fine = ModelConfig::preset("rocket2-tiny-96-p8-nomem").unwrap();
+    let (vs, _m) = build(&coarse);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("coarse.safetensors");
+    checkpoint::save(&vs, &path).unwrap();
+    let mut sd = StateDict::read(&path).unwrap();
+    let mut vs2 = nn::VarStore::new(Device::Cpu);
+    let _m2 = Rocket2::new(&vs2, &fine);
+    // Without resampling the two grids are refused by name.
+    let err = checkpoint::load_into(&mut vs2, &sd)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("view_backbone.model.pos_embed"), "{err}");
+    let done = checkpoint::resample_patches(&vs2, &mut sd).unwrap();
+    let mut keys: Vec<&str> = done.iter().map(|r| r.key.as_str()).collect();
+    keys.sort();
+    assert_eq!(
+        keys,
+        [
+            "mask_backbone.model.patch_embed.proj.weight",
+            "mask_backbone.model.pos_embed",
+            "view_backbone.model.patch_embed.proj.weight",
+            "view_backbone.model.pos_embed",
+        ]
+    );
+    checkpoint::load_into(&mut vs2, &sd).unwrap();
+    let (a, b) = (vs.variables(), vs2.variables());
+    // Every other weight comes over unchanged.
+    for (k, t) in &b {
+        if !keys.contains(&k.as_str()) {
+            assert!(t.equal(&a[k]), "{k} changed");
+        }
+    }
+    // The 8-pixel kernel on a patch gives the 16-pixel kernel's token on the same patch
+    // magnified twice (nearest), exactly up to float rounding.
+    let k16 = &a["view_backbone.model.patch_embed.proj.weight"];
+    let k8 = &b["view_backbone.model.patch_embed.proj.weight"];
+    let x8 = Tensor::rand([1, 3, 8, 8], (Kind::Float, Device::Cpu));
+    let x16 = x8
+        .repeat_interleave_self_int(2, 2, None)
+        .repeat_interleave_self_int(2, 3, None);
+    let t16 = x16.conv2d(k16, None::<Tensor>, [16, 16], [0, 0], [1, 1], 1);
+    let t8 = x8.conv2d(k8, None::<Tensor>, [8, 8], [0, 0], [1, 1], 1);
+    let err = (t16 - t8).abs().max().double_value(&[]);
+    assert!(err < 1e-4, "token error {err}");
+    // The position embedding keeps its cls row, and the grid is resized bilinearly with
+    // align-corners off: a ramp along x (column j of the 6×6 grid holds j) reads
+    // (x + 0.5) / 2 − 0.5 at column x of the 12×12 grid, clamped at the edges.
+    assert_eq!(b["view_backbone.model.pos_embed"].size(), [1, 145, 96]);
+    let mut ramp = StateDict::read(&path).unwrap();
+    let cols = Tensor::arange(6, (Kind::Float, Device::Cpu))
+        .view([1, 1, 6, 1])
+        .expand([1, 6, 6, 96], true)
+        .reshape([1, 36, 96]);
+    let cls = Tensor::full([1, 1, 96], 7.0, (Kind::Float, Device::Cpu));
+    ramp.tensors.insert(
+        "view_backbone.model.pos_embed".into(),
+        Tensor::cat(&[cls, cols], 1),
+    );
+    checkpoint::resample_patches(&vs2, &mut ramp).unwrap();
+    let p = ramp.tensors["view_backbone.model.pos_embed"].shallow_clone();
+    assert_eq!(p.double_value(&[0, 0, 5]), 7.0);
+    for (row, col, want) in [
+        (0, 5, 2.25),
+        (7, 5, 2.25),
+        (3, 0, 0.0),
+        (3, 11, 5.0),
+        (11, 6, 2.75),
+    ] {
+        let got = p.double_value(&[0, 1 + row * 12 + col, 40]);
+        assert!(
+            (got - want).abs() < 1e-5,
+            "grid ({row}, {col}): {got}, expected {want}"
+        );
+    }
+    // A kernel that is no integer multiple is refused, naming the key and both shapes.
+    let mut bad = StateDict::read(&path).unwrap();
+    bad.tensors.insert(
+        "view_backbone.model.patch_embed.proj.weight".into(),
+        Tensor::zeros([96, 3, 12, 12], (Kind::Float, Device::Cpu)),
+    );
+    let err = checkpoint::resample_patches(&vs2, &mut bad)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("view_backbone.model.patch_embed.proj.weight")
+            && err.contains("[96, 3, 12, 12]")
+            && err.contains("[96, 3, 8, 8]"),
+        "{err}"
+    );
+}

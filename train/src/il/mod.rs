@@ -151,6 +151,12 @@ pub struct IlOptions {
     #[arg(long)]
     #[serde(default)]
     pub init: Option<PathBuf>,
+    /// With --init from a run at a coarser patch size over the same frame (16 → 8 pixels):
+    /// resample its ViT patch kernels and position embeddings to this model's grid
+    /// (`checkpoint::resample_patches`) instead of refusing the mis-shaped keys.
+    #[arg(long, requires = "init")]
+    #[serde(default)]
+    pub resample_patches: bool,
     /// Model preset or TOML file.
     #[arg(long, default_value = "rocket2-tiny")]
     pub config: String,
@@ -230,6 +236,7 @@ impl Default for IlOptions {
             data: Vec::new(),
             max_frames_per_set: None,
             init: None,
+            resample_patches: false,
             config: "rocket2-tiny".into(),
             out: PathBuf::new(),
             steps: 1000,
@@ -954,8 +961,23 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             } else {
                 init.clone()
             };
-            let sd = checkpoint::StateDict::read(&w)
+            let mut sd = checkpoint::StateDict::read(&w)
                 .with_context(|| format!("--init {}", init.display()))?;
+            if opts.resample_patches {
+                let done = checkpoint::resample_patches(&vs, &mut sd)
+                    .with_context(|| format!("--init {} --resample-patches", init.display()))?;
+                if done.is_empty() {
+                    bail!(
+                        "--init {} --resample-patches: no patch kernel or position embedding \
+                         differs from {}'s",
+                        init.display(),
+                        opts.config
+                    );
+                }
+                for r in &done {
+                    eprintln!("--resample-patches: {} {:?} -> {:?}", r.key, r.from, r.to);
+                }
+            }
             checkpoint::load_into(&mut vs, &sd).with_context(|| {
                 format!(
                     "--init {}: not a {} checkpoint",

@@ -302,6 +302,21 @@ impl TaskEnv {
     }
 }
 
+impl TaskEnv {
+    /// Privileged: the target's pixels in the agent's current frame (0 without an id buffer,
+    /// before the first reset, and once the target is gone). The expert's search and
+    /// `eval`'s per-episode "seen" count read it.
+    pub fn target_pixels(&self) -> usize {
+        let (Some(task), Some(ids)) = (self.task.as_ref(), self.pe.obs().ids) else {
+            return 0;
+        };
+        match target_pixel_id(&task.target, &self.pe.env.mobs) {
+            Some(id) => ids.iter().filter(|&&p| p == id).count(),
+            None => 0,
+        }
+    }
+}
+
 /// The approach rule: near the target's box and the target in the agent's frame.
 fn approached(task: &Task, env: &Env, ids: &[u32]) -> bool {
     let Some(bounds) = target_bounds(task, env) else {

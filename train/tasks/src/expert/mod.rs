@@ -347,7 +347,7 @@ impl Expert {
         }
         // The target's pixels in the frame, counted only where something reads them.
         let pixels = if self.cfg.gaze || !self.seen {
-            target_pixels(env)
+            env.target_pixels()
         } else {
             0
         };
@@ -723,17 +723,6 @@ fn threat(env: &TaskEnv, r: f64) -> Option<([f64; 3], f64, [f64; 3])> {
         .filter(|(d, _)| *d <= r)
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, m)| (m.body.pos, m.body.height, m.body.vel))
-}
-
-/// The target's pixels in the agent's current frame (0 without an id buffer).
-fn target_pixels(env: &TaskEnv) -> usize {
-    let (Some(task), Some(ids)) = (env.task(), env.obs().ids) else {
-        return 0;
-    };
-    match crate::scene::target_pixel_id(&task.target, &env.env().mobs) {
-        Some(id) => ids.iter().filter(|&&p| p == id).count(),
-        None => 0,
-    }
 }
 
 /// Whether a step along `heading` (degrees, the body's yaw convention) lands on safe ground:

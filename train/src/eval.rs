@@ -10,9 +10,10 @@
 //!
 //! Every task runs through `TaskEnv` up to its time limit. The report is a
 //! `rocket_tasks::report::SuccessReport` (JSON and Markdown): success per family ×
-//! difficulty with 95% Wilson intervals and mean steps to success. Beside it,
-//! `REPORT.episodes.jsonl` holds one [`EpisodeLine`] per episode (what the task holds and how
-//! it ended), which `rocket-train compare` pairs across two policies. Episode strips (PNG
+//! difficulty with 95% Wilson intervals, mean steps to success, and the funnel `seen` (the
+//! target in the agent's frame at some step) → `reached` → success. Beside it,
+//! `REPORT.episodes.jsonl` holds one [`EpisodeLine`] per episode (what the task holds, how
+//! it ended, and its [`Sight`]), which `rocket-train compare` pairs across two policies. Episode strips (PNG
 //! contact sheets of the goal view and every k-th frame) are written for a sample of
 //! successes and failures. Sampled and random episodes draw from a stream of their own
 //! ([`episode_seed`]: the run's seed and the task id), so a report does not depend on the
@@ -726,7 +727,14 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     let mut tally = Tally::default();
     for o in &results {
         let t = &tasks[o.index];
-        tally.add(t.family, t.difficulty, o.success, o.reached, o.steps);
+        tally.add(
+            t.family,
+            t.difficulty,
+            o.success,
+            o.reached,
+            o.steps,
+            Some(o.sight.seen_steps > 0),
+        );
     }
     let mut report = tally.report();
     report.run = run_description(args, tasks.len());

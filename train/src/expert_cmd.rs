@@ -364,6 +364,7 @@ pub fn expert(a: &ExpertArgs) -> Result<Tally> {
                 rec.success,
                 rec.reached,
                 rec.steps.len() as u32,
+                None,
             );
         },
     )?;

@@ -55,6 +55,11 @@ pub struct Cell {
     /// reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reached: Option<f64>,
+    /// The share of episodes in which the target was in the agent's own frame at some step
+    /// (privileged, from the id buffer; `eval` measures it, the expert's report does not).
+    /// With `reached` and `success` it is the funnel seen → got there → did it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seen: Option<f64>,
 }
 
 /// The report file.
@@ -76,11 +81,14 @@ pub struct Tally {
     /// (episodes, successes, steps summed over successes, episodes that reached the target)
     /// per [family][difficulty].
     counts: [[(usize, usize, u64, usize); 3]; 5],
+    /// (episodes whose sight was measured, of them those that saw the target).
+    sight: [[(usize, usize); 3]; 5],
 }
 
 impl Tally {
     /// One finished episode: whether it succeeded, whether it reached the target
-    /// ([`crate::TaskStep::reached`] at some step) and its length.
+    /// ([`crate::TaskStep::reached`] at some step), its length, and whether the target was
+    /// ever in the agent's frame (`None`: not measured).
     pub fn add(
         &mut self,
         family: Family,
@@ -88,12 +96,18 @@ impl Tally {
         success: bool,
         reached: bool,
         steps: u32,
+        seen: Option<bool>,
     ) {
         let f = crate::demo::family_index(family);
         let d = Difficulty::ALL
             .iter()
             .position(|&x| x == difficulty)
             .unwrap_or(0);
+        if let Some(seen) = seen {
+            let v = &mut self.sight[f][d];
+            v.0 += 1;
+            v.1 += usize::from(seen);
+        }
         let c = &mut self.counts[f][d];
         c.0 += 1;
         c.3 += usize::from(reached);
@@ -125,6 +139,10 @@ impl Tally {
                     ci_high: hi,
                     mean_steps_to_success: (s > 0).then(|| steps as f64 / s as f64),
                     reached: Some(r as f64 / e as f64),
+                    seen: match self.sight[fi][di] {
+                        (m, v) if m == e => Some(v as f64 / e as f64),
+                        _ => None,
+                    },
                 });
             }
         }
@@ -143,11 +161,12 @@ impl SuccessReport {
     /// The table in Markdown, one row a cell, then the overall line.
     pub fn to_markdown(&self) -> String {
         let mut s = String::from(
-            "| family | difficulty | episodes | success | 95% CI | mean steps to success | reached |\n|---|---|---:|---:|---|---:|---:|\n",
+            "| family | difficulty | episodes | success | 95% CI | mean steps to success | reached | seen |\n|---|---|---:|---:|---|---:|---:|---:|\n",
         );
+        let share = |x: Option<f64>| x.map_or("–".into(), |r| format!("{:.1}%", 100.0 * r));
         for c in &self.cells {
             s.push_str(&format!(
-                "| {} | {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} |\n",
+                "| {} | {} | {} | {:.1}% | {:.1}–{:.1}% | {} | {} | {} |\n",
                 c.family,
                 c.difficulty,
                 c.episodes,
@@ -156,8 +175,8 @@ impl SuccessReport {
                 100.0 * c.ci_high,
                 c.mean_steps_to_success
                     .map_or("–".into(), |m| format!("{m:.0}")),
-                c.reached
-                    .map_or("–".into(), |r| format!("{:.1}%", 100.0 * r))
+                share(c.reached),
+                share(c.seen),
             ));
         }
         s.push_str(&format!(
@@ -213,8 +232,15 @@ mod tests {
         let mut t = Tally::default();
         for i in 0..10 {
             // Nine of ten break episodes got to the block; seven of them broke it.
-            t.add(Family::Break, Difficulty::Hard, i < 7, i < 9, 100 + i);
-            t.add(Family::Approach, Difficulty::Easy, true, true, 50);
+            t.add(
+                Family::Break,
+                Difficulty::Hard,
+                i < 7,
+                i < 9,
+                100 + i,
+                Some(i < 9 || i == 9),
+            );
+            t.add(Family::Approach, Difficulty::Easy, true, true, 50, None);
         }
         let r = t.report();
         assert_eq!(r.overall.episodes, 20);
@@ -230,11 +256,37 @@ mod tests {
         assert!(b.ci_low < 0.7 && b.ci_high > 0.7);
         assert_eq!(b.reached, Some(0.9));
         assert_eq!(r.cells[0].reached, Some(1.0));
+        // Sight was measured for every break episode and none of the approach ones.
+        assert_eq!((b.seen, r.cells[0].seen), (Some(1.0), None));
         let md = r.to_markdown();
         assert!(
-            md.contains("| break | hard | 10 | 70.0% | 39.7–89.2% | 103 | 90.0% |"),
+            md.contains("| break | hard | 10 | 70.0% | 39.7–89.2% | 103 | 90.0% | 100.0% |"),
             "{md}"
         );
+        assert!(md.contains("| approach | easy | 10 | 100.0% |"), "{md}");
+        assert!(md.contains("| 50 | 100.0% | – |"), "{md}");
+        // A cell with sight measured for only some of its episodes says unknown.
+        let mut part = Tally::default();
+        part.add(
+            Family::Break,
+            Difficulty::Easy,
+            false,
+            false,
+            600,
+            Some(false),
+        );
+        part.add(Family::Break, Difficulty::Easy, false, false, 600, None);
+        assert_eq!(part.report().cells[0].seen, None);
+        let mut none = Tally::default();
+        none.add(
+            Family::Break,
+            Difficulty::Easy,
+            false,
+            false,
+            600,
+            Some(false),
+        );
+        assert_eq!(none.report().cells[0].seen, Some(0.0));
         let json: serde_json::Value = serde_json::to_value(&r).unwrap();
         for key in [
             "family",
@@ -255,7 +307,7 @@ mod tests {
     #[test]
     fn the_run_description_round_trips_and_older_reports_still_read() {
         let mut t = Tally::default();
-        t.add(Family::Approach, Difficulty::Medium, true, true, 40);
+        t.add(Family::Approach, Difficulty::Medium, true, true, 40, None);
         let mut r = t.report();
         r.run
             .insert("decoding".into(), "sampled, seed 1, temperature 0.5".into());
@@ -281,7 +333,7 @@ mod tests {
         assert_eq!(o.cells[0].reached, None);
         assert!(
             o.to_markdown()
-                .contains("| approach | medium | 1 | 100.0% | 20.0–100.0% | 40 | – |"),
+                .contains("| approach | medium | 1 | 100.0% | 20.0–100.0% | 40 | – | – |"),
             "{}",
             o.to_markdown()
         );

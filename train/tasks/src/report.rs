@@ -238,7 +238,7 @@ mod tests {
                 i < 7,
                 i < 9,
                 100 + i,
-                Some(i < 9 || i == 9),
+                Some(true),
             );
             t.add(Family::Approach, Difficulty::Easy, true, true, 50, None);
         }

@@ -265,28 +265,18 @@ mod tests {
         );
         assert!(md.contains("| approach | easy | 10 | 100.0% |"), "{md}");
         assert!(md.contains("| 50 | 100.0% | – |"), "{md}");
-        // A cell with sight measured for only some of its episodes says unknown.
-        let mut part = Tally::default();
-        part.add(
-            Family::Break,
-            Difficulty::Easy,
-            false,
-            false,
-            600,
-            Some(false),
-        );
-        part.add(Family::Break, Difficulty::Easy, false, false, 600, None);
-        assert_eq!(part.report().cells[0].seen, None);
-        let mut none = Tally::default();
-        none.add(
-            Family::Break,
-            Difficulty::Easy,
-            false,
-            false,
-            600,
-            Some(false),
-        );
-        assert_eq!(none.report().cells[0].seen, Some(0.0));
+        // A cell with sight measured for only some of its episodes says unknown; one
+        // measured throughout in which nothing was seen says 0.
+        let seen_of = |sights: &[Option<bool>]| {
+            let mut t = Tally::default();
+            for &v in sights {
+                t.add(Family::Break, Difficulty::Easy, false, false, 600, v);
+            }
+            t.report().cells[0].seen
+        };
+        assert_eq!(seen_of(&[Some(false), None]), None);
+        assert_eq!(seen_of(&[Some(false), Some(false)]), Some(0.0));
+        assert_eq!(seen_of(&[Some(true), Some(false)]), Some(0.5));
         let json: serde_json::Value = serde_json::to_value(&r).unwrap();
         for key in [
             "family",

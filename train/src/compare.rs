@@ -237,6 +237,7 @@ pub fn compare_files(a: &Path, b: &Path) -> Result<Comparison> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::Sight;
     use rocket_tasks::task::ViewKind;
 
     fn line(id: u64, family: &str, difficulty: &str, success: bool) -> EpisodeLine {
@@ -252,10 +253,7 @@ mod tests {
             success,
             reached: success,
             steps: if success { 100 } else { 600 },
-            seen_steps: 0,
-            first_seen: None,
-            max_pixels: 0,
-            min_distance: None,
+            sight: Sight::default(),
         }
     }
 

@@ -132,7 +132,11 @@ const STRIP_EVERY: u32 = 25;
 /// Privileged, per episode: how much of the target the agent's own frames showed (the id
 /// buffer, at the policy's frame size) and how near it got. It splits a failure into "never
 /// saw it" (search) and "saw it and did not get there" (recognition, homing).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+///
+/// In an [`EpisodeLine`] its fields sit flat beside the others; files from before
+/// 2026-12-24 lack them and read as the default (0 and `None`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Sight {
     /// Frames (before each action) with at least one target pixel.
     pub seen_steps: u32,
@@ -774,17 +778,9 @@ pub struct EpisodeLine {
     pub success: bool,
     pub reached: bool,
     pub steps: u32,
-    /// Frames with the target in the agent's view ([`Sight`]; absent in files from before
-    /// 2026-12-24, read as 0).
-    #[serde(default)]
-    pub seen_steps: u32,
-    #[serde(default)]
-    pub first_seen: Option<u32>,
-    #[serde(default)]
-    pub max_pixels: u32,
-    /// Blocks, eye to the target's box.
-    #[serde(default)]
-    pub min_distance: Option<f64>,
+    /// What the agent saw of the target ([`Sight`]).
+    #[serde(flatten)]
+    pub sight: Sight,
 }
 
 /// Where the per-episode lines of the report at `report` go: `X.json` → `X.episodes.jsonl`.
@@ -810,10 +806,7 @@ fn write_episodes(path: &Path, tasks: &[Task], results: &[Outcome]) -> Result<()
             success: o.success,
             reached: o.reached,
             steps: o.steps,
-            seen_steps: o.sight.seen_steps,
-            first_seen: o.sight.first_seen,
-            max_pixels: o.sight.max_pixels,
-            min_distance: o.sight.min_distance,
+            sight: o.sight,
         };
         text.push_str(&serde_json::to_string(&line)?);
         text.push('\n');

@@ -300,9 +300,7 @@ impl TaskEnv {
         let b = target_bounds(task, &self.pe.env)?;
         Some(eye_distance2(&self.pe.env, &b).sqrt())
     }
-}
 
-impl TaskEnv {
     /// Privileged: the target's pixels in the agent's current frame (0 without an id buffer,
     /// before the first reset, and once the target is gone). The expert's search and
     /// `eval`'s per-episode "seen" count read it.

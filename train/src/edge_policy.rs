@@ -12,6 +12,17 @@ pub struct EdgePolicy<'m> {
     state: EpisodeState,
     sampler: Option<vpt::Sampler>,
     prev: EnvAction,
+    guidance: Option<Guidance>,
+}
+
+/// Classifier-free guidance as `edge-run --cfg-scale` runs it: a second episode on the same
+/// graphs with the unconditioned goal (zero goal image and mask, obj_id −1, the reference's
+/// `cfg_wrapper.py`), fed the same vision output, mixed as `(1 + k)·cond − k·uncond`.
+struct Guidance {
+    scale: f32,
+    uncond: EpisodeState,
+    buttons_logp: Vec<f32>,
+    camera_logp: Vec<f32>,
 }
 
 impl<'m> EdgePolicy<'m> {
@@ -23,7 +34,22 @@ impl<'m> EdgePolicy<'m> {
             state: model.new_state()?,
             sampler,
             prev: EnvAction::noop(),
+            guidance: None,
         })
+    }
+
+    /// Adds classifier-free guidance at scale `k` (`None`: none, one step pass an action).
+    pub fn with_guidance(mut self, k: Option<f32>) -> Result<Self, PolicyError> {
+        self.guidance = match k {
+            Some(scale) => Some(Guidance {
+                scale,
+                uncond: self.model.new_state()?,
+                buttons_logp: vec![0.0; vpt::BUTTON_CLASSES],
+                camera_logp: vec![0.0; vpt::CAMERA_CLASSES],
+            }),
+            None => None,
+        };
+        Ok(self)
     }
 
     /// Replaces the decoding (a sampler reseeded per episode, or greedy).
@@ -36,6 +62,9 @@ impl<'m> EdgePolicy<'m> {
     pub fn begin(&mut self, rgb: &[u8], mask: &[u8], obj_id: i64) -> Result<(), PolicyError> {
         self.model
             .begin_episode(&mut self.state, rgb, mask, obj_id)?;
+        if let Some(g) = self.guidance.as_mut() {
+            self.model.begin_unconditioned(&mut g.uncond)?;
+        }
         self.prev = EnvAction::noop();
         Ok(())
     }
@@ -46,10 +75,23 @@ impl<'m> EdgePolicy<'m> {
         let (b, c) = (self.prev.binary_values(), self.prev.camera);
         self.state.set_prev_action(&b, c);
         self.model.vision(&mut self.state, frame)?;
+        if let Some(g) = self.guidance.as_mut() {
+            g.uncond.set_prev_action(&b, c);
+            g.uncond.copy_vision_from(&self.state)?;
+        }
         let o = self.model.step(&mut self.state)?;
+        let (bl, cl) = match self.guidance.as_mut() {
+            Some(g) => {
+                let u = self.model.step(&mut g.uncond)?;
+                vpt::cfg_mix(o.buttons_logp, u.buttons_logp, g.scale, &mut g.buttons_logp);
+                vpt::cfg_mix(o.camera_logp, u.camera_logp, g.scale, &mut g.camera_logp);
+                (&g.buttons_logp[..], &g.camera_logp[..])
+            }
+            None => (o.buttons_logp, o.camera_logp),
+        };
         Ok(match self.sampler.as_mut() {
-            Some(s) => s.sample(o.buttons_logp, o.camera_logp),
-            None => vpt::greedy(o.buttons_logp, o.camera_logp),
+            Some(s) => s.sample(bl, cl),
+            None => vpt::greedy(bl, cl),
         })
     }
 

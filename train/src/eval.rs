@@ -110,7 +110,67 @@ pub struct EvalArgs {
     pub buttons_temperature: Option<f32>,
     /// Execution provider of an exported model (`--ep`).
     pub provider: runtime::policy::Provider,
+    /// Whose goal each episode is shown (`--goal`): the ablation that asks whether the policy
+    /// uses its goal at all.
+    pub goal: GoalSource,
+    /// Classifier-free guidance scale k (`--cfg-scale`, exported models): `(1 + k)·cond −
+    /// k·uncond` on the log-probabilities, as `edge-run --cfg-scale`; `None`: none.
+    pub cfg_scale: Option<f32>,
     pub quiet: bool,
+}
+
+/// Which goal an episode's policy is shown (`--goal`). The tasks, their envs, their success
+/// rule and (for sampling) their seeds stay the episode's own; only what the policy is told
+/// to look for changes, so a report under `other` pairs task by task with one under `own`
+/// (`rocket-train compare`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum GoalSource {
+    /// The task's own goal view and mask.
+    #[default]
+    Own,
+    /// The goal view and mask of the task half the selection away (another scene, another
+    /// target): the policy is told nothing about its own target.
+    Other,
+    /// The task's own goal view with an empty mask: the scene, but not which object.
+    Unmasked,
+}
+
+impl GoalSource {
+    /// The index of the task whose goal view episode `i` of `n` is shown.
+    pub fn goal_index(self, i: usize, n: usize) -> usize {
+        match self {
+            GoalSource::Other => (i + n / 2) % n,
+            GoalSource::Own | GoalSource::Unmasked => i,
+        }
+    }
+
+    /// The goal `tasks[i]`'s policy is shown, rendered at `size`.
+    fn render(
+        self,
+        goals: &mut GoalRenderer,
+        tasks: &[Task],
+        i: usize,
+        size: usize,
+    ) -> Result<rocket_tasks::GoalView> {
+        let from = &tasks[self.goal_index(i, tasks.len())];
+        let mut g = goals
+            .goal(from, size, size)
+            .with_context(|| format!("rendering the goal view of task {}", from.id))?;
+        if self == GoalSource::Unmasked {
+            g.mask.fill(0);
+        }
+        Ok(g)
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            GoalSource::Own => "own",
+            GoalSource::Other => {
+                "other: the goal view and mask of the task half the selection away"
+            }
+            GoalSource::Unmasked => "unmasked: the task's own goal view, an empty mask",
+        }
+    }
 }
 
 /// One finished episode.
@@ -146,9 +206,26 @@ pub struct Sight {
     pub max_pixels: u32,
     /// The least eye-to-target-box distance over the episode's frames, blocks.
     pub min_distance: Option<f64>,
+    /// Steps on which a walking key (forward, back, left or right) was held and the agent
+    /// moved less than [`BLOCKED_MOVE`] blocks horizontally: walking into a trunk, leaves or
+    /// a wall (a walk covers about 0.2 a step, and one step from rest still 0.1). `None` in
+    /// files from before it was measured (session 25, 2026-12-24).
+    pub blocked_steps: Option<u32>,
 }
 
+/// The horizontal move, blocks, under which a step with a walking key held counts as
+/// blocked ([`Sight::blocked_steps`]).
+pub const BLOCKED_MOVE: f64 = 0.03;
+
 impl Sight {
+    /// An episode's start: nothing seen, nothing blocked yet.
+    fn start() -> Self {
+        Sight {
+            blocked_steps: Some(0),
+            ..Sight::default()
+        }
+    }
+
     /// Records the frame the agent acts on at step `t`.
     fn observe(&mut self, env: &TaskEnv, t: u32) {
         let px = env.target_pixels() as u32;
@@ -159,6 +236,16 @@ impl Sight {
         self.max_pixels = self.max_pixels.max(px);
         if let Some(d) = env.target_distance() {
             self.min_distance = Some(self.min_distance.map_or(d, |m| m.min(d)));
+        }
+    }
+
+    /// Records step `a`, which took the agent's feet from `before` to `after`.
+    fn moved(&mut self, a: &Action, before: [f64; 3], after: [f64; 3]) {
+        let walking = a.forward || a.back || a.left || a.right;
+        let d = (after[0] - before[0]).hypot(after[2] - before[2]);
+        let n = self.blocked_steps.get_or_insert(0);
+        if walking && d < BLOCKED_MOVE {
+            *n += 1;
         }
     }
 }
@@ -182,15 +269,26 @@ fn random_action(rng: &mut Xoshiro256StarStar) -> Action {
 
 /// A policy that acts one step at a time on its own episode (one per worker thread).
 trait StepPolicy {
-    /// A new episode of `task` starts (the env is reset).
-    fn begin(&mut self, env: &mut TaskEnv, task: &Task) -> Result<()>;
+    /// A new episode of `task` starts (the env is reset); `goal` is the goal it is shown
+    /// ([`GoalSource`]), rendered at the frame size.
+    fn begin(
+        &mut self,
+        env: &mut TaskEnv,
+        task: &Task,
+        goal: &rocket_tasks::GoalView,
+    ) -> Result<()>;
+    /// Whether [`begin`](Self::begin) reads its goal (the expert and random do not, so no
+    /// goal view is rendered for them).
+    fn wants_goal(&self) -> bool {
+        false
+    }
     fn act(&mut self, env: &mut TaskEnv) -> Result<Action>;
 }
 
 struct ExpertPolicy(Expert);
 
 impl StepPolicy for ExpertPolicy {
-    fn begin(&mut self, _: &mut TaskEnv, _: &Task) -> Result<()> {
+    fn begin(&mut self, _: &mut TaskEnv, _: &Task, _: &rocket_tasks::GoalView) -> Result<()> {
         self.0.reset();
         Ok(())
     }
@@ -222,7 +320,7 @@ impl RandomPolicy {
 }
 
 impl StepPolicy for RandomPolicy {
-    fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
+    fn begin(&mut self, _: &mut TaskEnv, task: &Task, _: &rocket_tasks::GoalView) -> Result<()> {
         self.rng = Xoshiro256StarStar::new(episode_seed(self.seed, task));
         Ok(())
     }
@@ -243,25 +341,24 @@ struct Sampling {
 /// action fed back, as `edge-run` does ([`EdgePolicy`]).
 struct OnnxPolicy<'m> {
     driver: EdgePolicy<'m>,
-    goals: GoalRenderer,
-    size: usize,
     /// `None`: greedy. Otherwise the sampler is reseeded per episode ([`episode_seed`]).
     sampling: Option<Sampling>,
 }
 
 impl<'m> OnnxPolicy<'m> {
-    fn new(model: &'m EdgeModel, size: usize, sampling: Option<Sampling>) -> Result<Self> {
+    fn new(model: &'m EdgeModel, sampling: Option<Sampling>, cfg: Option<f32>) -> Result<Self> {
         Ok(OnnxPolicy {
-            driver: EdgePolicy::new(model, None)?,
-            goals: GoalRenderer::new(),
-            size,
+            driver: EdgePolicy::new(model, None)?.with_guidance(cfg)?,
             sampling,
         })
     }
 }
 
 impl StepPolicy for OnnxPolicy<'_> {
-    fn begin(&mut self, _: &mut TaskEnv, task: &Task) -> Result<()> {
+    fn wants_goal(&self) -> bool {
+        true
+    }
+    fn begin(&mut self, _: &mut TaskEnv, task: &Task, g: &rocket_tasks::GoalView) -> Result<()> {
         if let Some(s) = self.sampling {
             self.driver
                 .set_sampler(Some(vpt::Sampler::with_head_temperatures(
@@ -270,7 +367,6 @@ impl StepPolicy for OnnxPolicy<'_> {
                     s.camera,
                 )));
         }
-        let g = self.goals.goal(task, self.size, self.size)?;
         self.driver.begin(&g.rgb, &g.mask, task.obj_id)?;
         Ok(())
     }
@@ -280,9 +376,11 @@ impl StepPolicy for OnnxPolicy<'_> {
 }
 
 /// Runs `tasks[i]` for every `i` the shared counter hands out, with `policy`.
+#[allow(clippy::too_many_arguments)]
 fn run_stepwise(
     tasks: &[Task],
     size: usize,
+    goal: GoalSource,
     next: &AtomicUsize,
     keep_strip: &dyn Fn(usize) -> bool,
     policy: &mut dyn StepPolicy,
@@ -294,6 +392,15 @@ fn run_stepwise(
         height: size,
         ids: true,
     });
+    let mut goals = GoalRenderer::new();
+    let no_goal = rocket_tasks::GoalView {
+        width: 0,
+        height: 0,
+        rgb: Vec::new(),
+        mask: Vec::new(),
+        ids: Vec::new(),
+        stats: None,
+    };
     loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
         if i >= tasks.len() {
@@ -301,18 +408,25 @@ fn run_stepwise(
         }
         env.reset(&tasks[i])
             .with_context(|| format!("task {}", tasks[i].id))?;
-        policy.begin(&mut env, &tasks[i])?;
+        let g = if policy.wants_goal() {
+            goal.render(&mut goals, tasks, i, size)?
+        } else {
+            no_goal.clone()
+        };
+        policy.begin(&mut env, &tasks[i], &g)?;
         let keep = keep_strip(i);
         let mut strip = Vec::new();
         let (mut t, mut success, mut reached) = (0u32, false, false);
-        let mut sight = Sight::default();
+        let mut sight = Sight::start();
         while !env.done() {
             sight.observe(&env, t);
             if keep && t % STRIP_EVERY == 0 {
                 strip.push(env.obs().rgb.to_vec());
             }
             let a = policy.act(&mut env)?;
+            let before = env.env().player.body.pos;
             let s = env.step(&a).1;
+            sight.moved(&a, before, env.env().player.body.pos);
             success |= s.success;
             reached |= s.reached;
             t += 1;
@@ -330,10 +444,12 @@ fn run_stepwise(
 }
 
 /// `threads` workers, each with the policy `make(worker)` builds, over the shared task counter.
+#[allow(clippy::too_many_arguments)]
 fn run_workers<'a>(
     threads: usize,
     tasks: &[Task],
     size: usize,
+    goal: GoalSource,
     keep: &(dyn Fn(usize) -> bool + Sync),
     results: &Mutex<Vec<Outcome>>,
     bar: &ProgressBar,
@@ -346,7 +462,7 @@ fn run_workers<'a>(
                 let next = &next;
                 sc.spawn(move || -> Result<()> {
                     let mut policy = make(w)?;
-                    run_stepwise(tasks, size, next, keep, policy.as_mut(), results, bar)
+                    run_stepwise(tasks, size, goal, next, keep, policy.as_mut(), results, bar)
                 })
             })
             .collect();
@@ -358,8 +474,10 @@ fn run_workers<'a>(
 }
 
 /// Greedy checkpoint evaluation, `batch` episodes per forward pass on one thread.
+#[allow(clippy::too_many_arguments)]
 fn run_checkpoint(
     tasks: &[Task],
+    goal: GoalSource,
     cfg: &ModelConfig,
     weights: &Path,
     batch: usize,
@@ -388,7 +506,7 @@ fn run_checkpoint(
     let mut slot_t = vec![0u32; b];
     let mut slot_success = vec![false; b];
     let mut slot_reached = vec![false; b];
-    let mut slot_sight = vec![Sight::default(); b];
+    let mut slot_sight = vec![Sight::start(); b];
     let mut slot_strip: Vec<Vec<Vec<u8>>> = vec![Vec::new(); b];
     let mut prev: Vec<vpt::EnvAction> = vec![vpt::EnvAction::noop(); b];
     let mut state = PolicyState::initial(cfg, b, device);
@@ -406,7 +524,7 @@ fn run_checkpoint(
                 envs[k]
                     .reset(task)
                     .with_context(|| format!("task {}", task.id))?;
-                let g = goals.goal(task, s, s)?;
+                let g = goal.render(&mut goals, tasks, next, s)?;
                 let gi = Tensor::from_slice(&g.rgb)
                     .view([1, s as i64, s as i64, 3])
                     .to_device(device);
@@ -419,7 +537,7 @@ fn run_checkpoint(
                 slot_t[k] = 0;
                 slot_success[k] = false;
                 slot_reached[k] = false;
-                slot_sight[k] = Sight::default();
+                slot_sight[k] = Sight::start();
                 slot_strip[k].clear();
                 prev[k] = vpt::EnvAction::noop();
                 reset[k] = true;
@@ -481,7 +599,10 @@ fn run_checkpoint(
             if keep_strip(i) && slot_t[k] % STRIP_EVERY == 0 {
                 slot_strip[k].push(envs[k].obs().rgb.to_vec());
             }
-            let s = envs[k].step(&from_env(&env_a)).1;
+            let a = from_env(&env_a);
+            let before = envs[k].env().player.body.pos;
+            let s = envs[k].step(&a).1;
+            slot_sight[k].moved(&a, before, envs[k].env().player.body.pos);
             slot_success[k] |= s.success;
             slot_reached[k] |= s.reached;
             slot_t[k] += 1;
@@ -620,6 +741,14 @@ pub fn run_description(args: &EvalArgs, episodes: usize) -> BTreeMap<String, Str
         ("selection".to_string(), selection),
         ("episodes".to_string(), episodes.to_string()),
         ("threads".to_string(), args.threads.to_string()),
+        ("goal".to_string(), args.goal.describe().to_string()),
+        (
+            "guidance".to_string(),
+            match args.cfg_scale {
+                Some(k) => format!("classifier-free, scale {k}"),
+                None => "none".to_string(),
+            },
+        ),
         (
             "rocket-train".to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
@@ -649,6 +778,25 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
             bail!("--buttons-temperature {t}: only sampling has a temperature (add --sample SEED)");
         }
     }
+    if let Some(k) = args.cfg_scale {
+        if !k.is_finite() {
+            bail!("--cfg-scale {k}: expected a finite guidance scale");
+        }
+        if !matches!(args.policy, PolicySpec::Onnx(_)) {
+            bail!("--cfg-scale {k}: guidance runs on an exported model (evaluate the export)");
+        }
+    }
+    if args.goal != GoalSource::Own
+        && matches!(args.policy, PolicySpec::Expert | PolicySpec::Random)
+    {
+        bail!(
+            "--goal {}: only a learned policy reads a goal (the expert and random do not)",
+            match args.goal {
+                GoalSource::Other => "other",
+                _ => "unmasked",
+            }
+        );
+    }
     let store = TaskStore::open(&args.tasks)?;
     let mut tasks = select(store.tasks.clone(), &args.families, &args.difficulties);
     if tasks.is_empty() && (!args.families.is_empty() || !args.difficulties.is_empty()) {
@@ -672,6 +820,13 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     if tasks.is_empty() {
         bail!("{}: the store has no tasks", args.tasks.display());
     }
+    if args.goal == GoalSource::Other && tasks.len() < 2 {
+        bail!(
+            "--goal other: shows each episode another task's goal, so it needs at least 2 \
+             selected tasks (got {})",
+            tasks.len()
+        );
+    }
     if args.threads == 0 {
         bail!("--threads must be at least 1");
     }
@@ -692,16 +847,26 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     let keep = |i: usize| i < 200;
     let results = Mutex::new(Vec::new());
     match &args.policy {
-        PolicySpec::Expert => {
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-                Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default()))))
-            })?
-        }
-        PolicySpec::Random => {
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-                Ok(Box::new(RandomPolicy::new(args.seed)))
-            })?
-        }
+        PolicySpec::Expert => run_workers(
+            args.threads,
+            &tasks,
+            size,
+            args.goal,
+            &keep,
+            &results,
+            &bar,
+            &|_| Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default())))),
+        )?,
+        PolicySpec::Random => run_workers(
+            args.threads,
+            &tasks,
+            size,
+            args.goal,
+            &keep,
+            &results,
+            &bar,
+            &|_| Ok(Box::new(RandomPolicy::new(args.seed))),
+        )?,
         PolicySpec::Onnx(dir) => {
             let model = EdgeModel::load_on(dir, 1, args.provider)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
@@ -711,9 +876,16 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                 buttons: args.buttons_temperature.unwrap_or(args.temperature),
                 camera: args.temperature,
             });
-            run_workers(args.threads, &tasks, size, &keep, &results, &bar, &|_| {
-                Ok(Box::new(OnnxPolicy::new(model, size, sampling)?))
-            })?
+            run_workers(
+                args.threads,
+                &tasks,
+                size,
+                args.goal,
+                &keep,
+                &results,
+                &bar,
+                &|_| Ok(Box::new(OnnxPolicy::new(model, sampling, args.cfg_scale)?)),
+            )?
         }
         PolicySpec::Checkpoint(_) if args.sample.is_some() => {
             bail!("--sample: only exported models (and edge-run) sample; evaluate the export")
@@ -721,7 +893,7 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
         PolicySpec::Checkpoint(w) => {
             let cfg = ModelConfig::preset_or_file(&args.config)?;
             let device = crate::il::parse_device(&args.device)?;
-            let r = run_checkpoint(&tasks, &cfg, w, args.batch, device, &keep, &bar)?;
+            let r = run_checkpoint(&tasks, args.goal, &cfg, w, args.batch, device, &keep, &bar)?;
             results.lock().expect("results").extend(r);
         }
     }
@@ -1004,6 +1176,7 @@ mod tests {
             threads,
             tasks,
             size,
+            GoalSource::Own,
             &|_| true,
             &results,
             &ProgressBar::hidden(),
@@ -1017,6 +1190,67 @@ mod tests {
             .collect()
     }
 
+    /// A randomly initialised `rocket2-tiny`, exported (f32) under `dir` and loaded: the model
+    /// and its frame size.
+    fn tiny_export(dir: &Path) -> (EdgeModel, usize) {
+        let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
+        tch::manual_seed(5);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let _model = Rocket2::new(&vs, &cfg);
+        let ckpt = dir.join("checkpoint.safetensors");
+        checkpoint::save(&vs, &ckpt).unwrap();
+        let onnx = dir.join("onnx");
+        export::package::export_policy(
+            &cfg,
+            &export::graph::Weights::from_safetensors(&ckpt).unwrap(),
+            export::graph::Precision::F32,
+            &onnx,
+            "test",
+        )
+        .unwrap();
+        (EdgeModel::load(&onnx, 1).unwrap(), cfg.image_size())
+    }
+
+    /// `--cfg-scale`: scale 0 plays exactly the unguided episodes (the mix is the conditioned
+    /// pass), a scale of 3 plays other ones (the second pass is used).
+    #[test]
+    fn guidance_at_scale_zero_is_no_guidance_and_a_real_scale_changes_the_episodes() {
+        let config = rocket_tasks::SynthConfig {
+            seed: 4,
+            difficulties: vec![Difficulty::Easy],
+            time_limit: 60,
+            ..Default::default()
+        };
+        let (tasks, _) = rocket_tasks::synthesize(&config, 3, 2, &()).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let (model, size) = tiny_export(dir.path());
+        let sampling = Sampling {
+            seed: 1,
+            buttons: 1.0,
+            camera: 1.0,
+        };
+        let play = |cfg: Option<f32>| {
+            run_all(1, &tasks, size, &|_| {
+                Ok(Box::new(OnnxPolicy::new(&model, Some(sampling), cfg)?) as Box<dyn StepPolicy>)
+            })
+        };
+        let plain = play(None);
+        assert!(play(Some(0.0)) == plain, "scale 0 changed the episodes");
+        assert!(
+            play(Some(3.0)) != plain,
+            "scale 3 played the unguided episodes"
+        );
+        // A non-finite scale, or guidance on a checkpoint, is refused by name.
+        let mut a = sampled_args();
+        a.tasks = "/nonexistent/tasks".into();
+        a.cfg_scale = Some(f32::NAN);
+        let e = format!("{:#}", eval(&a).unwrap_err());
+        assert!(e.contains("--cfg-scale NaN") && e.contains("finite"), "{e}");
+        (a.cfg_scale, a.policy) = (Some(1.0), PolicySpec::Checkpoint("w.safetensors".into()));
+        let e = format!("{:#}", eval(&a).unwrap_err());
+        assert!(e.contains("--cfg-scale 1") && e.contains("exported"), "{e}");
+    }
+
     #[test]
     fn sampled_and_random_episodes_do_not_depend_on_threads_or_selection() {
         let config = rocket_tasks::SynthConfig {
@@ -1026,31 +1260,15 @@ mod tests {
             ..Default::default()
         };
         let (tasks, _) = rocket_tasks::synthesize(&config, 3, 2, &()).unwrap();
-        let cfg = ModelConfig::preset("rocket2-tiny").unwrap();
-        let size = cfg.image_size();
         let dir = tempfile::tempdir().unwrap();
-        tch::manual_seed(5);
-        let vs = nn::VarStore::new(Device::Cpu);
-        let _model = Rocket2::new(&vs, &cfg);
-        let ckpt = dir.path().join("checkpoint.safetensors");
-        checkpoint::save(&vs, &ckpt).unwrap();
-        let onnx = dir.path().join("onnx");
-        export::package::export_policy(
-            &cfg,
-            &export::graph::Weights::from_safetensors(&ckpt).unwrap(),
-            export::graph::Precision::F32,
-            &onnx,
-            "test",
-        )
-        .unwrap();
-        let model = EdgeModel::load(&onnx, 1).unwrap();
-        fn sampled(model: &EdgeModel, size: usize, seed: u64) -> Result<Box<dyn StepPolicy + '_>> {
+        let (model, size) = tiny_export(dir.path());
+        fn sampled(model: &EdgeModel, seed: u64) -> Result<Box<dyn StepPolicy + '_>> {
             let sampling = Sampling {
                 seed,
                 buttons: 1.0,
                 camera: 1.0,
             };
-            Ok(Box::new(OnnxPolicy::new(model, size, Some(sampling))?))
+            Ok(Box::new(OnnxPolicy::new(model, Some(sampling), None)?))
         }
         fn random(seed: u64) -> Result<Box<dyn StepPolicy>> {
             Ok(Box::new(RandomPolicy::new(seed)))
@@ -1058,9 +1276,9 @@ mod tests {
         for (name, one, two, other) in [
             (
                 "sampled",
-                run_all(1, &tasks, size, &|_| sampled(&model, size, 1)),
-                run_all(2, &tasks, size, &|_| sampled(&model, size, 1)),
-                run_all(2, &tasks, size, &|_| sampled(&model, size, 2)),
+                run_all(1, &tasks, size, &|_| sampled(&model, 1)),
+                run_all(2, &tasks, size, &|_| sampled(&model, 1)),
+                run_all(2, &tasks, size, &|_| sampled(&model, 2)),
             ),
             (
                 "random",
@@ -1076,7 +1294,7 @@ mod tests {
             );
             // A task plays alike whichever tasks come before it.
             let tail = match name {
-                "sampled" => run_all(2, &tasks[1..], size, &|_| sampled(&model, size, 1)),
+                "sampled" => run_all(2, &tasks[1..], size, &|_| sampled(&model, 1)),
                 _ => run_all(2, &tasks[1..], size, &|_| random(1)),
             };
             for (id, ep) in &tail {
@@ -1086,6 +1304,134 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_step_is_blocked_when_a_walking_key_moves_the_agent_less_than_the_threshold() {
+        let mut sight = Sight::default();
+        let walk = Action {
+            forward: true,
+            ..Action::noop()
+        };
+        let strafe = Action {
+            left: true,
+            ..Action::noop()
+        };
+        let still = Action {
+            camera: [0.0, 15.0],
+            ..Action::noop()
+        };
+        let o = [3.0, 64.0, 5.0];
+        // Pushing into a trunk: a walking key, a hair's move (a fall changes only y).
+        sight.moved(&walk, o, [3.01, 63.0, 5.01]);
+        sight.moved(&strafe, o, o);
+        assert_eq!(sight.blocked_steps, Some(2));
+        // A real walk step, and a turn in place with no key, are not blocked.
+        sight.moved(&walk, o, [3.15, 64.0, 5.1]);
+        sight.moved(&still, o, o);
+        assert_eq!(sight.blocked_steps, Some(2));
+    }
+
+    /// Records the goal each episode was shown, and walks forward.
+    struct GoalRecorder(std::sync::Arc<Mutex<Vec<(u64, Vec<u8>, Vec<u8>)>>>);
+
+    impl StepPolicy for GoalRecorder {
+        fn wants_goal(&self) -> bool {
+            true
+        }
+        fn begin(
+            &mut self,
+            _: &mut TaskEnv,
+            task: &Task,
+            g: &rocket_tasks::GoalView,
+        ) -> Result<()> {
+            let mut v = self.0.lock().unwrap();
+            v.push((task.id, g.rgb.clone(), g.mask.clone()));
+            Ok(())
+        }
+        fn act(&mut self, _: &mut TaskEnv) -> Result<Action> {
+            Ok(Action::default())
+        }
+    }
+
+    /// `--goal`: `own` shows each episode its task's goal, `other` the goal of the task half
+    /// the selection away (never its own, a different scene), `unmasked` its own view with an
+    /// empty mask; the episodes stay their own tasks.
+    #[test]
+    fn goal_ablations_show_each_episode_the_goal_they_name() {
+        let config = rocket_tasks::SynthConfig {
+            seed: 11,
+            difficulties: vec![Difficulty::Easy],
+            time_limit: 2,
+            ..Default::default()
+        };
+        let (tasks, _) = rocket_tasks::synthesize(&config, 5, 1, &()).unwrap();
+        let size = 64;
+        let mut r = GoalRenderer::new();
+        let own: Vec<rocket_tasks::GoalView> = tasks
+            .iter()
+            .map(|t| r.goal(t, size, size).unwrap())
+            .collect();
+        let n = tasks.len();
+        // A tiny target may show no pixel at this size; the unmasked check needs masks to clear.
+        let masked = own.iter().filter(|g| g.mask.iter().any(|&m| m > 0)).count();
+        assert!(
+            masked >= 3,
+            "only {masked} of {n} goal masks show the target at {size} px"
+        );
+        for source in [GoalSource::Own, GoalSource::Other, GoalSource::Unmasked] {
+            let seen = std::sync::Arc::new(Mutex::new(Vec::new()));
+            let results = Mutex::new(Vec::new());
+            run_workers(
+                2,
+                &tasks,
+                size,
+                source,
+                &|_| false,
+                &results,
+                &ProgressBar::hidden(),
+                &|_| Ok(Box::new(GoalRecorder(seen.clone()))),
+            )
+            .unwrap();
+            let mut seen = seen.lock().unwrap().clone();
+            seen.sort_by_key(|e| e.0);
+            assert_eq!(seen.len(), n, "{source:?}: one goal per episode");
+            for (i, (id, rgb, mask)) in seen.iter().enumerate() {
+                assert_eq!(*id, tasks[i].id);
+                let j = source.goal_index(i, n);
+                match source {
+                    GoalSource::Own => {
+                        assert_eq!((rgb, mask), (&own[i].rgb, &own[i].mask));
+                    }
+                    GoalSource::Other => {
+                        assert_ne!(j, i, "{source:?}: episode {i} shown its own goal");
+                        assert_eq!((rgb, mask), (&own[j].rgb, &own[j].mask));
+                        assert_ne!(
+                            rgb, &own[i].rgb,
+                            "task {id}: the other goal is the same view"
+                        );
+                    }
+                    GoalSource::Unmasked => {
+                        assert_eq!(rgb, &own[i].rgb);
+                        assert!(mask.iter().all(|&m| m == 0), "task {id}: a mask is left");
+                    }
+                }
+            }
+        }
+        // Refusals name the flag.
+        let mut a = sampled_args();
+        a.tasks = "/nonexistent/tasks".into();
+        (a.policy, a.goal) = (PolicySpec::Expert, GoalSource::Other);
+        let e = format!("{:#}", eval(&a).unwrap_err());
+        assert!(
+            e.contains("--goal other") && e.contains("learned policy"),
+            "{e}"
+        );
+        assert_eq!(
+            run_description(&sampled_args(), 1)["goal"],
+            "own",
+            "the default goal is named in the report"
+        );
     }
 
     fn sampled_args() -> EvalArgs {
@@ -1108,6 +1454,8 @@ mod tests {
             temperature: 0.5,
             buttons_temperature: None,
             provider: runtime::policy::Provider::Cpu,
+            goal: GoalSource::Own,
+            cfg_scale: None,
             quiet: true,
         }
     }

@@ -429,6 +429,15 @@ enum Command {
         /// Execution provider of an exported model (as edge-run --ep): cpu, cuda, tensorrt
         #[arg(long = "ep", value_enum, default_value_t = runtime::policy::Provider::Cpu)]
         ep: runtime::policy::Provider,
+        /// Whose goal each episode's policy is shown: own; other (the goal view and mask of
+        /// the task half the selection away: does the policy use its goal?); unmasked (its own
+        /// goal view with an empty mask). The env, success rule and seeds stay the episode's.
+        #[arg(long, value_enum, default_value_t = train::eval::GoalSource::Own)]
+        goal: train::eval::GoalSource,
+        /// Classifier-free guidance with scale K (exported models, as edge-run --cfg-scale): a
+        /// second, unconditioned pass (zero goal, obj_id -1), mixed as (1+K)·cond − K·uncond
+        #[arg(long, value_name = "K", allow_hyphen_values = true)]
+        cfg_scale: Option<f32>,
         #[arg(long)]
         quiet: bool,
     },
@@ -626,6 +635,8 @@ fn run(cli: Cli) -> Result<()> {
             temperature,
             buttons_temperature,
             ep,
+            goal,
+            cfg_scale,
             quiet,
         } => {
             let args = train::eval::EvalArgs {
@@ -653,6 +664,8 @@ fn run(cli: Cli) -> Result<()> {
                 temperature,
                 buttons_temperature,
                 provider: ep,
+                goal,
+                cfg_scale,
                 quiet,
             };
             let r = train::eval::eval(&args)?;

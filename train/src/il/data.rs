@@ -338,6 +338,27 @@ impl Demos {
 
 impl Batch {
     /// Steps `[t0, t0 + len)` of every window.
+    /// Goal dropout (`il --goal-dropout`): the windows `drop` flags get the unconditioned
+    /// goal, as ROCKET-2's data gives the frames outside every interaction segment (zero goal
+    /// image and mask, obj_id −1: what classifier-free guidance's second pass is shown), and
+    /// "target not in view" as their aux target (no goal, no target). Their BC labels stay:
+    /// the policy learns to act without a goal, the marginal that guidance subtracts.
+    pub fn drop_goals(&mut self, drop: &[bool]) {
+        let b = self.goal_image.size()[0] as usize;
+        assert_eq!(drop.len(), b, "drop_goals: one flag per window");
+        let keep: Vec<f32> = drop.iter().map(|&d| if d { 0.0 } else { 1.0 }).collect();
+        let dev = self.goal_image.device();
+        let k = Tensor::from_slice(&keep).to_device(dev);
+        let k_u8 = k.to_kind(Kind::Uint8);
+        self.goal_image = &self.goal_image * k_u8.view([-1, 1, 1, 1]);
+        self.goal_mask = &self.goal_mask * k_u8.view([-1, 1, 1]);
+        let k_i = k.to_kind(Kind::Int64).view([-1, 1]);
+        // obj_id where kept, −1 where dropped.
+        self.obj_id = &self.obj_id * &k_i + (&k_i - 1);
+        let vis = self.aux.select(-1, 0) * k.view([-1, 1]).to_kind(self.aux.kind());
+        let _ = self.aux.select(-1, 0).copy_(&vis);
+    }
+
     pub fn chunk(&self, t0: i64, len: i64) -> Batch {
         let n = |x: &Tensor| x.narrow(1, t0, len);
         let valid = n(&self.valid);

@@ -204,6 +204,13 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 1.0)]
     #[serde(default = "one")]
     pub act_weight: f64,
+    /// Goal dropout: the share of training windows shown the unconditioned goal (zero goal
+    /// image and mask, obj_id −1; ROCKET-2's frames outside every segment), so that
+    /// classifier-free guidance (`eval --cfg-scale`, `edge-run --cfg-scale`) has a trained
+    /// second pass to subtract. 0: off. Validation windows keep their goals.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub goal_dropout: f64,
     /// `policy`: imitation, the whole model. `perception`: the patch and/or scene losses
     /// alone on the perception path (needs --patch-weight or --scene-weight above 0);
     /// `il --init` from such a run.
@@ -250,6 +257,7 @@ impl Default for IlOptions {
             patch_weight: 0.0,
             scene_weight: 0.0,
             act_weight: 1.0,
+            goal_dropout: 0.0,
             stage: Stage::Policy,
             seed: 0,
             log_every: 10,
@@ -869,6 +877,12 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     if opts.stage == Stage::Perception && opts.patch_weight <= 0.0 && opts.scene_weight <= 0.0 {
         bail!("--stage perception trains the patch and/or scene losses alone: give --patch-weight or --scene-weight above 0");
     }
+    if !(opts.goal_dropout.is_finite() && (0.0..1.0).contains(&opts.goal_dropout)) {
+        bail!(
+            "--goal-dropout {}: expected a share of the windows, at least 0 and below 1",
+            opts.goal_dropout
+        );
+    }
     if !(opts.act_weight.is_finite() && opts.act_weight >= 0.0) {
         bail!(
             "--act-weight {}: expected a finite factor of at least 0",
@@ -1018,7 +1032,14 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         Stage::Policy => run_batch(&model, &heads, &cfg, b, device, train, &weights),
     };
     while step < opts.steps {
-        let b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
+        let mut b = demos.sample(&mut rng, opts.batch, opts.seq_len, device)?;
+        if opts.goal_dropout > 0.0 {
+            // Drawn after the windows, from the same stream: a resumed run draws alike.
+            let drop: Vec<bool> = (0..b.goal_image.size()[0])
+                .map(|_| rng.next_f64() < opts.goal_dropout)
+                .collect();
+            b.drop_goals(&drop);
+        }
         opt.zero_grad();
         let mut m = batch_step(&b, true)?;
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
@@ -1133,6 +1154,62 @@ mod tests {
         truncate_log_after(&missing, "step", 5).unwrap();
         assert!(!missing.exists());
         assert!(!dir.path().join("metrics.tmp").exists());
+    }
+
+    /// `--goal-dropout`: a dropped window gets the unconditioned goal (zero image and mask,
+    /// obj_id −1) and "not in view" as its visibility target; a kept one is untouched, and
+    /// every window keeps its frames and labels.
+    #[test]
+    fn dropped_windows_get_the_unconditioned_goal_and_no_target() {
+        let (b, l, s) = (3i64, 2i64, 4i64);
+        let ramp = |n: i64| Tensor::arange(n, (Kind::Int64, Device::Cpu));
+        let mut batch = Batch {
+            image: ramp(b * l * s * s * 3)
+                .remainder(200)
+                .to_kind(Kind::Uint8)
+                .view([b, l, s, s, 3]),
+            goal_image: (ramp(b * s * s * 3).remainder(250) + 1)
+                .to_kind(Kind::Uint8)
+                .view([b, s, s, 3]),
+            goal_mask: Tensor::ones([b, s, s], (Kind::Uint8, Device::Cpu)),
+            obj_id: Tensor::from_slice(&[2i64, 2, 5, 5, 0, 0]).view([b, l]),
+            prev_buttons: Tensor::zeros([b, l, 19], (Kind::Int64, Device::Cpu)),
+            prev_camera: Tensor::zeros([b, l, 2], (Kind::Float, Device::Cpu)),
+            label_buttons: Tensor::from_slice(&[1i64, 2, 3, 4, 5, 6]).view([b, l]),
+            label_camera: Tensor::from_slice(&[7i64, 8, 9, 10, 11, 12]).view([b, l]),
+            label_act: Tensor::zeros([b, l], (Kind::Float, Device::Cpu)),
+            aux: Tensor::ones([b, l, 7], (Kind::Float, Device::Cpu)) * 0.5
+                + Tensor::from_slice(&[1f32, 0., 0., 0., 0., 0., 0.]) * 0.5,
+            scene: None,
+            valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),
+            steps: 6,
+        };
+        let before = (
+            batch.image.copy(),
+            batch.goal_image.copy(),
+            batch.label_buttons.copy(),
+            batch.aux.copy(),
+        );
+        batch.drop_goals(&[false, true, false]);
+        let sum = |t: &Tensor| t.to_kind(Kind::Float).sum(Kind::Float).double_value(&[]);
+        assert_eq!(sum(&batch.goal_image.get(1)), 0.0, "dropped goal image");
+        assert_eq!(sum(&batch.goal_mask.get(1)), 0.0, "dropped goal mask");
+        for k in [0, 2] {
+            assert!(
+                batch.goal_image.get(k).equal(&before.1.get(k)),
+                "kept goal {k}"
+            );
+            assert_eq!(sum(&batch.goal_mask.get(k)), (s * s) as f64);
+        }
+        assert_eq!(
+            Vec::<i64>::try_from(batch.obj_id.reshape([-1])).unwrap(),
+            [2, 2, -1, -1, 0, 0]
+        );
+        // Visibility: 0 on the dropped window, 1 elsewhere; the other aux columns unchanged.
+        let vis = Vec::<f32>::try_from(batch.aux.select(-1, 0).reshape([-1])).unwrap();
+        assert_eq!(vis, [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]);
+        assert!(batch.aux.narrow(-1, 1, 6).equal(&before.3.narrow(-1, 1, 6)));
+        assert!(batch.image.equal(&before.0) && batch.label_buttons.equal(&before.2));
     }
 
     /// `--act-weight`: the BC terms of the steps whose button label presses attack or use

@@ -443,34 +443,51 @@ fn run_stepwise(
     }
 }
 
-/// `threads` workers, each with the policy `make(worker)` builds, over the shared task counter.
-#[allow(clippy::too_many_arguments)]
-fn run_workers<'a>(
+/// What every eval worker shares: the tasks, their frame size and goal source, which
+/// episodes keep strips, where outcomes go, the progress bar.
+struct Workers<'r> {
     threads: usize,
-    tasks: &[Task],
+    tasks: &'r [Task],
     size: usize,
     goal: GoalSource,
-    keep: &(dyn Fn(usize) -> bool + Sync),
-    results: &Mutex<Vec<Outcome>>,
-    bar: &ProgressBar,
-    make: &(dyn Fn(usize) -> Result<Box<dyn StepPolicy + 'a>> + Sync),
-) -> Result<()> {
-    let next = AtomicUsize::new(0);
-    std::thread::scope(|sc| -> Result<()> {
-        let hs: Vec<_> = (0..threads)
-            .map(|w| {
-                let next = &next;
-                sc.spawn(move || -> Result<()> {
-                    let mut policy = make(w)?;
-                    run_stepwise(tasks, size, goal, next, keep, policy.as_mut(), results, bar)
+    keep: &'r (dyn Fn(usize) -> bool + Sync),
+    results: &'r Mutex<Vec<Outcome>>,
+    bar: &'r ProgressBar,
+}
+
+impl Workers<'_> {
+    /// `threads` workers, each with the policy `make(worker)` builds, over the shared task
+    /// counter.
+    fn run<'a>(
+        &self,
+        make: &(dyn Fn(usize) -> Result<Box<dyn StepPolicy + 'a>> + Sync),
+    ) -> Result<()> {
+        let next = AtomicUsize::new(0);
+        std::thread::scope(|sc| -> Result<()> {
+            let hs: Vec<_> = (0..self.threads)
+                .map(|w| {
+                    let next = &next;
+                    sc.spawn(move || -> Result<()> {
+                        let mut policy = make(w)?;
+                        run_stepwise(
+                            self.tasks,
+                            self.size,
+                            self.goal,
+                            next,
+                            self.keep,
+                            policy.as_mut(),
+                            self.results,
+                            self.bar,
+                        )
+                    })
                 })
-            })
-            .collect();
-        for h in hs {
-            h.join().expect("eval worker")?;
-        }
-        Ok(())
-    })
+                .collect();
+            for h in hs {
+                h.join().expect("eval worker")?;
+            }
+            Ok(())
+        })
+    }
 }
 
 /// Greedy checkpoint evaluation, `batch` episodes per forward pass on one thread.
@@ -846,27 +863,20 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     // Strips for the first few of each family, success or not; chosen again below.
     let keep = |i: usize| i < 200;
     let results = Mutex::new(Vec::new());
+    let workers = Workers {
+        threads: args.threads,
+        tasks: &tasks,
+        size,
+        goal: args.goal,
+        keep: &keep,
+        results: &results,
+        bar: &bar,
+    };
     match &args.policy {
-        PolicySpec::Expert => run_workers(
-            args.threads,
-            &tasks,
-            size,
-            args.goal,
-            &keep,
-            &results,
-            &bar,
-            &|_| Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default())))),
-        )?,
-        PolicySpec::Random => run_workers(
-            args.threads,
-            &tasks,
-            size,
-            args.goal,
-            &keep,
-            &results,
-            &bar,
-            &|_| Ok(Box::new(RandomPolicy::new(args.seed))),
-        )?,
+        PolicySpec::Expert => {
+            workers.run(&|_| Ok(Box::new(ExpertPolicy(Expert::new(ExpertConfig::default())))))?
+        }
+        PolicySpec::Random => workers.run(&|_| Ok(Box::new(RandomPolicy::new(args.seed))))?,
         PolicySpec::Onnx(dir) => {
             let model = EdgeModel::load_on(dir, 1, args.provider)
                 .with_context(|| format!("loading the exported model from {}", dir.display()))?;
@@ -876,16 +886,7 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
                 buttons: args.buttons_temperature.unwrap_or(args.temperature),
                 camera: args.temperature,
             });
-            run_workers(
-                args.threads,
-                &tasks,
-                size,
-                args.goal,
-                &keep,
-                &results,
-                &bar,
-                &|_| Ok(Box::new(OnnxPolicy::new(model, sampling, args.cfg_scale)?)),
-            )?
+            workers.run(&|_| Ok(Box::new(OnnxPolicy::new(model, sampling, args.cfg_scale)?)))?
         }
         PolicySpec::Checkpoint(_) if args.sample.is_some() => {
             bail!("--sample: only exported models (and edge-run) sample; evaluate the export")
@@ -1172,22 +1173,33 @@ mod tests {
         make: &(dyn Fn(usize) -> Result<Box<dyn StepPolicy + 'a>> + Sync),
     ) -> BTreeMap<u64, (u32, Vec<Vec<u8>>)> {
         let results = Mutex::new(Vec::new());
-        run_workers(
+        Workers {
             threads,
             tasks,
             size,
-            GoalSource::Own,
-            &|_| true,
-            &results,
-            &ProgressBar::hidden(),
-            make,
-        )
+            goal: GoalSource::Own,
+            keep: &|_| true,
+            results: &results,
+            bar: &ProgressBar::hidden(),
+        }
+        .run(make)
         .unwrap();
         let r = results.into_inner().unwrap();
         assert_eq!(r.len(), tasks.len());
         r.into_iter()
             .map(|o| (tasks[o.index].id, (o.steps, o.strip)))
             .collect()
+    }
+
+    /// Three easy 60-step tasks (seed 4).
+    fn three_easy_tasks() -> Vec<Task> {
+        let config = rocket_tasks::SynthConfig {
+            seed: 4,
+            difficulties: vec![Difficulty::Easy],
+            time_limit: 60,
+            ..Default::default()
+        };
+        rocket_tasks::synthesize(&config, 3, 2, &()).unwrap().0
     }
 
     /// A randomly initialised `rocket2-tiny`, exported (f32) under `dir` and loaded: the model
@@ -1215,13 +1227,7 @@ mod tests {
     /// pass), a scale of 3 plays other ones (the second pass is used).
     #[test]
     fn guidance_at_scale_zero_is_no_guidance_and_a_real_scale_changes_the_episodes() {
-        let config = rocket_tasks::SynthConfig {
-            seed: 4,
-            difficulties: vec![Difficulty::Easy],
-            time_limit: 60,
-            ..Default::default()
-        };
-        let (tasks, _) = rocket_tasks::synthesize(&config, 3, 2, &()).unwrap();
+        let tasks = three_easy_tasks();
         let dir = tempfile::tempdir().unwrap();
         let (model, size) = tiny_export(dir.path());
         let sampling = Sampling {
@@ -1253,13 +1259,7 @@ mod tests {
 
     #[test]
     fn sampled_and_random_episodes_do_not_depend_on_threads_or_selection() {
-        let config = rocket_tasks::SynthConfig {
-            seed: 4,
-            difficulties: vec![Difficulty::Easy],
-            time_limit: 60,
-            ..Default::default()
-        };
-        let (tasks, _) = rocket_tasks::synthesize(&config, 3, 2, &()).unwrap();
+        let tasks = three_easy_tasks();
         let dir = tempfile::tempdir().unwrap();
         let (model, size) = tiny_export(dir.path());
         fn sampled(model: &EdgeModel, seed: u64) -> Result<Box<dyn StepPolicy + '_>> {
@@ -1332,8 +1332,11 @@ mod tests {
         assert_eq!(sight.blocked_steps, Some(2));
     }
 
-    /// Records the goal each episode was shown, and walks forward.
-    struct GoalRecorder(std::sync::Arc<Mutex<Vec<(u64, Vec<u8>, Vec<u8>)>>>);
+    /// (task id, goal RGB, goal mask) per episode begun.
+    type ShownGoals = std::sync::Arc<Mutex<Vec<(u64, Vec<u8>, Vec<u8>)>>>;
+
+    /// Records the goal each episode was shown, and stands still.
+    struct GoalRecorder(ShownGoals);
 
     impl StepPolicy for GoalRecorder {
         fn wants_goal(&self) -> bool {
@@ -1382,16 +1385,16 @@ mod tests {
         for source in [GoalSource::Own, GoalSource::Other, GoalSource::Unmasked] {
             let seen = std::sync::Arc::new(Mutex::new(Vec::new()));
             let results = Mutex::new(Vec::new());
-            run_workers(
-                2,
-                &tasks,
+            Workers {
+                threads: 2,
+                tasks: &tasks,
                 size,
-                source,
-                &|_| false,
-                &results,
-                &ProgressBar::hidden(),
-                &|_| Ok(Box::new(GoalRecorder(seen.clone()))),
-            )
+                goal: source,
+                keep: &|_| false,
+                results: &results,
+                bar: &ProgressBar::hidden(),
+            }
+            .run(&|_| Ok(Box::new(GoalRecorder(seen.clone()))))
             .unwrap();
             let mut seen = seen.lock().unwrap().clone();
             seen.sort_by_key(|e| e.0);

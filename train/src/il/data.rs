@@ -356,7 +356,7 @@ impl Batch {
         // obj_id where kept, −1 where dropped.
         self.obj_id = &self.obj_id * &k_i + (&k_i - 1);
         let vis = self.aux.select(-1, 0) * k.view([-1, 1]).to_kind(self.aux.kind());
-        let _ = self.aux.select(-1, 0).copy_(&vis);
+        self.aux.select(-1, 0).copy_(&vis);
     }
 
     pub fn chunk(&self, t0: i64, len: i64) -> Batch {

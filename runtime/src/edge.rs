@@ -17,13 +17,13 @@ use crate::action_map::ActionMapError;
 use crate::action_map::{ActionMap, CarActionMap, CarCommand, CarPlan};
 use crate::camera::{self, AnySource, CameraError, Frame, FrameSource, RoomCheck, SourceOptions};
 use crate::clock::Clock;
-use crate::policy::{EdgeModel, EpisodeState, PolicyError, Provider};
+use crate::policy::{EdgeModel, EpisodeState, Guidance, PolicyError, Provider};
 use crate::preprocess::{self, GoalError, Preprocessor, ResizeError};
 use crate::record::{
     ActionSelection, CameraEncoding, PolicyStep, RecordError, Recorder, RecorderOptions, RunMeta,
     StageTimings, Visibility,
 };
-use export::vpt::{self, AgentAction, EnvAction, Sampler, BUTTON_CLASSES, CAMERA_CLASSES};
+use export::vpt::{self, AgentAction, EnvAction, Sampler};
 use firmware_bridge::config::ConfigError;
 use firmware_bridge::{
     open_endpoint, CarConfig, CarLink, Endpoint, LinkError, LinkStatus, MockCarServer,
@@ -271,14 +271,6 @@ fn wait_camera_pitch(link: &CarLink, abs_deg: f64) -> Result<(), LinkError> {
     }
 }
 
-/// Classifier-free guidance: the unconditioned episode and the mixed log-probabilities.
-struct Guidance {
-    scale: f32,
-    uncond: EpisodeState,
-    buttons_logp: Vec<f32>,
-    camera_logp: Vec<f32>,
-}
-
 /// A running edge loop.
 pub struct EdgeRun {
     opts: EdgeOptions,
@@ -348,16 +340,9 @@ impl EdgeRun {
             .map_err(EdgeError::EncodeGoal)?;
         let guidance = match opts.cfg_scale {
             Some(scale) => {
-                let mut uncond = model.new_state().map_err(model_err)?;
-                model
-                    .begin_unconditioned(&mut uncond)
-                    .map_err(EdgeError::EncodeGoal)?;
-                Some(Guidance {
-                    scale,
-                    uncond,
-                    buttons_logp: vec![0.0; BUTTON_CLASSES],
-                    camera_logp: vec![0.0; CAMERA_CLASSES],
-                })
+                let mut g = Guidance::new(&model, scale).map_err(model_err)?;
+                g.begin(&model).map_err(EdgeError::EncodeGoal)?;
+                Some(g)
             }
             None => None,
         };
@@ -541,9 +526,7 @@ impl EdgeRun {
             .vision(&mut self.state, &self.input)
             .map_err(EdgeError::Policy)?;
         if let Some(g) = self.guidance.as_mut() {
-            g.uncond.set_prev_action(&buttons, camera);
-            g.uncond
-                .copy_vision_from(&self.state)
+            g.follow(&self.state, &buttons, camera)
                 .map_err(EdgeError::Policy)?;
         }
         let t3 = clock.now();
@@ -552,17 +535,7 @@ impl EdgeRun {
             .step(&mut self.state)
             .map_err(EdgeError::Policy)?;
         let (buttons_logp, camera_logp) = match self.guidance.as_mut() {
-            Some(g) => {
-                let u = self.model.step(&mut g.uncond).map_err(EdgeError::Policy)?;
-                vpt::cfg_mix(
-                    out.buttons_logp,
-                    u.buttons_logp,
-                    g.scale,
-                    &mut g.buttons_logp,
-                );
-                vpt::cfg_mix(out.camera_logp, u.camera_logp, g.scale, &mut g.camera_logp);
-                (&g.buttons_logp[..], &g.camera_logp[..])
-            }
+            Some(g) => g.mix(&self.model, &out).map_err(EdgeError::Policy)?,
             None => (out.buttons_logp, out.camera_logp),
         };
         let t4 = clock.now();

@@ -192,6 +192,71 @@ pub struct StepOutput<'a> {
     pub aux_vis: &'a [f32],
 }
 
+/// Classifier-free guidance (`edge-run --cfg-scale`, `rocket-train eval --cfg-scale`): a
+/// second episode on the same model begun with the unconditioned goal (zero goal image and
+/// mask, obj_id −1, the reference's `cfg_wrapper.py`), fed the conditioned episode's vision
+/// output and previous action, its log-probabilities mixed as `(1 + k)·cond − k·uncond`
+/// (`vpt::cfg_mix`, not re-normalized, like the reference).
+pub struct Guidance {
+    scale: f32,
+    uncond: EpisodeState,
+    buttons_logp: Vec<f32>,
+    camera_logp: Vec<f32>,
+}
+
+impl Guidance {
+    /// Guidance at scale `k`, its unconditioned state allocated (begin it with
+    /// [`Guidance::begin`]).
+    pub fn new(model: &EdgeModel, k: f32) -> Result<Self, PolicyError> {
+        Ok(Guidance {
+            scale: k,
+            uncond: model.new_state()?,
+            buttons_logp: vec![0.0; BUTTON_CLASSES],
+            camera_logp: vec![0.0; CAMERA_CLASSES],
+        })
+    }
+
+    /// Starts the unconditioned episode (at every episode start of the conditioned one).
+    pub fn begin(&mut self, model: &EdgeModel) -> Result<(), PolicyError> {
+        model.begin_unconditioned(&mut self.uncond)
+    }
+
+    /// After `model.vision` on `cond`: the unconditioned episode sees the same frame and
+    /// previous action (the vision graph runs once).
+    pub fn follow(
+        &mut self,
+        cond: &EpisodeState,
+        buttons: &[i64; NUM_BINARY_KEYS],
+        camera: [f32; 2],
+    ) -> Result<(), PolicyError> {
+        self.uncond.set_prev_action(buttons, camera);
+        self.uncond.copy_vision_from(cond)
+    }
+
+    /// Steps the unconditioned episode and mixes its log-probabilities with the conditioned
+    /// step's `out`: (buttons, camera).
+    pub fn mix(
+        &mut self,
+        model: &EdgeModel,
+        out: &StepOutput<'_>,
+    ) -> Result<(&[f32], &[f32]), PolicyError> {
+        let u = model.step(&mut self.uncond)?;
+        export::vpt::cfg_mix(
+            out.buttons_logp,
+            u.buttons_logp,
+            self.scale,
+            &mut self.buttons_logp,
+        );
+        export::vpt::cfg_mix(
+            out.camera_logp,
+            u.camera_logp,
+            self.scale,
+            &mut self.camera_logp,
+        );
+        Ok((&self.buttons_logp, &self.camera_logp))
+    }
+}
+
 struct MemBlock {
     k: Tensor<f32>,
     v: Tensor<f32>,

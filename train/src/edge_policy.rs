@@ -5,7 +5,7 @@
 //! --policy` and `room-eval`.
 
 use export::vpt::{self, AgentAction, EnvAction};
-use runtime::policy::{EdgeModel, EpisodeState, PolicyError};
+use runtime::policy::{EdgeModel, EpisodeState, Guidance, PolicyError};
 
 pub struct EdgePolicy<'m> {
     model: &'m EdgeModel,
@@ -13,16 +13,6 @@ pub struct EdgePolicy<'m> {
     sampler: Option<vpt::Sampler>,
     prev: EnvAction,
     guidance: Option<Guidance>,
-}
-
-/// Classifier-free guidance as `edge-run --cfg-scale` runs it: a second episode on the same
-/// graphs with the unconditioned goal (zero goal image and mask, obj_id −1, the reference's
-/// `cfg_wrapper.py`), fed the same vision output, mixed as `(1 + k)·cond − k·uncond`.
-struct Guidance {
-    scale: f32,
-    uncond: EpisodeState,
-    buttons_logp: Vec<f32>,
-    camera_logp: Vec<f32>,
 }
 
 impl<'m> EdgePolicy<'m> {
@@ -40,15 +30,7 @@ impl<'m> EdgePolicy<'m> {
 
     /// Adds classifier-free guidance at scale `k` (`None`: none, one step pass an action).
     pub fn with_guidance(mut self, k: Option<f32>) -> Result<Self, PolicyError> {
-        self.guidance = match k {
-            Some(scale) => Some(Guidance {
-                scale,
-                uncond: self.model.new_state()?,
-                buttons_logp: vec![0.0; vpt::BUTTON_CLASSES],
-                camera_logp: vec![0.0; vpt::CAMERA_CLASSES],
-            }),
-            None => None,
-        };
+        self.guidance = k.map(|k| Guidance::new(self.model, k)).transpose()?;
         Ok(self)
     }
 
@@ -63,7 +45,7 @@ impl<'m> EdgePolicy<'m> {
         self.model
             .begin_episode(&mut self.state, rgb, mask, obj_id)?;
         if let Some(g) = self.guidance.as_mut() {
-            self.model.begin_unconditioned(&mut g.uncond)?;
+            g.begin(self.model)?;
         }
         self.prev = EnvAction::noop();
         Ok(())
@@ -76,17 +58,11 @@ impl<'m> EdgePolicy<'m> {
         self.state.set_prev_action(&b, c);
         self.model.vision(&mut self.state, frame)?;
         if let Some(g) = self.guidance.as_mut() {
-            g.uncond.set_prev_action(&b, c);
-            g.uncond.copy_vision_from(&self.state)?;
+            g.follow(&self.state, &b, c)?;
         }
         let o = self.model.step(&mut self.state)?;
         let (bl, cl) = match self.guidance.as_mut() {
-            Some(g) => {
-                let u = self.model.step(&mut g.uncond)?;
-                vpt::cfg_mix(o.buttons_logp, u.buttons_logp, g.scale, &mut g.buttons_logp);
-                vpt::cfg_mix(o.camera_logp, u.camera_logp, g.scale, &mut g.camera_logp);
-                (&g.buttons_logp[..], &g.camera_logp[..])
-            }
+            Some(g) => g.mix(self.model, &o)?,
             None => (o.buttons_logp, o.camera_logp),
         };
         Ok(match self.sampler.as_mut() {

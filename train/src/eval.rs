@@ -270,12 +270,12 @@ fn random_action(rng: &mut Xoshiro256StarStar) -> Action {
 /// A policy that acts one step at a time on its own episode (one per worker thread).
 trait StepPolicy {
     /// A new episode of `task` starts (the env is reset); `goal` is the goal it is shown
-    /// ([`GoalSource`]), rendered at the frame size.
+    /// ([`GoalSource`]), rendered at the frame size, when [`wants_goal`](Self::wants_goal).
     fn begin(
         &mut self,
         env: &mut TaskEnv,
         task: &Task,
-        goal: &rocket_tasks::GoalView,
+        goal: Option<&rocket_tasks::GoalView>,
     ) -> Result<()>;
     /// Whether [`begin`](Self::begin) reads its goal (the expert and random do not, so no
     /// goal view is rendered for them).
@@ -288,7 +288,12 @@ trait StepPolicy {
 struct ExpertPolicy(Expert);
 
 impl StepPolicy for ExpertPolicy {
-    fn begin(&mut self, _: &mut TaskEnv, _: &Task, _: &rocket_tasks::GoalView) -> Result<()> {
+    fn begin(
+        &mut self,
+        _: &mut TaskEnv,
+        _: &Task,
+        _: Option<&rocket_tasks::GoalView>,
+    ) -> Result<()> {
         self.0.reset();
         Ok(())
     }
@@ -320,7 +325,12 @@ impl RandomPolicy {
 }
 
 impl StepPolicy for RandomPolicy {
-    fn begin(&mut self, _: &mut TaskEnv, task: &Task, _: &rocket_tasks::GoalView) -> Result<()> {
+    fn begin(
+        &mut self,
+        _: &mut TaskEnv,
+        task: &Task,
+        _: Option<&rocket_tasks::GoalView>,
+    ) -> Result<()> {
         self.rng = Xoshiro256StarStar::new(episode_seed(self.seed, task));
         Ok(())
     }
@@ -358,7 +368,13 @@ impl StepPolicy for OnnxPolicy<'_> {
     fn wants_goal(&self) -> bool {
         true
     }
-    fn begin(&mut self, _: &mut TaskEnv, task: &Task, g: &rocket_tasks::GoalView) -> Result<()> {
+    fn begin(
+        &mut self,
+        _: &mut TaskEnv,
+        task: &Task,
+        g: Option<&rocket_tasks::GoalView>,
+    ) -> Result<()> {
+        let g = g.context("an exported policy begins an episode with its goal")?;
         if let Some(s) = self.sampling {
             self.driver
                 .set_sampler(Some(vpt::Sampler::with_head_temperatures(
@@ -393,14 +409,6 @@ fn run_stepwise(
         ids: true,
     });
     let mut goals = GoalRenderer::new();
-    let no_goal = rocket_tasks::GoalView {
-        width: 0,
-        height: 0,
-        rgb: Vec::new(),
-        mask: Vec::new(),
-        ids: Vec::new(),
-        stats: None,
-    };
     loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
         if i >= tasks.len() {
@@ -409,11 +417,11 @@ fn run_stepwise(
         env.reset(&tasks[i])
             .with_context(|| format!("task {}", tasks[i].id))?;
         let g = if policy.wants_goal() {
-            goal.render(&mut goals, tasks, i, size)?
+            Some(goal.render(&mut goals, tasks, i, size)?)
         } else {
-            no_goal.clone()
+            None
         };
-        policy.begin(&mut env, &tasks[i], &g)?;
+        policy.begin(&mut env, &tasks[i], g.as_ref())?;
         let keep = keep_strip(i);
         let mut strip = Vec::new();
         let (mut t, mut success, mut reached) = (0u32, false, false);
@@ -808,10 +816,9 @@ pub fn eval(args: &EvalArgs) -> Result<SuccessReport> {
     {
         bail!(
             "--goal {}: only a learned policy reads a goal (the expert and random do not)",
-            match args.goal {
-                GoalSource::Other => "other",
-                _ => "unmasked",
-            }
+            clap::ValueEnum::to_possible_value(&args.goal)
+                .expect("every GoalSource has a name")
+                .get_name()
         );
     }
     let store = TaskStore::open(&args.tasks)?;
@@ -1346,8 +1353,9 @@ mod tests {
             &mut self,
             _: &mut TaskEnv,
             task: &Task,
-            g: &rocket_tasks::GoalView,
+            g: Option<&rocket_tasks::GoalView>,
         ) -> Result<()> {
+            let g = g.expect("wants_goal: a goal every episode");
             let mut v = self.0.lock().unwrap();
             v.push((task.id, g.rgb.clone(), g.mask.clone()));
             Ok(())

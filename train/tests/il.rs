@@ -302,6 +302,16 @@ fn sets_aggregate_with_a_frame_cap_and_init_starts_from_given_weights() {
     o.init = Some(tmp.path().join("nothing"));
     let e = format!("{:#}", il::train(&o, false).unwrap_err());
     assert!(e.contains("--init"), "{e}");
+    // A --goal-dropout that is not a share of the windows is refused, naming the flag.
+    for bad in [1.0, -0.1, f64::NAN] {
+        let mut o = options(&a, &tmp.path().join("bad-dropout"), 1);
+        o.goal_dropout = bad;
+        let e = format!("{:#}", il::train(&o, false).unwrap_err());
+        assert!(
+            e.contains("--goal-dropout") && e.contains("below 1"),
+            "{bad}: {e}"
+        );
+    }
 }
 
 #[test]

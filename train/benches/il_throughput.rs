@@ -31,6 +31,8 @@ fn batch(cfg: &ModelConfig, b: i64, l: i64) -> Batch {
         aux: Tensor::rand([b, l, 7], (Kind::Float, Device::Cpu)).round(),
         scene: None,
         valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),
+        bc_keep: Tensor::ones([b, 1], (Kind::Float, Device::Cpu)),
+        goal_task: (0..b).collect(),
         steps: (b * l) as usize,
     }
 }

@@ -312,6 +312,32 @@ fn sets_aggregate_with_a_frame_cap_and_init_starts_from_given_weights() {
             "{bad}: {e}"
         );
     }
+    // So is a --goal-negatives share outside [0, 1).
+    for bad in [1.0, -0.5, f64::INFINITY] {
+        let mut o = options(&a, &tmp.path().join("bad-negatives"), 1);
+        o.goal_negatives = bad;
+        let e = format!("{:#}", il::train(&o, false).unwrap_err());
+        assert!(
+            e.contains("--goal-negatives") && e.contains("below 1"),
+            "{bad}: {e}"
+        );
+    }
+    // A run with goal negatives: the log counts them, and validation measures the
+    // visibility head under the windows' own goals and under other tasks' goals.
+    let neg = tmp.path().join("negatives");
+    let mut o = options(&a, &neg, 20);
+    o.goal_negatives = 0.5;
+    o.val_every = 20;
+    il::train(&o, false).unwrap();
+    let h = history(&neg);
+    let n: f64 = h.iter().map(|m| m.negatives).sum();
+    // 20 steps of 4 windows, each a negative with probability 0.5 (given another task).
+    assert!(n > 10.0 && n < 60.0, "negatives logged: {n}");
+    let val: Vec<Metrics> = train::il::plot::read_history(&neg.join("val.jsonl"));
+    let v = val.last().expect("a validation line");
+    for p in [v.vis_p, v.neg_vis_p] {
+        assert!(p > 0.0 && p < 1.0, "{v:?}");
+    }
 }
 
 #[test]

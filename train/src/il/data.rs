@@ -41,6 +41,8 @@ struct Loaded {
 struct Window {
     shard: usize,
     segment: usize,
+    /// The task id of the segment's episode (its world): what `Batch::goal_task` holds.
+    task: i64,
 }
 
 /// The demonstrations, in memory, split into train and validation segments.
@@ -80,6 +82,12 @@ pub struct Batch {
     pub scene: Option<Tensor>,
     /// (B, L) f32: 1 on real steps, 0 on padding.
     pub valid: Tensor,
+    /// (B, 1) f32: 1 where the window's BC loss counts, 0 where it does not (a window shown
+    /// another task's goal, [`Batch::negative_goals`]).
+    pub bc_keep: Tensor,
+    /// Per window, the task id (world) its goal view comes from; the windows of one
+    /// episode share it.
+    pub goal_task: Vec<i64>,
     /// Real steps in the batch.
     pub steps: usize,
 }
@@ -161,8 +169,9 @@ impl Demos {
                 let w = Window {
                     shard: i,
                     segment: k,
+                    task: task_of_frame[seg[0] as usize],
                 };
-                if task_of_frame[seg[0] as usize] % VAL_EVERY == 0 {
+                if w.task % VAL_EVERY == 0 {
                     val.push(w);
                 } else {
                     train.push(w);
@@ -270,6 +279,7 @@ impl Demos {
         let cells = self.scene_cells.unwrap_or(0);
         let mut scene = vec![0i64; b * l * cells];
         let mut steps = 0;
+        let goal_task: Vec<i64> = picks.iter().map(|(w, _)| w.task).collect();
         for (i, &(w, off)) in picks.iter().enumerate() {
             let ld = &self.shards[w.shard];
             let sh = &ld.shard;
@@ -331,6 +341,8 @@ impl Demos {
                 .scene_cells
                 .map(|c| t(Tensor::from_slice(&scene), &[bi, li, c as i64])),
             valid: t(Tensor::from_slice(&valid), &[bi, li]).to_kind(Kind::Float),
+            bc_keep: Tensor::ones([bi, 1], (Kind::Float, device)),
+            goal_task,
             steps,
         })
     }
@@ -359,6 +371,68 @@ impl Batch {
         self.aux.select(-1, 0).copy_(&vis);
     }
 
+    /// For each window flagged in `flags`, the window whose goal it is to be shown instead:
+    /// the next one, cyclically, whose goal comes from another task (another world, so its
+    /// marked object is not in this window's frames). `None` where unflagged, or where every
+    /// window of the batch shares the task.
+    pub fn goal_sources(&self, flags: &[bool]) -> Vec<Option<usize>> {
+        let b = self.goal_task.len();
+        assert_eq!(flags.len(), b, "goal_sources: one flag per window");
+        (0..b)
+            .map(|i| {
+                flags[i]
+                    .then(|| {
+                        (1..b)
+                            .map(|k| (i + k) % b)
+                            .find(|&j| self.goal_task[j] != self.goal_task[i])
+                    })
+                    .flatten()
+            })
+            .collect()
+    }
+
+    /// Shows window i the goal view and mask window `src[i]` had (`None`: its own). Every
+    /// target stays as it was: what `il`'s validation measures with ([`Metrics::neg_vis_p`]:
+    /// does the visibility head still say "in view" about another world's object?).
+    ///
+    /// [`Metrics::neg_vis_p`]: crate::il::Metrics::neg_vis_p
+    pub fn take_goals(&mut self, src: &[Option<usize>]) {
+        let b = self.goal_task.len();
+        assert_eq!(src.len(), b, "take_goals: one source per window");
+        let from: Vec<usize> = src
+            .iter()
+            .enumerate()
+            .map(|(i, s)| s.unwrap_or(i))
+            .collect();
+        let idx: Vec<i64> = from.iter().map(|&j| j as i64).collect();
+        let idx = Tensor::from_slice(&idx).to_device(self.goal_image.device());
+        self.goal_image = self.goal_image.index_select(0, &idx);
+        self.goal_mask = self.goal_mask.index_select(0, &idx);
+        self.goal_task = from.iter().map(|&j| self.goal_task[j]).collect();
+    }
+
+    /// Goal negatives (`il --goal-negatives`): each window flagged in `flags` is shown the
+    /// goal of a window from another task ([`Batch::goal_sources`]), so the object its mask
+    /// marks is nowhere in the window's world. Its visibility target becomes 0 on every step
+    /// (and with it the centroid, box and patch targets, which count only where visible),
+    /// and its BC loss is dropped: the expert's actions answer its own goal, not this one.
+    /// Its interaction id stays (the family is the window's). Returns how many windows
+    /// became negatives.
+    pub fn negative_goals(&mut self, flags: &[bool]) -> usize {
+        let src = self.goal_sources(flags);
+        self.take_goals(&src);
+        let keep: Vec<f32> = src
+            .iter()
+            .map(|s| if s.is_some() { 0.0 } else { 1.0 })
+            .collect();
+        let dev = self.goal_image.device();
+        let k = Tensor::from_slice(&keep).to_device(dev).view([-1, 1]);
+        let vis = self.aux.select(-1, 0) * k.to_kind(self.aux.kind());
+        self.aux.select(-1, 0).copy_(&vis);
+        self.bc_keep = &self.bc_keep * &k;
+        src.iter().filter(|s| s.is_some()).count()
+    }
+
     pub fn chunk(&self, t0: i64, len: i64) -> Batch {
         let n = |x: &Tensor| x.narrow(1, t0, len);
         let valid = n(&self.valid);
@@ -376,6 +450,8 @@ impl Batch {
             aux: n(&self.aux),
             scene: self.scene.as_ref().map(n),
             valid,
+            bc_keep: self.bc_keep.shallow_clone(),
+            goal_task: self.goal_task.clone(),
             steps,
         }
     }

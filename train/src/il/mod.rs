@@ -211,6 +211,15 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub goal_dropout: f64,
+    /// Goal negatives: the share of training windows shown the goal of a window from
+    /// another task (another world: the object its mask marks is not there), with
+    /// "not in view" as their visibility target on every step and no BC loss. A loss only a
+    /// policy that reads its goal can meet (docs/TRAINING.md §4, item 12); its weight is the
+    /// visibility loss's (`--aux-scale` scales it). 0: off. Validation windows keep their
+    /// goals, and validation reports `neg_vis_p` either way.
+    #[arg(long, default_value_t = 0.0)]
+    #[serde(default)]
+    pub goal_negatives: f64,
     /// `policy`: imitation, the whole model. `perception`: the patch and/or scene losses
     /// alone on the perception path (needs --patch-weight or --scene-weight above 0);
     /// `il --init` from such a run.
@@ -258,6 +267,7 @@ impl Default for IlOptions {
             scene_weight: 0.0,
             act_weight: 1.0,
             goal_dropout: 0.0,
+            goal_negatives: 0.0,
             stage: Stage::Policy,
             seed: 0,
             log_every: 10,
@@ -332,6 +342,8 @@ pub struct ChunkLoss {
     pub scene: f64,
     /// (true positives, false positives, false negatives) on the task-object classes.
     pub scene_counts: (f64, f64, f64),
+    /// (sum of the predicted visibility, frames) over the frames whose target is visible.
+    pub vis_p: (f64, f64),
     /// (correct, counted) for the button and the camera heads.
     pub buttons: (f64, f64),
     pub camera: (f64, f64),
@@ -476,7 +488,8 @@ pub fn chunk_loss(
         .gather(-1, &b.label_camera.unsqueeze(-1), false)
         .squeeze_dim(-1);
     // Per-step BC weight: `w.act` on the steps whose label presses attack or use, else 1.
-    let step_w = valid * (&b.label_act * (w.act - 1.0) + 1.0);
+    // Goal negatives (`Batch::negative_goals`) have no BC term: `bc_keep` is 0 there.
+    let step_w = valid * &b.bc_keep * (&b.label_act * (w.act - 1.0) + 1.0);
     let cam_mask = b.label_camera.ne(NULL_CAMERA).to_kind(Kind::Float) * &step_w;
     let bc = -((&lb * &step_w).sum(Kind::Float) + (&lc * &cam_mask).sum(Kind::Float)) / nb;
     let aux = out.aux_vis.to_kind(Kind::Float);
@@ -486,6 +499,12 @@ pub fn chunk_loss(
         .binary_cross_entropy_with_logits::<Tensor>(&vis, None, None, tch::Reduction::None);
     let exist = (exist * valid).sum(Kind::Float) / nb;
     let seen = &vis * valid;
+    let vis_p = (
+        (aux.select(-1, 0).sigmoid() * &seen)
+            .sum(Kind::Float)
+            .double_value(&[]),
+        seen.sum(Kind::Float).double_value(&[]),
+    );
     let sq = |a: i64, n: i64| -> Tensor {
         let d = aux.narrow(-1, a, n) - b.aux.narrow(-1, a, n);
         ((&d * &d).sum_dim_intlist(-1, false, Kind::Float) * &seen).sum(Kind::Float) / nb
@@ -523,7 +542,8 @@ pub fn chunk_loss(
         patch_hit,
         scene: scene_v,
         scene_counts,
-        buttons: acc(&out.buttons_logp, &b.label_buttons, valid),
+        vis_p,
+        buttons: acc(&out.buttons_logp, &b.label_buttons, &(valid * &b.bc_keep)),
         camera: acc(&out.camera_logp, &b.label_camera, &cam_mask),
         total,
     })
@@ -665,6 +685,20 @@ pub struct Metrics {
     pub scene: f64,
     #[serde(default)]
     pub scene_f1: f64,
+    /// The mean predicted visibility (sigmoid of the visibility logit) over the frames
+    /// whose target is in view.
+    #[serde(default)]
+    pub vis_p: f64,
+    /// Validation only: the same frames' mean predicted visibility when each window is
+    /// shown the goal of a window from another task (`Batch::take_goals`), whose object is
+    /// not in its world. A policy that reads its goal says "not in view" there: the gap to
+    /// `vis_p` is how well it tells its own goal's object from another's.
+    #[serde(default)]
+    pub neg_vis_p: f64,
+    /// Training only: the windows made goal negatives (`--goal-negatives`) since the
+    /// previous logged line.
+    #[serde(default)]
+    pub negatives: f64,
     pub button_acc: f64,
     pub camera_acc: f64,
     pub lr: f64,
@@ -691,6 +725,7 @@ pub fn run_batch(
     let mut m = Metrics::default();
     let (mut bh, mut bn, mut ch, mut cn) = (0.0, 0.0, 0.0, 0.0);
     let (mut ph, mut pn) = (0.0, 0.0);
+    let (mut vh, mut vn) = (0.0, 0.0);
     let mut sc = (0.0, 0.0, 0.0);
     // The heads whose weight is on.
     let patch_head = heads.patch.as_ref().filter(|_| w.patch > 0.0);
@@ -717,6 +752,8 @@ pub fn run_batch(
         sc.0 += l.scene_counts.0;
         sc.1 += l.scene_counts.1;
         sc.2 += l.scene_counts.2;
+        vh += l.vis_p.0;
+        vn += l.vis_p.1;
         bh += l.buttons.0;
         bn += l.buttons.1;
         ch += l.camera.0;
@@ -727,6 +764,7 @@ pub fn run_batch(
     m.button_acc = bh / bn.max(1.0);
     m.camera_acc = ch / cn.max(1.0);
     m.patch_hit = ph / pn.max(1.0);
+    m.vis_p = vh / vn.max(1.0);
     m.scene_f1 = f1(sc);
     Ok(m)
 }
@@ -883,6 +921,15 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             opts.goal_dropout
         );
     }
+    if !(opts.goal_negatives.is_finite() && (0.0..1.0).contains(&opts.goal_negatives)) {
+        bail!(
+            "--goal-negatives {}: expected a share of the windows, at least 0 and below 1",
+            opts.goal_negatives
+        );
+    }
+    if opts.goal_negatives > 0.0 && opts.stage == Stage::Perception {
+        bail!("--goal-negatives: a policy-stage option (the perception stage has no visibility head)");
+    }
     if !(opts.act_weight.is_finite() && opts.act_weight >= 0.0) {
         bail!(
             "--act-weight {}: expected a finite factor of at least 0",
@@ -1025,6 +1072,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
     let mut last = Metrics::default();
     let mut window = Instant::now();
     let mut window_frames = 0u64;
+    let mut window_negatives = 0usize;
     let mut history: Vec<Metrics> = plot::read_history(&opts.out.join("metrics.jsonl"));
     // One batch of the chosen stage (a perception stage always has its head: checked above).
     let batch_step = |b: &Batch, train: bool| match opts.stage {
@@ -1040,6 +1088,13 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 .collect();
             b.drop_goals(&drop);
         }
+        if opts.goal_negatives > 0.0 {
+            // Drawn after the windows (and any dropout), from the same stream.
+            let neg: Vec<bool> = (0..b.goal_image.size()[0])
+                .map(|_| rng.next_f64() < opts.goal_negatives)
+                .collect();
+            window_negatives += b.negative_goals(&neg);
+        }
         opt.zero_grad();
         let mut m = batch_step(&b, true)?;
         let lr = opts.lr * ((step + 1) as f64 / opts.warmup.max(1) as f64).min(1.0);
@@ -1053,8 +1108,10 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         m.frames_seen = frames_seen;
         if step % opts.log_every == 0 || step == opts.steps {
             m.frames_per_s = window_frames as f64 / window.elapsed().as_secs_f64();
+            m.negatives = window_negatives as f64;
             window = Instant::now();
             window_frames = 0;
+            window_negatives = 0;
             append_jsonl(&opts.out.join("metrics.jsonl"), &m)?;
             bar.set_message(if opts.stage == Stage::Perception {
                 format!(
@@ -1088,8 +1145,15 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 v.patch_hit += r.patch_hit * k;
                 v.scene += r.scene * k;
                 v.scene_f1 += r.scene_f1 * k;
+                v.vis_p += r.vis_p * k;
                 v.button_acc += r.button_acc * k;
                 v.camera_acc += r.camera_acc * k;
+                if opts.stage == Stage::Policy {
+                    // The same windows, each shown another task's goal, targets kept.
+                    let mut nb = vb.chunk(0, vb.valid.size()[1]);
+                    nb.take_goals(&nb.goal_sources(&vec![true; nb.goal_task.len()]));
+                    v.neg_vis_p += batch_step(&nb, false)?.vis_p * k;
+                }
             }
             append_jsonl(&opts.out.join("val.jsonl"), &v)?;
             let vals = plot::read_history(&opts.out.join("val.jsonl"));
@@ -1182,6 +1246,8 @@ mod tests {
                 + Tensor::from_slice(&[1f32, 0., 0., 0., 0., 0., 0.]) * 0.5,
             scene: None,
             valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),
+            bc_keep: Tensor::ones([b, 1], (Kind::Float, Device::Cpu)),
+            goal_task: vec![10, 11, 12],
             steps: 6,
         };
         let before = (
@@ -1210,6 +1276,85 @@ mod tests {
         assert_eq!(vis, [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]);
         assert!(batch.aux.narrow(-1, 1, 6).equal(&before.3.narrow(-1, 1, 6)));
         assert!(batch.image.equal(&before.0) && batch.label_buttons.equal(&before.2));
+    }
+
+    /// `--goal-negatives`: a flagged window is shown the goal of the next window from
+    /// another task (skipping windows of its own task), loses its BC term and gets "not in
+    /// view" on every step; unflagged windows keep everything; a batch of one task has no
+    /// negatives to give.
+    #[test]
+    fn goal_negatives_take_another_tasks_goal_and_drop_bc() {
+        let (b, l) = (4i64, 2i64);
+        let goal = |v: &[u8]| Tensor::from_slice(v).view([b, 1, 1, 1]).repeat([1, 1, 1, 3]);
+        let mut batch = Batch {
+            image: Tensor::zeros([b, l, 1, 1, 3], (Kind::Uint8, Device::Cpu)),
+            goal_image: goal(&[10, 20, 30, 40]),
+            goal_mask: Tensor::from_slice(&[1u8, 0, 1, 0]).view([b, 1, 1]),
+            obj_id: Tensor::from_slice(&[3i64; 8]).view([b, l]),
+            prev_buttons: Tensor::zeros([b, l, 19], (Kind::Int64, Device::Cpu)),
+            prev_camera: Tensor::zeros([b, l, 2], (Kind::Float, Device::Cpu)),
+            label_buttons: Tensor::from_slice(&[1i64, 2, 3, 4, 5, 6, 7, 8]).view([b, l]),
+            label_camera: Tensor::full([b, l], 5, (Kind::Int64, Device::Cpu)),
+            label_act: Tensor::zeros([b, l], (Kind::Float, Device::Cpu)),
+            aux: Tensor::ones([b, l, 7], (Kind::Float, Device::Cpu)) * 0.5
+                + Tensor::from_slice(&[0.5f32, 0., 0., 0., 0., 0., 0.]),
+            scene: None,
+            valid: Tensor::ones([b, l], (Kind::Float, Device::Cpu)),
+            bc_keep: Tensor::ones([b, 1], (Kind::Float, Device::Cpu)),
+            // Windows 0 and 1 are one task's (two segments of one episode).
+            goal_task: vec![7, 7, 8, 9],
+            steps: 8,
+        };
+        // Window 0 skips window 1 (its own task) for window 2; window 3 wraps to window 0.
+        assert_eq!(
+            batch.goal_sources(&[true, false, false, true]),
+            [Some(2), None, None, Some(0)]
+        );
+        let labels = batch.label_buttons.copy();
+        // The loss before: every window's BC counts.
+        let bl = Tensor::zeros([b, l, 8641], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
+        let cl = Tensor::zeros([b, l, 121], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
+        let out = PolicyOutput {
+            buttons_logp: bl,
+            camera_logp: cl,
+            vpred: Tensor::zeros([b, l], (Kind::Float, Device::Cpu)),
+            aux_vis: Tensor::zeros([b, l, 7], (Kind::Float, Device::Cpu)),
+            latent: Tensor::zeros([b, l, 1, 1], (Kind::Float, Device::Cpu)),
+        };
+        let w = LossWeights::default();
+        let before = chunk_loss(&out, None, None, &batch, &w).unwrap();
+        assert_eq!(batch.negative_goals(&[true, false, false, true]), 2);
+        let px = |i: i64| batch.goal_image.int64_value(&[i, 0, 0, 0]);
+        assert_eq!([px(0), px(1), px(2), px(3)], [30, 20, 30, 10]);
+        assert_eq!(
+            Vec::<u8>::try_from(batch.goal_mask.reshape([-1])).unwrap(),
+            [1, 0, 1, 1]
+        );
+        assert_eq!(batch.goal_task, [8, 7, 8, 7]);
+        let vis = Vec::<f32>::try_from(batch.aux.select(-1, 0).reshape([-1])).unwrap();
+        assert_eq!(vis, [0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0]);
+        assert_eq!(
+            Vec::<f32>::try_from(batch.bc_keep.reshape([-1])).unwrap(),
+            [0.0, 1.0, 1.0, 0.0]
+        );
+        assert!(batch.label_buttons.equal(&labels), "labels stay");
+        assert_eq!(batch.obj_id.int64_value(&[0, 0]), 3, "the family stays");
+        // Half the windows keep their BC term: uniform logits make every step's NLL equal.
+        let after = chunk_loss(&out, None, None, &batch, &w).unwrap();
+        assert!(
+            (after.bc - before.bc / 2.0).abs() < 1e-6 * before.bc,
+            "{} vs half of {}",
+            after.bc,
+            before.bc
+        );
+        assert_eq!(after.buttons.1, 4.0, "accuracy counts the kept steps only");
+        // The visibility head's mean on the frames still in view: sigmoid(0).
+        assert_eq!(after.vis_p, (2.0, 4.0));
+        // One task only: nothing to swap in.
+        let mut one = batch.chunk(0, l);
+        one.goal_task = vec![5; 4];
+        assert_eq!(one.goal_sources(&[true; 4]), [None; 4]);
+        assert_eq!(one.negative_goals(&[true; 4]), 0);
     }
 
     /// `--act-weight`: the BC terms of the steps whose button label presses attack or use
@@ -1272,6 +1417,8 @@ mod tests {
             aux: Tensor::from_slice(&rand(4 * 7)).view([b, l, 7]),
             scene: None,
             valid: Tensor::from_slice(&[1f32, 1.0, 1.0, 0.0]).view([b, l]),
+            bc_keep: Tensor::ones([b, 1], (Kind::Float, Device::Cpu)),
+            goal_task: vec![0],
             steps: 3,
         };
         let at = |t: &Tensor, s: i64, c: i64| t.double_value(&[0, s, c]);

@@ -243,6 +243,22 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
             points: pts(val, |m| m.scene_f1),
         });
     }
+    // The visibility head under the windows' own goals and under other tasks' goals (lines
+    // written before `neg_vis_p` existed read 0 and are left out).
+    let vis: Vec<&Metrics> = val.iter().filter(|m| m.neg_vis_p > 0.0).collect();
+    if !vis.is_empty() {
+        let p = |f: fn(&Metrics) -> f64| vis.iter().map(|m| (m.step as f64, f(m))).collect();
+        acc.push(Series {
+            name: "VAL VIS P OWN GOAL",
+            colour: [44, 160, 44],
+            points: p(|m| m.vis_p),
+        });
+        acc.push(Series {
+            name: "VAL VIS P OTHER GOAL",
+            colour: [188, 189, 34],
+            points: p(|m| m.neg_vis_p),
+        });
+    }
     chart(
         &dir.join("accuracy.png"),
         "HEAD ACCURACY",

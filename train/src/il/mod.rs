@@ -187,6 +187,12 @@ pub struct IlOptions {
     #[arg(long, default_value_t = 1.0)]
     #[serde(default = "one")]
     pub aux_scale: f64,
+    /// Multiplies the visibility loss's weight alone, on top of `--aux-scale`: the term
+    /// through which `--goal-negatives` teaches the goal, without also weighting the
+    /// centroid and box more.
+    #[arg(long, default_value_t = 1.0)]
+    #[serde(default = "one")]
+    pub vis_scale: f64,
     /// Weight of the dense per-patch target loss (a training-only head on the resampler's
     /// patch tokens, labels from the aux box; see the module docs). 0 turns it off.
     #[arg(long, default_value_t = 0.0)]
@@ -263,6 +269,7 @@ impl Default for IlOptions {
             weight_decay: 0.001,
             clip: 1.0,
             aux_scale: 1.0,
+            vis_scale: 1.0,
             patch_weight: 0.0,
             scene_weight: 0.0,
             act_weight: 1.0,
@@ -900,6 +907,12 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             opts.aux_scale
         );
     }
+    if !(opts.vis_scale.is_finite() && opts.vis_scale >= 0.0) {
+        bail!(
+            "--vis-scale {}: expected a finite scale of at least 0",
+            opts.vis_scale
+        );
+    }
     if !(opts.patch_weight.is_finite() && opts.patch_weight >= 0.0) {
         bail!(
             "--patch-weight {}: expected a finite weight of at least 0",
@@ -936,11 +949,13 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             opts.act_weight
         );
     }
+    let aux = LossWeights::with_aux_scale(opts.aux_scale);
     let weights = LossWeights {
+        exist: aux.exist * opts.vis_scale,
         patch: opts.patch_weight,
         scene: opts.scene_weight,
         act: opts.act_weight,
-        ..LossWeights::with_aux_scale(opts.aux_scale)
+        ..aux
     };
     let device = parse_device(&opts.device)?;
     let cfg = ModelConfig::preset_or_file(&opts.config)?;
@@ -1559,9 +1574,11 @@ mod tests {
         m.remove("init");
         m.remove("aux_scale");
         m.remove("patch_weight");
+        m.remove("vis_scale");
+        m.remove("goal_negatives");
         let o: IlOptions = serde_json::from_value(v).unwrap();
         assert_eq!(o.data, vec![PathBuf::from("old/demos")]);
-        assert_eq!(o.aux_scale, 1.0);
+        assert_eq!((o.aux_scale, o.vis_scale, o.goal_negatives), (1.0, 1.0, 0.0));
         assert_eq!(o.patch_weight, 0.0);
         assert_eq!((o.max_frames_per_set, o.init), (None, None));
     }

@@ -221,8 +221,10 @@ pub struct IlOptions {
     /// another task (another world: the object its mask marks is not there), with
     /// "not in view" as their visibility target on every step and no BC loss. A loss only a
     /// policy that reads its goal can meet (docs/TRAINING.md §4, item 12); its weight is the
-    /// visibility loss's (`--aux-scale` scales it). 0: off. Validation windows keep their
-    /// goals, and validation reports `neg_vis_p` either way.
+    /// visibility loss's (`--aux-scale` and `--vis-scale` scale it). The logged training BC
+    /// is then over fewer windows (it stays a mean over all of them); validation's is not.
+    /// 0: off. Validation windows keep their goals, and validation reports `neg_vis_p`
+    /// either way.
     #[arg(long, default_value_t = 0.0)]
     #[serde(default)]
     pub goal_negatives: f64,

@@ -249,12 +249,12 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
     if !vis.is_empty() {
         let p = |f: fn(&Metrics) -> f64| vis.iter().map(|m| (m.step as f64, f(m))).collect();
         acc.push(Series {
-            name: "VAL VIS P OWN GOAL",
+            name: "VAL VIS OWN GOAL",
             colour: [44, 160, 44],
             points: p(|m| m.vis_p),
         });
         acc.push(Series {
-            name: "VAL VIS P OTHER GOAL",
+            name: "VAL VIS OTHER",
             colour: [188, 189, 34],
             points: p(|m| m.neg_vis_p),
         });

@@ -943,7 +943,9 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
         );
     }
     if opts.goal_negatives > 0.0 && opts.stage == Stage::Perception {
-        bail!("--goal-negatives: a policy-stage option (the perception stage has no visibility head)");
+        bail!(
+            "--goal-negatives: a policy-stage option (the perception stage has no visibility head)"
+        );
     }
     if !(opts.act_weight.is_finite() && opts.act_weight >= 0.0) {
         bail!(
@@ -1302,7 +1304,11 @@ mod tests {
     #[test]
     fn goal_negatives_take_another_tasks_goal_and_drop_bc() {
         let (b, l) = (4i64, 2i64);
-        let goal = |v: &[u8]| Tensor::from_slice(v).view([b, 1, 1, 1]).repeat([1, 1, 1, 3]);
+        let goal = |v: &[u8]| {
+            Tensor::from_slice(v)
+                .view([b, 1, 1, 1])
+                .repeat([1, 1, 1, 3])
+        };
         let mut batch = Batch {
             image: Tensor::zeros([b, l, 1, 1, 3], (Kind::Uint8, Device::Cpu)),
             goal_image: goal(&[10, 20, 30, 40]),
@@ -1329,8 +1335,10 @@ mod tests {
         );
         let labels = batch.label_buttons.copy();
         // The loss before: every window's BC counts.
-        let bl = Tensor::zeros([b, l, 8641], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
-        let cl = Tensor::zeros([b, l, 121], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
+        let bl =
+            Tensor::zeros([b, l, 8641], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
+        let cl =
+            Tensor::zeros([b, l, 121], (Kind::Float, Device::Cpu)).log_softmax(-1, Kind::Float);
         let out = PolicyOutput {
             buttons_logp: bl,
             camera_logp: cl,
@@ -1580,7 +1588,10 @@ mod tests {
         m.remove("goal_negatives");
         let o: IlOptions = serde_json::from_value(v).unwrap();
         assert_eq!(o.data, vec![PathBuf::from("old/demos")]);
-        assert_eq!((o.aux_scale, o.vis_scale, o.goal_negatives), (1.0, 1.0, 0.0));
+        assert_eq!(
+            (o.aux_scale, o.vis_scale, o.goal_negatives),
+            (1.0, 1.0, 0.0)
+        );
         assert_eq!(o.patch_weight, 0.0);
         assert_eq!((o.max_frames_per_set, o.init), (None, None));
     }

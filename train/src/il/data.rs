@@ -21,6 +21,9 @@ use rocket_rng::Xoshiro256StarStar;
 use rocket_tasks::demo::{scene_cell_count, DemoSet, FrameFile, Shard, AUX_DIM};
 use tch::{Device, Kind, Tensor};
 
+/// `Batch::goal_task` of a window without a goal (task ids are never negative).
+pub const NO_GOAL: i64 = -1;
+
 /// Every `VAL_EVERY`-th task (by id) is held out for validation.
 pub const VAL_EVERY: i64 = 20;
 
@@ -41,7 +44,7 @@ struct Loaded {
 struct Window {
     shard: usize,
     segment: usize,
-    /// The task id of the segment's episode (its world): what `Batch::goal_task` holds.
+    /// The task id of the segment's episode: what `Batch::goal_task` holds.
     task: i64,
 }
 
@@ -85,8 +88,8 @@ pub struct Batch {
     /// (B, 1) f32: 1 where the window's BC loss counts, 0 where it does not (a window shown
     /// another task's goal, [`Batch::negative_goals`]).
     pub bc_keep: Tensor,
-    /// Per window, the task id (world) its goal view comes from; the windows of one
-    /// episode share it.
+    /// Per window, the task id its goal view comes from (the windows of one episode share
+    /// it), or [`NO_GOAL`] once [`Batch::drop_goals`] took its goal.
     pub goal_task: Vec<i64>,
     /// Real steps in the batch.
     pub steps: usize,
@@ -369,22 +372,32 @@ impl Batch {
         self.obj_id = &self.obj_id * &k_i + (&k_i - 1);
         let vis = self.aux.select(-1, 0) * k.view([-1, 1]).to_kind(self.aux.kind());
         self.aux.select(-1, 0).copy_(&vis);
+        // A dropped window has no goal: goal negatives neither take it nor give it.
+        for (t, &d) in self.goal_task.iter_mut().zip(drop) {
+            if d {
+                *t = NO_GOAL;
+            }
+        }
     }
 
     /// For each window flagged in `flags`, the window whose goal it is to be shown instead:
-    /// the next one, cyclically, whose goal comes from another task (another world, so its
-    /// marked object is not in this window's frames). `None` where unflagged, or where every
-    /// window of the batch shares the task.
+    /// the next one, cyclically, whose goal comes from another task. Task targets are
+    /// entities that task spawns, so another task's target is not in this window's scene,
+    /// even when the two tasks share a synthesis site (its world and biome; a site holds
+    /// `tasks_per_site` tasks, so between windows drawn from thousands of tasks that is rare).
+    /// `None` where unflagged, for a window without a goal ([`Batch::drop_goals`]), or where
+    /// no window of another task (with a goal) is in the batch.
     pub fn goal_sources(&self, flags: &[bool]) -> Vec<Option<usize>> {
         let b = self.goal_task.len();
         assert_eq!(flags.len(), b, "goal_sources: one flag per window");
+        let task = &self.goal_task;
         (0..b)
             .map(|i| {
-                flags[i]
+                (flags[i] && task[i] != NO_GOAL)
                     .then(|| {
                         (1..b)
                             .map(|k| (i + k) % b)
-                            .find(|&j| self.goal_task[j] != self.goal_task[i])
+                            .find(|&j| task[j] != task[i] && task[j] != NO_GOAL)
                     })
                     .flatten()
             })
@@ -393,7 +406,7 @@ impl Batch {
 
     /// Shows window i the goal view and mask window `src[i]` had (`None`: its own). Every
     /// target stays as it was: what `il`'s validation measures with ([`Metrics::neg_vis_p`]:
-    /// does the visibility head still say "in view" about another world's object?).
+    /// does the visibility head still say "in view" about another task's object?).
     ///
     /// [`Metrics::neg_vis_p`]: crate::il::Metrics::neg_vis_p
     pub fn take_goals(&mut self, src: &[Option<usize>]) {
@@ -413,10 +426,11 @@ impl Batch {
 
     /// Goal negatives (`il --goal-negatives`): each window flagged in `flags` is shown the
     /// goal of a window from another task ([`Batch::goal_sources`]), so the object its mask
-    /// marks is nowhere in the window's world. Its visibility target becomes 0 on every step
-    /// (and with it the centroid, box and patch targets, which count only where visible),
-    /// and its BC loss is dropped: the expert's actions answer its own goal, not this one.
-    /// Its interaction id stays (the family is the window's). Returns how many windows
+    /// marks is nowhere in the window's scene. Its visibility target becomes 0 on every step
+    /// (so the centroid and box, which count only where visible, drop out, and with
+    /// `--patch-weight` every patch target is "not here": a negative for the patch head
+    /// too), and its BC loss is dropped: the expert's actions answer its own goal, not this
+    /// one. Its interaction id stays (the family is the window's). Returns how many windows
     /// became negatives.
     pub fn negative_goals(&mut self, flags: &[bool]) -> usize {
         let src = self.goal_sources(flags);

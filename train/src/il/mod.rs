@@ -218,7 +218,8 @@ pub struct IlOptions {
     #[serde(default)]
     pub goal_dropout: f64,
     /// Goal negatives: the share of training windows shown the goal of a window from
-    /// another task (another world: the object its mask marks is not there), with
+    /// another task (the object its mask marks, one of that task's entities, is not in
+    /// this window's scene), with
     /// "not in view" as their visibility target on every step and no BC loss. A loss only a
     /// policy that reads its goal can meet (docs/TRAINING.md §4, item 12); its weight is the
     /// visibility loss's (`--aux-scale` and `--vis-scale` scale it). The logged training BC
@@ -698,6 +699,9 @@ pub struct Metrics {
     /// whose target is in view.
     #[serde(default)]
     pub vis_p: f64,
+    /// The frames `vis_p` is over.
+    #[serde(default)]
+    pub vis_frames: f64,
     /// Validation only: the same frames' mean predicted visibility when each window is
     /// shown the goal of a window from another task (`Batch::take_goals`), whose object is
     /// not in its world. A policy that reads its goal says "not in view" there: the gap to
@@ -774,6 +778,7 @@ pub fn run_batch(
     m.camera_acc = ch / cn.max(1.0);
     m.patch_hit = ph / pn.max(1.0);
     m.vis_p = vh / vn.max(1.0);
+    m.vis_frames = vn;
     m.scene_f1 = f1(sc);
     Ok(m)
 }
@@ -1152,6 +1157,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 step,
                 ..Metrics::default()
             };
+            let (mut own, mut other) = ((0.0, 0.0), (0.0, 0.0));
             for vb in &val {
                 let r = batch_step(vb, false)?;
                 let k = 1.0 / val.len() as f64;
@@ -1164,16 +1170,33 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
                 v.patch_hit += r.patch_hit * k;
                 v.scene += r.scene * k;
                 v.scene_f1 += r.scene_f1 * k;
-                v.vis_p += r.vis_p * k;
+                own.0 += r.vis_p * r.vis_frames;
+                own.1 += r.vis_frames;
                 v.button_acc += r.button_acc * k;
                 v.camera_acc += r.camera_acc * k;
                 if opts.stage == Stage::Policy {
-                    // The same windows, each shown another task's goal, targets kept.
+                    // The same windows, each shown another task's goal, targets kept; a
+                    // window with no other task's goal in its batch is left out.
                     let mut nb = vb.chunk(0, vb.valid.size()[1]);
-                    nb.take_goals(&nb.goal_sources(&vec![true; nb.goal_task.len()]));
-                    v.neg_vis_p += batch_step(&nb, false)?.vis_p * k;
+                    let src = nb.goal_sources(&vec![true; nb.goal_task.len()]);
+                    nb.take_goals(&src);
+                    let swapped: Vec<f32> = src
+                        .iter()
+                        .map(|s| f32::from(u8::from(s.is_some())))
+                        .collect();
+                    let swapped = Tensor::from_slice(&swapped)
+                        .to_device(device)
+                        .view([-1, 1, 1]);
+                    nb.aux = &nb.aux * swapped.to_kind(nb.aux.kind()); // a new tensor: vb's stays
+                    let r = batch_step(&nb, false)?;
+                    other.0 += r.vis_p * r.vis_frames;
+                    other.1 += r.vis_frames;
                 }
             }
+            // Pooled over the in-view frames of every batch, not a mean of batch means.
+            v.vis_p = own.0 / own.1.max(1.0);
+            v.vis_frames = own.1;
+            v.neg_vis_p = other.0 / other.1.max(1.0);
             append_jsonl(&opts.out.join("val.jsonl"), &v)?;
             let vals = plot::read_history(&opts.out.join("val.jsonl"));
             plot::training_plots(&opts.out.join("plots"), &history, &vals)?;
@@ -1295,6 +1318,12 @@ mod tests {
         assert_eq!(vis, [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]);
         assert!(batch.aux.narrow(-1, 1, 6).equal(&before.3.narrow(-1, 1, 6)));
         assert!(batch.image.equal(&before.0) && batch.label_buttons.equal(&before.2));
+        // Without a goal, a window is neither a goal negative nor another one's source.
+        assert_eq!(batch.goal_task, [10, data::NO_GOAL, 12]);
+        assert_eq!(
+            batch.goal_sources(&[true, true, true]),
+            [Some(2), None, Some(0)]
+        );
     }
 
     /// `--goal-negatives`: a flagged window is shown the goal of the next window from

@@ -335,9 +335,13 @@ fn sets_aggregate_with_a_frame_cap_and_init_starts_from_given_weights() {
     assert!(n > 10.0 && n < 60.0, "negatives logged: {n}");
     let val: Vec<Metrics> = train::il::plot::read_history(&neg.join("val.jsonl"));
     let v = val.last().expect("a validation line");
-    for p in [v.vis_p, v.neg_vis_p] {
-        assert!(p > 0.0 && p < 1.0, "{v:?}");
-    }
+    assert!(
+        v.vis_p > 0.0 && v.vis_p < 1.0 && v.vis_frames > 0.0,
+        "{v:?}"
+    );
+    // This set's validation windows are all task 0's (ids 0–9, every 20th held out), so no
+    // window has another task's goal to be shown: the measure says it measured nothing.
+    assert_eq!((v.neg_frames, v.neg_vis_p), (0.0, 0.0), "{v:?}");
 }
 
 #[test]

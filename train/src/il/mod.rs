@@ -708,6 +708,10 @@ pub struct Metrics {
     /// `vis_p` is how well it tells its own goal's object from another's.
     #[serde(default)]
     pub neg_vis_p: f64,
+    /// The frames `neg_vis_p` is over: 0 when no validation window had another task's goal
+    /// in its batch to be shown (then `neg_vis_p` is 0 and means nothing).
+    #[serde(default)]
+    pub neg_frames: f64,
     /// Training only: the windows made goal negatives (`--goal-negatives`) since the
     /// previous logged line.
     #[serde(default)]
@@ -1197,6 +1201,7 @@ pub fn train(opts: &IlOptions, resume: bool) -> Result<Metrics> {
             v.vis_p = own.0 / own.1.max(1.0);
             v.vis_frames = own.1;
             v.neg_vis_p = other.0 / other.1.max(1.0);
+            v.neg_frames = other.1;
             append_jsonl(&opts.out.join("val.jsonl"), &v)?;
             let vals = plot::read_history(&opts.out.join("val.jsonl"));
             plot::training_plots(&opts.out.join("plots"), &history, &vals)?;

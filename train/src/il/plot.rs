@@ -245,7 +245,10 @@ pub fn training_plots(dir: &Path, train: &[Metrics], val: &[Metrics]) -> Result<
     }
     // The visibility head under the windows' own goals and under other tasks' goals (lines
     // written before `neg_vis_p` existed read 0 and are left out).
-    let vis: Vec<&Metrics> = val.iter().filter(|m| m.neg_vis_p > 0.0).collect();
+    let vis: Vec<&Metrics> = val
+        .iter()
+        .filter(|m| m.neg_frames > 0.0 || m.neg_vis_p > 0.0)
+        .collect();
     if !vis.is_empty() {
         let p = |f: fn(&Metrics) -> f64| vis.iter().map(|m| (m.step as f64, f(m))).collect();
         acc.push(Series {
